@@ -1,0 +1,446 @@
+"""The delta arm on its chassis as a ``mujoco.MjSpec``, built from a :class:`DeltaGeometry`.
+
+Structure (world frame: x along the row, z up, ground at z = 0)::
+
+    world
+    ├── chassis            slide joint ``chassis_x`` along the row, position-servo drive
+    │   └── arm_base       base plate, fixed at ``mount_height``; the arm frame of sim.robot
+    │       └── upper_arm_i   hinge ``shoulder_i`` about the base-circle tangent
+    │           └── rod_i_j   ball joint at the elbow (two rods per arm: a parallelogram)
+    └── platform           free joint; closed to the six rod tips by ``connect`` equalities
+
+The platform must be a child of the world to carry a free joint; the loop
+equalities tie it to the rods wherever the chassis is. Every body is placed at
+the IK home pose, so ``qpos0`` is already assembled (residual ~1e-16 m) and the
+``home`` keyframe equals it.
+
+Collision bits: arm geoms that can touch the crop have ``contype = 0`` and
+``conaffinity = ARM_BIT``; crop geoms have ``contype = CROP_BIT``. Arm-arm,
+crop-crop, arm-chassis and anything-ground pairs are never tested, which keeps
+the broadphase cheap and rules out self-collision of the closed chains.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from sim import names
+from sim.robot import DeltaGeometry, elbow_positions, ik, platform_offsets, shoulder_positions
+
+ARM_BIT = 1
+CROP_BIT = 2
+
+ASSET_DIR = Path(__file__).resolve().parent.parent / "assets"
+DELTA_MESH_DIR = ASSET_DIR / "delta_arm" / "meshes"
+
+# Loop-closure settings known to hold the parallelograms (DESIGN.md).
+LOOP_SOLREF = (0.005, 1.0)
+LOOP_SOLIMP = (0.99, 0.999, 0.0001, 0.5, 2.0)
+
+
+@dataclass(frozen=True)
+class ArmDynamics:
+    """Masses, drive gains and limits of the arm (SI units). Derived in assets/delta_arm/README.md."""
+
+    upper_arm_mass: float = 0.55
+    """Carbon tube, elbow crossbar and clamp of one upper arm (kg)."""
+    rod_mass: float = 0.06
+    """One forearm rod with its two ball cups (kg)."""
+    platform_mass: float = 0.35
+    """Platform plate (kg)."""
+    nozzle_mass: float = 0.15
+    """Suction nozzle and hose coupling (kg)."""
+    shoulder_armature: float = 0.03
+    """Motor rotor inertia reflected through the gearbox (kg m^2)."""
+    shoulder_damping: float = 0.05
+    """Gearbox viscous friction (N m s/rad)."""
+    rod_spin_damping: float = 1e-4
+    """Damping on the rods' ball joints; only spins the rods about their axes (N m s/rad)."""
+    kp: float = 4000.0
+    """Shoulder position gain (N m/rad)."""
+    kv: float = 80.0
+    """Shoulder velocity gain, fed the reference velocity as feedforward (N m s/rad)."""
+    max_torque: float = 150.0
+    """Shoulder torque limit per actuator, position and velocity parts each (N m)."""
+
+    def __post_init__(self) -> None:
+        for key, value in asdict(self).items():
+            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+                raise ValueError(f"ArmDynamics.{key} must be a positive finite number, got {value!r}")
+
+
+@dataclass(frozen=True)
+class ChassisGeometry:
+    """The high-clearance chassis (m, kg). Overall size from the seed paper, section 1.1.1."""
+
+    length: float = 1.60
+    width: float = 1.28
+    height: float = 1.40
+    mount_height: float = 1.35
+    """Height of the arm's base plane above the ground (m)."""
+    track: float = 0.60
+    """Distance between the left and right wheels: they run in the furrows beside the row (m)."""
+    wheel_radius: float = 0.22
+    mass: float = 260.0
+    drive_kp: float = 2.0e5
+    """Drive position gain (N/m)."""
+    drive_kv: float = 4.0e4
+    """Drive damping gain (N s/m)."""
+    max_drive_force: float = 4000.0
+
+    def __post_init__(self) -> None:
+        for key, value in asdict(self).items():
+            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+                raise ValueError(
+                    f"ChassisGeometry.{key} must be a positive finite number, got {value!r}"
+                )
+        if self.mount_height > self.height:
+            raise ValueError(
+                f"ChassisGeometry.mount_height ({self.mount_height}) must not exceed height ({self.height})"
+            )
+        if self.track > self.width:
+            raise ValueError(
+                f"ChassisGeometry.track ({self.track}) must not exceed width ({self.width})"
+            )
+
+
+def home_angles(geometry: DeltaGeometry) -> np.ndarray:
+    """Shoulder angles with the TCP at the top centre of the workspace cylinder."""
+    home = np.array([[0.0, 0.0, geometry.workspace_top]])
+    angles, ok = ik(geometry, home)
+    if not ok[0]:
+        raise ValueError(
+            "DeltaGeometry: the home pose (top centre of the workspace) is not reachable; "
+            "check workspace_top against the arm's dimensions"
+        )
+    return angles[0]
+
+
+def _quat_from_z(direction: np.ndarray) -> np.ndarray:
+    """Unit quaternion (wxyz) turning +z onto ``direction``."""
+    d = direction / np.linalg.norm(direction)
+    z = np.array([0.0, 0.0, 1.0])
+    axis = np.cross(z, d)
+    s = np.linalg.norm(axis)
+    c = float(np.dot(z, d))
+    if s < 1e-12:
+        return np.array([1.0, 0.0, 0.0, 0.0]) if c > 0 else np.array([0.0, 1.0, 0.0, 0.0])
+    angle = math.atan2(s, c)
+    axis = axis / s
+    return np.concatenate([[math.cos(angle / 2)], math.sin(angle / 2) * axis])
+
+
+def _quat_about_z(angle: float) -> np.ndarray:
+    return np.array([math.cos(angle / 2), 0.0, 0.0, math.sin(angle / 2)])
+
+
+def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    w1, x1, y1, z1 = a
+    w2, x2, y2, z2 = b
+    return np.array(
+        [
+            w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
+            w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+            w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+            w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
+        ]
+    )
+
+
+def _rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    out = np.zeros(3)
+    mujoco.mju_rotVecQuat(out, v, q)
+    return out
+
+
+def _conjugate(q: np.ndarray) -> np.ndarray:
+    return np.array([q[0], -q[1], -q[2], -q[3]])
+
+
+def _add_materials(spec: mujoco.MjSpec) -> None:
+    palette = {
+        "steel": (0.55, 0.57, 0.60, 1.0),
+        "chassis_paint": (0.85, 0.45, 0.10, 1.0),
+        "rubber": (0.08, 0.08, 0.08, 1.0),
+        "carbon": (0.15, 0.15, 0.17, 1.0),
+        "aluminium": (0.78, 0.79, 0.80, 1.0),
+        "nozzle": (0.20, 0.45, 0.85, 1.0),
+        "ground": (0.45, 0.36, 0.25, 1.0),
+    }
+    for name, rgba in palette.items():
+        mat = spec.add_material(name=name)
+        mat.rgba = list(rgba)
+
+
+def _add_meshes(spec: mujoco.MjSpec) -> None:
+    for mesh_name in ("base_plate", "platform_plate", "nozzle"):
+        spec.add_mesh(name=mesh_name, file=f"{mesh_name}.stl")
+
+
+def _visual(body: mujoco.MjsBody, **kwargs: object) -> mujoco.MjsGeom:
+    """A geom that is drawn but never collides and adds no mass."""
+    geom = body.add_geom(contype=0, conaffinity=0, group=1, density=0, **kwargs)
+    return geom
+
+
+def _build_chassis(spec: mujoco.MjSpec, chassis: ChassisGeometry) -> mujoco.MjsBody:
+    body = spec.worldbody.add_body(name=names.CHASSIS_BODY, pos=[0, 0, 0])
+    body.add_joint(
+        name=names.CHASSIS_JOINT,
+        type=mujoco.mjtJoint.mjJNT_SLIDE,
+        axis=[1, 0, 0],
+        damping=0.0,
+    )
+    half_l, half_w = chassis.length / 2, chassis.width / 2
+    beam = 0.04
+    top = chassis.height - beam
+    # Mass sits in an invisible box; the visible frame has none (density 0).
+    body.add_geom(
+        type=mujoco.mjtGeom.mjGEOM_BOX,
+        size=[half_l - 0.1, half_w - 0.1, 0.05],
+        pos=[0, 0, top],
+        mass=chassis.mass,
+        contype=0,
+        conaffinity=0,
+        group=3,
+    )
+    leg_x = half_l - beam
+    leg_y = chassis.track / 2
+    for sx in (-1, 1):
+        for sy in (-1, 1):
+            _visual(
+                body,
+                type=mujoco.mjtGeom.mjGEOM_BOX,
+                size=[beam, beam, (top - chassis.wheel_radius) / 2],
+                pos=[sx * leg_x, sy * leg_y, (top + chassis.wheel_radius) / 2],
+                material="chassis_paint",
+            )
+            _visual(
+                body,
+                type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+                size=[chassis.wheel_radius, 0.06, 0],
+                pos=[sx * leg_x, sy * leg_y, chassis.wheel_radius],
+                quat=[math.sqrt(0.5), math.sqrt(0.5), 0, 0],
+                material="rubber",
+            )
+    for sy in (-1, 1):  # longitudinal beams over the wheels and at the outer edge
+        for y in (sy * leg_y, sy * (half_w - beam)):
+            _visual(
+                body,
+                type=mujoco.mjtGeom.mjGEOM_BOX,
+                size=[half_l, beam, beam],
+                pos=[0, y, top],
+                material="chassis_paint",
+            )
+    for x in (-leg_x, -0.25, 0.25, leg_x):  # cross beams; the middle two carry the arm
+        _visual(
+            body,
+            type=mujoco.mjtGeom.mjGEOM_BOX,
+            size=[beam, half_w, beam],
+            pos=[x, 0, top],
+            material="chassis_paint",
+        )
+    return body
+
+
+def build_arm_spec(
+    geometry: DeltaGeometry | None = None,
+    dynamics: ArmDynamics | None = None,
+    chassis: ChassisGeometry | None = None,
+    mesh_dir: Path | str = DELTA_MESH_DIR,
+) -> mujoco.MjSpec:
+    """The robot (arm + chassis), assembled at home, with materials, actuators and a home key.
+
+    Simulation options (timestep, solver) are set by :mod:`sim.cell` from the
+    scenario; those set here are the defaults known to work (DESIGN.md).
+    """
+    geometry = geometry or DeltaGeometry()
+    dynamics = dynamics or ArmDynamics()
+    chassis = chassis or ChassisGeometry()
+    spec = mujoco.MjSpec()
+    spec.modelname = "delta_arm"
+    spec.meshdir = str(mesh_dir)
+    spec.compiler.autolimits = True
+    spec.compiler.degree = False
+    spec.option.timestep = 0.001
+    spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    spec.option.solver = mujoco.mjtSolver.mjSOL_NEWTON
+    _add_materials(spec)
+    _add_meshes(spec)
+
+    chassis_body = _build_chassis(spec, chassis)
+    base = chassis_body.add_body(name=names.ARM_BASE_BODY, pos=[0, 0, chassis.mount_height])
+    _visual(base, type=mujoco.mjtGeom.mjGEOM_MESH, meshname="base_plate", material="aluminium")
+
+    theta_home = home_angles(geometry)
+    shoulders = shoulder_positions(geometry)
+    elbows = elbow_positions(geometry, theta_home)[0]
+    attach = platform_offsets(geometry)
+    tcp_home = np.array([0.0, 0.0, geometry.workspace_top])
+    platform_home = tcp_home + np.array([0.0, 0.0, geometry.tcp_offset])
+    half_w = geometry.rod_spacing / 2
+
+    for arm in names.ARMS:
+        phi = geometry.shoulder_azimuths[arm]
+        tangent = np.array([-math.sin(phi), math.cos(phi), 0.0])
+        # Motor housing on the base, outside the moving chain.
+        _visual(
+            base,
+            type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+            size=[0.045, 0.05, 0],
+            pos=list(shoulders[arm] - 0.07 * tangent),
+            quat=list(_quat_from_z(tangent)),
+            material="steel",
+        )
+        # Upper-arm frame: x radial-outward along the arm, y the hinge axis. Rotating
+        # about +y by +theta lowers the elbow, matching sim.robot's convention.
+        q_arm = _quat_mul(
+            _quat_about_z(phi),
+            np.array([math.cos(theta_home[arm] / 2), 0, math.sin(theta_home[arm] / 2), 0]),
+        )
+        upper = base.add_body(
+            name=names.upper_arm_body(arm), pos=list(shoulders[arm]), quat=list(q_arm), gravcomp=1
+        )
+        upper.add_joint(
+            name=names.shoulder_joint(arm),
+            type=mujoco.mjtJoint.mjJNT_HINGE,
+            axis=[0, 1, 0],
+            ref=float(theta_home[arm]),
+            range=[geometry.joint_min, geometry.joint_max],
+            armature=dynamics.shoulder_armature,
+            damping=dynamics.shoulder_damping,
+        )
+        tube_mass = 0.8 * dynamics.upper_arm_mass
+        upper.add_geom(
+            type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+            fromto=[0, 0, 0, geometry.upper_arm, 0, 0],
+            size=[0.018, 0, 0],
+            mass=tube_mass,
+            material="carbon",
+            contype=0,
+            conaffinity=ARM_BIT,
+        )
+        upper.add_geom(
+            type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+            fromto=[geometry.upper_arm, -half_w, 0, geometry.upper_arm, half_w, 0],
+            size=[0.012, 0, 0],
+            mass=dynamics.upper_arm_mass - tube_mass,
+            material="aluminium",
+            contype=0,
+            conaffinity=ARM_BIT,
+        )
+        rod_dir_world = (platform_home + attach[arm]) - elbows[arm]
+        rod_dir_local = _rotate(_conjugate(q_arm), rod_dir_world)
+        q_rod = _quat_from_z(rod_dir_local)
+        for rod, side in zip(names.RODS, (-1.0, 1.0), strict=True):
+            rod_body = upper.add_body(
+                name=names.rod_body(arm, rod),
+                pos=[geometry.upper_arm, side * half_w, 0],
+                quat=list(q_rod),
+                gravcomp=1,
+            )
+            rod_body.add_joint(
+                name=names.rod_joint(arm, rod),
+                type=mujoco.mjtJoint.mjJNT_BALL,
+                damping=dynamics.rod_spin_damping,
+            )
+            rod_body.add_geom(
+                type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+                fromto=[0, 0, 0, 0, 0, geometry.forearm],
+                size=[0.007, 0, 0],
+                mass=dynamics.rod_mass,
+                material="carbon",
+                contype=0,
+                conaffinity=ARM_BIT,
+            )
+            rod_body.add_site(name=names.rod_tip_site(arm, rod), pos=[0, 0, geometry.forearm])
+
+    platform = spec.worldbody.add_body(
+        name=names.PLATFORM_BODY,
+        pos=list(platform_home + [0, 0, chassis.mount_height]),
+        gravcomp=1,
+    )
+    platform.add_freejoint(name=names.PLATFORM_JOINT)
+    platform.add_geom(
+        type=mujoco.mjtGeom.mjGEOM_MESH,
+        meshname="platform_plate",
+        mass=dynamics.platform_mass,
+        material="aluminium",
+        contype=0,
+        conaffinity=ARM_BIT,
+    )
+    platform.add_geom(
+        type=mujoco.mjtGeom.mjGEOM_MESH,
+        meshname="nozzle",
+        mass=dynamics.nozzle_mass,
+        material="nozzle",
+        contype=0,
+        conaffinity=ARM_BIT,
+    )
+    platform.add_site(
+        name=names.TCP_SITE,
+        pos=[0, 0, -geometry.tcp_offset],
+        size=[0.004, 0, 0],
+        rgba=[1, 0.1, 0.1, 1],
+    )
+    for arm in names.ARMS:
+        phi = geometry.shoulder_azimuths[arm]
+        tangent = np.array([-math.sin(phi), math.cos(phi), 0.0])
+        for rod, side in zip(names.RODS, (-1.0, 1.0), strict=True):
+            platform.add_site(
+                name=names.platform_site(arm, rod), pos=list(attach[arm] + side * half_w * tangent)
+            )
+            spec.add_equality(
+                name=names.loop_equality(arm, rod),
+                type=mujoco.mjtEq.mjEQ_CONNECT,
+                objtype=mujoco.mjtObj.mjOBJ_SITE,
+                name1=names.rod_tip_site(arm, rod),
+                name2=names.platform_site(arm, rod),
+                solref=list(LOOP_SOLREF),
+                solimp=list(LOOP_SOLIMP),
+            )
+
+    for arm in names.ARMS:
+        pos_act = spec.add_actuator(
+            name=names.position_actuator(arm),
+            target=names.shoulder_joint(arm),
+            trntype=mujoco.mjtTrn.mjTRN_JOINT,
+        )
+        pos_act.set_to_position(kp=dynamics.kp)
+        pos_act.ctrlrange = [geometry.joint_min, geometry.joint_max]
+        pos_act.forcerange = [-dynamics.max_torque, dynamics.max_torque]
+        vel_act = spec.add_actuator(
+            name=names.velocity_actuator(arm),
+            target=names.shoulder_joint(arm),
+            trntype=mujoco.mjtTrn.mjTRN_JOINT,
+        )
+        vel_act.set_to_velocity(kv=dynamics.kv)
+        vel_act.ctrlrange = [-3 * geometry.max_joint_velocity, 3 * geometry.max_joint_velocity]
+        vel_act.forcerange = [-dynamics.max_torque, dynamics.max_torque]
+
+    drive = spec.add_actuator(
+        name=names.CHASSIS_ACTUATOR,
+        target=names.CHASSIS_JOINT,
+        trntype=mujoco.mjtTrn.mjTRN_JOINT,
+    )
+    drive.set_to_position(kp=chassis.drive_kp, kv=chassis.drive_kv)
+    drive.ctrlrange = [-1000.0, 1000.0]
+    drive.forcerange = [-chassis.max_drive_force, chassis.max_drive_force]
+    return spec
+
+
+def add_home_key(spec: mujoco.MjSpec, model: mujoco.MjModel) -> None:
+    """A ``home`` keyframe equal to the assembled ``qpos0`` with matching controls."""
+    key = spec.add_key(name=names.HOME_KEY)
+    key.qpos = list(model.qpos0)
+    ctrl = np.zeros(model.nu)
+    for arm in names.ARMS:
+        act = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, names.position_actuator(arm))
+        jnt = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, names.shoulder_joint(arm))
+        ctrl[act] = model.qpos0[model.jnt_qposadr[jnt]]
+    key.ctrl = list(ctrl)

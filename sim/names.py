@@ -1,0 +1,70 @@
+"""Every MuJoCo name the cell defines, in one place (cf. Playground's ``*_constants.py``).
+
+Code elsewhere resolves these once (see :class:`sim.cell.CellHandles`) and never
+indexes MuJoCo arrays with bare integers.
+"""
+
+from __future__ import annotations
+
+ARMS = (0, 1, 2)
+RODS = (0, 1)
+
+CHASSIS_BODY = "chassis"
+CHASSIS_JOINT = "chassis_x"
+CHASSIS_ACTUATOR = "chassis_drive"
+ARM_BASE_BODY = "arm_base"
+PLATFORM_BODY = "platform"
+PLATFORM_JOINT = "platform_free"
+TCP_SITE = "tcp"
+HOME_KEY = "home"
+GROUND_GEOM = "ground"
+
+
+def shoulder_joint(arm: int) -> str:
+    return f"shoulder_{arm}"
+
+
+def upper_arm_body(arm: int) -> str:
+    return f"upper_arm_{arm}"
+
+
+def rod_body(arm: int, rod: int) -> str:
+    return f"rod_{arm}_{rod}"
+
+
+def rod_joint(arm: int, rod: int) -> str:
+    return f"rod_{arm}_{rod}_ball"
+
+
+def rod_tip_site(arm: int, rod: int) -> str:
+    return f"rod_{arm}_{rod}_tip"
+
+
+def platform_site(arm: int, rod: int) -> str:
+    return f"platform_{arm}_{rod}"
+
+
+def loop_equality(arm: int, rod: int) -> str:
+    return f"loop_{arm}_{rod}"
+
+
+def position_actuator(arm: int) -> str:
+    return f"shoulder_{arm}_position"
+
+
+def velocity_actuator(arm: int) -> str:
+    return f"shoulder_{arm}_velocity"
+
+
+def head_geom(index: int) -> str:
+    """Capitulum ``index`` in the field's global head numbering."""
+    return f"head_{index}"
+
+
+def stem_geom(plant: int) -> str:
+    return f"stem_{plant}"
+
+
+def branch_geom(index: int) -> str:
+    """The branch that carries head ``index``."""
+    return f"branch_{index}"
