@@ -423,6 +423,8 @@ def build_arm_spec(
         vel_act.ctrlrange = [-3 * geometry.max_joint_velocity, 3 * geometry.max_joint_velocity]
         vel_act.forcerange = [-dynamics.max_torque, dynamics.max_torque]
 
+    _add_sensors(spec)
+
     drive = spec.add_actuator(
         name=names.CHASSIS_ACTUATOR,
         target=names.CHASSIS_JOINT,
@@ -432,6 +434,43 @@ def build_arm_spec(
     drive.ctrlrange = [-1000.0, 1000.0]
     drive.forcerange = [-chassis.max_drive_force, chassis.max_drive_force]
     return spec
+
+
+def _add_sensors(spec: mujoco.MjSpec) -> None:
+    """Measurements computed in C every step, so rollouts need no Python per step."""
+    # XBODY is the body frame; BODY would be its inertial frame.
+    site, body, joint = mujoco.mjtObj.mjOBJ_SITE, mujoco.mjtObj.mjOBJ_XBODY, mujoco.mjtObj.mjOBJ_JOINT
+    spec.add_sensor(
+        name=names.TCP_POS_SENSOR,
+        type=mujoco.mjtSensor.mjSENS_FRAMEPOS,
+        objtype=site,
+        objname=names.TCP_SITE,
+        reftype=body,
+        refname=names.ARM_BASE_BODY,
+    )
+    spec.add_sensor(
+        name=names.PLATFORM_QUAT_SENSOR,
+        type=mujoco.mjtSensor.mjSENS_FRAMEQUAT,
+        objtype=body,
+        objname=names.PLATFORM_BODY,
+    )
+    for arm in names.ARMS:
+        spec.add_sensor(
+            name=names.shoulder_pos_sensor(arm),
+            type=mujoco.mjtSensor.mjSENS_JOINTPOS,
+            objtype=joint,
+            objname=names.shoulder_joint(arm),
+        )
+    for arm in names.ARMS:
+        for rod in names.RODS:
+            spec.add_sensor(
+                name=names.loop_gap_sensor(arm, rod),
+                type=mujoco.mjtSensor.mjSENS_FRAMEPOS,
+                objtype=site,
+                objname=names.rod_tip_site(arm, rod),
+                reftype=site,
+                refname=names.platform_site(arm, rod),
+            )
 
 
 def add_home_key(spec: mujoco.MjSpec, model: mujoco.MjModel) -> None:

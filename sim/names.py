@@ -68,3 +68,17 @@ def stem_geom(plant: int) -> str:
 def branch_geom(index: int) -> str:
     """The branch that carries head ``index``."""
     return f"branch_{index}"
+
+
+TCP_POS_SENSOR = "tcp_pos"
+"""TCP position in the arm-base frame (m)."""
+PLATFORM_QUAT_SENSOR = "platform_quat"
+
+
+def shoulder_pos_sensor(arm: int) -> str:
+    return f"shoulder_{arm}_pos"
+
+
+def loop_gap_sensor(arm: int, rod: int) -> str:
+    """Rod tip position in its platform site's frame: the loop-closure gap vector (m)."""
+    return f"loop_gap_{arm}_{rod}"

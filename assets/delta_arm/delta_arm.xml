@@ -123,6 +123,20 @@
     <general name="chassis_drive" joint="chassis_x" ctrlrange="-1000 1000" forcerange="-4000 4000" input="pos" biastype="affine" gainprm="200000" biasprm="0 -200000 -40000"/>
   </actuator>
 
+  <sensor>
+    <framepos objtype="site" objname="tcp" reftype="xbody" refname="arm_base" name="tcp_pos"/>
+    <framequat objtype="xbody" objname="platform" name="platform_quat"/>
+    <jointpos joint="shoulder_0" name="shoulder_0_pos"/>
+    <jointpos joint="shoulder_1" name="shoulder_1_pos"/>
+    <jointpos joint="shoulder_2" name="shoulder_2_pos"/>
+    <framepos objtype="site" objname="rod_0_0_tip" reftype="site" refname="platform_0_0" name="loop_gap_0_0"/>
+    <framepos objtype="site" objname="rod_0_1_tip" reftype="site" refname="platform_0_1" name="loop_gap_0_1"/>
+    <framepos objtype="site" objname="rod_1_0_tip" reftype="site" refname="platform_1_0" name="loop_gap_1_0"/>
+    <framepos objtype="site" objname="rod_1_1_tip" reftype="site" refname="platform_1_1" name="loop_gap_1_1"/>
+    <framepos objtype="site" objname="rod_2_0_tip" reftype="site" refname="platform_2_0" name="loop_gap_2_0"/>
+    <framepos objtype="site" objname="rod_2_1_tip" reftype="site" refname="platform_2_1" name="loop_gap_2_1"/>
+  </sensor>
+
   <keyframe>
     <key name="home" ctrl="-0.167631 0 -0.167631 0 -0.167631 0 0"/>
   </keyframe>

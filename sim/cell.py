@@ -1,0 +1,307 @@
+"""The picking cell: robot + chassis + field assembled with ``mujoco.MjSpec`` into one model.
+
+Crop geoms are static (children of the world body, no joints), so the crop never
+collides with itself and costs nothing to integrate. Only the worked row gets
+collision geoms (capitula, stems and branches, ``contype = CROP_BIT``); context
+rows are drawn only. Arm geoms have ``conaffinity = ARM_BIT``, so the only pairs
+MuJoCo tests are arm against crop (see :mod:`sim.arm_model`).
+
+Every MuJoCo id the rest of the code needs is resolved once, here, into
+:class:`CellHandles`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+from numpy.typing import NDArray
+
+from sim import names
+from sim.arm_model import CROP_BIT, add_home_key, build_arm_spec
+from sim.field import (
+    BRANCH_RADIUS,
+    HEAD_RADIUS,
+    STEM_RADIUS,
+    Field,
+    Stop,
+    explicit_field,
+    plan_stops,
+    sample_field,
+    stop_positions,
+)
+from sim.scenario import ExplicitFieldConfig, Scenario
+
+HEAD_RGBA = (0.95, 0.35, 0.05, 1.0)
+OCCLUDED_HEAD_RGBA = (0.75, 0.30, 0.10, 1.0)
+STEM_RGBA = (0.35, 0.55, 0.20, 1.0)
+CONTEXT_RGBA = (0.35, 0.55, 0.20, 0.5)
+CROP_SOLREF = (0.02, 1.0)
+"""Crop contacts are soft: a stem or head gives way rather than acting like steel."""
+
+_INTEGRATORS = {
+    "euler": mujoco.mjtIntegrator.mjINT_EULER,
+    "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT,
+    "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
+    "rk4": mujoco.mjtIntegrator.mjINT_RK4,
+}
+_SOLVERS = {
+    "newton": mujoco.mjtSolver.mjSOL_NEWTON,
+    "cg": mujoco.mjtSolver.mjSOL_CG,
+    "pgs": mujoco.mjtSolver.mjSOL_PGS,
+}
+
+
+@dataclass(frozen=True)
+class CellHandles:
+    """MuJoCo ids and addresses, resolved by name once per model."""
+
+    shoulder_qpos: NDArray[np.int64]
+    shoulder_dof: NDArray[np.int64]
+    position_actuators: NDArray[np.int64]
+    velocity_actuators: NDArray[np.int64]
+    chassis_qpos: int
+    chassis_actuator: int
+    tcp_site: int
+    arm_base_body: int
+    platform_body: int
+    rod_tip_sites: NDArray[np.int64]
+    """(6,) rod-tip sites, in the order of ``platform_sites``."""
+    platform_sites: NDArray[np.int64]
+    head_geoms: NDArray[np.int64]
+    """Geom id per field head; -1 for heads not in the model or drawn only (context rows)."""
+    tcp_sensor: NDArray[np.int64]
+    """(3,) sensordata indices of the TCP position in the arm frame."""
+    platform_quat_sensor: NDArray[np.int64]
+    """(4,) sensordata indices of the platform orientation (wxyz)."""
+    shoulder_sensor: NDArray[np.int64]
+    """(3,) sensordata indices of the shoulder angles."""
+    loop_gap_sensor: NDArray[np.int64]
+    """(6, 3) sensordata indices of the six loop-closure gap vectors."""
+
+    @classmethod
+    def resolve(cls, model: mujoco.MjModel, field_: Field) -> CellHandles:
+        def ident(kind: mujoco.mjtObj, name: str) -> int:
+            index = mujoco.mj_name2id(model, kind, name)
+            if index < 0:
+                raise ValueError(f"cell model has no {kind.name} named {name!r}")
+            return index
+
+        joint, act, site, body, geom = (
+            mujoco.mjtObj.mjOBJ_JOINT,
+            mujoco.mjtObj.mjOBJ_ACTUATOR,
+            mujoco.mjtObj.mjOBJ_SITE,
+            mujoco.mjtObj.mjOBJ_BODY,
+            mujoco.mjtObj.mjOBJ_GEOM,
+        )
+        def sensor(name: str) -> NDArray[np.int64]:
+            index = ident(mujoco.mjtObj.mjOBJ_SENSOR, name)
+            adr, dim = model.sensor_adr[index], model.sensor_dim[index]
+            return np.arange(adr, adr + dim, dtype=np.int64)
+
+        shoulders = [ident(joint, names.shoulder_joint(a)) for a in names.ARMS]
+        loops = [(a, r) for a in names.ARMS for r in names.RODS]
+        heads = np.array(
+            [mujoco.mj_name2id(model, geom, names.head_geom(i)) for i in range(field_.n_heads)],
+            dtype=np.int64,
+        )
+        return cls(
+            shoulder_qpos=model.jnt_qposadr[shoulders].astype(np.int64),
+            shoulder_dof=model.jnt_dofadr[shoulders].astype(np.int64),
+            position_actuators=np.array(
+                [ident(act, names.position_actuator(a)) for a in names.ARMS], dtype=np.int64
+            ),
+            velocity_actuators=np.array(
+                [ident(act, names.velocity_actuator(a)) for a in names.ARMS], dtype=np.int64
+            ),
+            chassis_qpos=int(model.jnt_qposadr[ident(joint, names.CHASSIS_JOINT)]),
+            chassis_actuator=ident(act, names.CHASSIS_ACTUATOR),
+            tcp_site=ident(site, names.TCP_SITE),
+            arm_base_body=ident(body, names.ARM_BASE_BODY),
+            platform_body=ident(body, names.PLATFORM_BODY),
+            rod_tip_sites=np.array([ident(site, names.rod_tip_site(a, r)) for a, r in loops]),
+            platform_sites=np.array([ident(site, names.platform_site(a, r)) for a, r in loops]),
+            head_geoms=heads,
+            tcp_sensor=sensor(names.TCP_POS_SENSOR),
+            platform_quat_sensor=sensor(names.PLATFORM_QUAT_SENSOR),
+            shoulder_sensor=np.concatenate([sensor(names.shoulder_pos_sensor(a)) for a in names.ARMS]),
+            loop_gap_sensor=np.stack([sensor(names.loop_gap_sensor(a, r)) for a, r in loops]),
+        )
+
+
+@dataclass(frozen=True)
+class Cell:
+    """A compiled cell for one scenario and one sampled field."""
+
+    scenario: Scenario
+    field: Field
+    stops: list[Stop]
+    spec: mujoco.MjSpec
+    model: mujoco.MjModel
+    handles: CellHandles
+
+    def make_data(self) -> mujoco.MjData:
+        """Fresh data at the home keyframe, forward kinematics done."""
+        data = mujoco.MjData(self.model)
+        mujoco.mj_resetDataKeyframe(self.model, data, 0)
+        mujoco.mj_forward(self.model, data)
+        return data
+
+    def tcp_in_arm_frame(self, data: mujoco.MjData) -> NDArray[np.float64]:
+        return data.site_xpos[self.handles.tcp_site] - data.xpos[self.handles.arm_base_body]
+
+    def loop_violation(self, data: mujoco.MjData) -> float:
+        """Largest gap between a rod tip and its platform site (m)."""
+        gaps = data.site_xpos[self.handles.rod_tip_sites] - data.site_xpos[self.handles.platform_sites]
+        return float(np.max(np.linalg.norm(gaps, axis=1)))
+
+    def platform_tilt(self, data: mujoco.MjData) -> float:
+        """Angle between the platform's z axis and the world's (rad)."""
+        zz = data.xmat[self.handles.platform_body].reshape(3, 3)[2, 2]
+        return float(np.arccos(np.clip(zz, -1.0, 1.0)))
+
+
+def make_field(scenario: Scenario) -> Field:
+    """The scenario's field in world coordinates, seeded by ``scenario.seed``."""
+    if isinstance(scenario.field, ExplicitFieldConfig):
+        arm = scenario.field.arm_points(scenario.robot)
+        world = arm + np.array([0.0, 0.0, scenario.chassis.mount_height])
+        return explicit_field(world, metadata={"frame": scenario.field.frame})
+    return sample_field(scenario.field, np.random.default_rng(scenario.seed))
+
+
+def make_stops(scenario: Scenario, field_: Field) -> list[Stop]:
+    if isinstance(scenario.field, ExplicitFieldConfig):
+        xs = np.array([0.0])
+    else:
+        xs = stop_positions(
+            scenario.field.row_length, scenario.robot.workspace_radius, scenario.trial.stop_overlap
+        )
+    return plan_stops(field_, scenario.robot, scenario.chassis.mount_height, xs)
+
+
+def _add_environment(spec: mujoco.MjSpec) -> None:
+    spec.stat.center = [0.0, 0.0, 0.8]
+    spec.stat.extent = 1.8
+    spec.visual.global_.azimuth = 135
+    spec.visual.global_.elevation = -20
+    spec.worldbody.add_light(pos=[0, 0, 4], dir=[0, 0, -1], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
+    spec.worldbody.add_geom(
+        name=names.GROUND_GEOM,
+        type=mujoco.mjtGeom.mjGEOM_PLANE,
+        size=[0, 0, 0.05],
+        material="ground",
+        contype=0,
+        conaffinity=0,
+    )
+
+
+def _crop_in_window(
+    field_: Field, window: tuple[float, float] | None
+) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """Plants and heads whose stem (or, for free heads, whose centre) lies in ``window`` along x."""
+    if window is None:
+        return np.arange(field_.n_plants), np.arange(field_.n_heads)
+    lo, hi = window
+    plant_x = field_.plant_positions[:, 0]
+    plants = np.flatnonzero((plant_x >= lo) & (plant_x <= hi))
+    keep_plant = np.zeros(field_.n_plants, dtype=bool)
+    keep_plant[plants] = True
+    free = field_.head_plant < 0
+    head_x = field_.head_positions[:, 0]
+    in_window = np.where(free, (head_x >= lo) & (head_x <= hi), False)
+    in_window[~free] = keep_plant[field_.head_plant[~free]]
+    return plants, np.flatnonzero(in_window)
+
+
+def _add_crop(spec: mujoco.MjSpec, field_: Field, window: tuple[float, float] | None) -> None:
+    world = spec.worldbody
+    collide = np.zeros(field_.n_heads, dtype=bool)
+    collide[field_.worked_row_heads()] = True
+    crop = {"contype": CROP_BIT, "conaffinity": 0, "solref": list(CROP_SOLREF)}
+    drawn = {"contype": 0, "conaffinity": 0}
+    plants, heads = _crop_in_window(field_, window)
+    for p in plants:
+        base = field_.plant_positions[p]
+        top = base + np.array([0.0, 0.0, field_.plant_heights[p]])
+        worked = field_.plant_row[p] == 0
+        world.add_geom(
+            name=names.stem_geom(p),
+            type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+            fromto=[*base, *top],
+            size=[STEM_RADIUS, 0, 0],
+            rgba=list(STEM_RGBA if worked else CONTEXT_RGBA),
+            group=2,
+            **(crop if worked else drawn),
+        )
+    for h in heads:
+        head = field_.head_positions[h]
+        kind = crop if collide[h] else drawn
+        root = field_.branch_roots[h]
+        if np.all(np.isfinite(root)) and np.linalg.norm(head - root) > HEAD_RADIUS:
+            # The branch stops at the head's surface so the two do not overlap.
+            direction = (head - root) / np.linalg.norm(head - root)
+            world.add_geom(
+                name=names.branch_geom(h),
+                type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+                fromto=[*root, *(head - HEAD_RADIUS * direction)],
+                size=[BRANCH_RADIUS, 0, 0],
+                rgba=list(STEM_RGBA if collide[h] else CONTEXT_RGBA),
+                group=2,
+                **kind,
+            )
+        world.add_geom(
+            name=names.head_geom(h) if collide[h] else f"context_head_{h}",
+            type=mujoco.mjtGeom.mjGEOM_SPHERE,
+            pos=list(head),
+            size=[HEAD_RADIUS, 0, 0],
+            rgba=list(OCCLUDED_HEAD_RGBA if field_.head_occluded[h] else HEAD_RGBA),
+            group=2,
+            **kind,
+        )
+
+
+def build_cell(
+    scenario: Scenario,
+    field_: Field | None = None,
+    crop_window: tuple[float, float] | None = None,
+) -> Cell:
+    """Assemble and compile the cell for ``scenario`` (field sampled from its seed unless given).
+
+    ``crop_window = (x_min, x_max)`` keeps only the plants standing in that stretch
+    of the row (world x, m). Every static geom costs pose updates each step, so a
+    cell for one stop steps about twice as fast as one holding a whole 3 m row
+    (benchmarks/bench_cell.py); head geoms keep their field-wide names either way.
+    """
+    field_ = field_ if field_ is not None else make_field(scenario)
+    spec = build_arm_spec(scenario.robot, scenario.dynamics, scenario.chassis)
+    spec.modelname = f"safpick_{scenario.name}"
+    spec.option.timestep = scenario.sim.timestep
+    spec.option.integrator = _INTEGRATORS[scenario.sim.integrator]
+    spec.option.solver = _SOLVERS[scenario.sim.solver]
+    spec.option.iterations = scenario.sim.iterations
+    spec.option.ls_iterations = scenario.sim.ls_iterations
+    _add_environment(spec)
+    _add_crop(spec, field_, crop_window)
+    model = spec.compile()
+    add_home_key(spec, model)
+    model = spec.compile()
+    return Cell(
+        scenario=scenario,
+        field=field_,
+        stops=make_stops(scenario, field_),
+        spec=spec,
+        model=model,
+        handles=CellHandles.resolve(model, field_),
+    )
+
+
+def stop_window(scenario: Scenario, stop: Stop, margin: float = 0.15) -> tuple[float, float]:
+    """The stretch of row a cell for ``stop`` needs: the workspace disc plus ``margin`` (m).
+
+    Heads hang up to ``max_radial`` from their stems, so a margin of about that
+    keeps every plant whose heads can enter the workspace.
+    """
+    reach = scenario.robot.workspace_radius + margin
+    return (stop.chassis_x - reach, stop.chassis_x + reach)

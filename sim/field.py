@@ -1,0 +1,356 @@
+"""Safflower rows, plants and capitula; chassis stops and the heads in reach at each.
+
+World frame: x along the rows, y across them, z up, ground at z = 0. The worked
+row (the one the chassis straddles) runs along y = 0; neighbouring rows, kept
+for context, sit at multiples of the row spacing.
+
+Sampling model (per plant, then per head), all draws from one seeded generator:
+
+* Plants stand on an exact grid: ``plant_spacing`` along x, ``row_spacing``
+  across (the seed paper's field survey in Jimusaer, Xinjiang: 150 mm and
+  600 mm, section 1.1.2).
+* Plant height (top of the canopy) ~ Normal(mean, sd), clipped to
+  [0.5, 1.5] x mean.
+* Open capitula per plant (the heads ready at one picking pass) ~ negative
+  binomial with the given mean and dispersion ``k`` (variance mu + mu^2/k);
+  counts of fruiting bodies per plant are over-dispersed, and a Poisson would
+  understate plant-to-plant variation.
+* Each head: azimuth uniform about the stem; radial distance from the stem
+  ~ Rayleigh(``head_radial_spread``), clipped to ``max_radial``; depth below
+  the plant top ~ half-normal(``head_vertical_spread``), clipped to
+  ``max_depth``; occluded with probability ``occlusion_probability`` (a flag
+  for perception studies; it does not change the geometry).
+* Each head hangs on a straight branch from the main stem, leaving the stem
+  ``branch_rise`` x radial distance below the head.
+
+The per-variety numbers (scenarios/field-*.toml) are assumptions chosen so that
+one arm's workspace holds 31-50 heads on average, as the paper's survey found;
+see the scenario files for which are assumed.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from sim.robot import DeltaGeometry, Reach, check_reach, in_workspace
+
+HEAD_RADIUS = 0.014
+"""Collision radius of a capitulum (m): heads are 25-30 mm across (assets/safflower/README.md)."""
+STEM_RADIUS = 0.005
+BRANCH_RADIUS = 0.0025
+
+
+@dataclass(frozen=True)
+class SampledFieldConfig:
+    """Parameters of a sampled field (m unless noted)."""
+
+    row_spacing: float = 0.60
+    plant_spacing: float = 0.15
+    row_length: float = 3.0
+    """Length of each row along x, from x = 0 (m). Plants at 0, spacing, ... <= row_length."""
+    context_rows: int = 1
+    """Rows on each side of the worked row, drawn but out of reach (no collision geoms)."""
+    plant_height_mean: float = 0.70
+    plant_height_sd: float = 0.05
+    heads_per_plant_mean: float = 11.0
+    heads_per_plant_dispersion: float = 8.0
+    """Negative-binomial k; larger is closer to Poisson."""
+    head_radial_spread: float = 0.07
+    """Rayleigh scale of the head's distance from its stem (m)."""
+    max_radial: float = 0.22
+    head_vertical_spread: float = 0.08
+    """Half-normal scale of the head's depth below the plant top (m)."""
+    max_depth: float = 0.30
+    branch_rise: float = 0.6
+    """Branch drop below the head per metre of radial distance (dimensionless)."""
+    occlusion_probability: float = 0.15
+
+    def __post_init__(self) -> None:
+        positive = (
+            "row_spacing",
+            "plant_spacing",
+            "row_length",
+            "plant_height_mean",
+            "heads_per_plant_mean",
+            "heads_per_plant_dispersion",
+            "head_radial_spread",
+            "max_radial",
+            "head_vertical_spread",
+            "max_depth",
+        )
+        for key in positive:
+            value = getattr(self, key)
+            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+                raise ValueError(f"field.{key} must be a positive number, got {value!r}")
+        for key in ("plant_height_sd", "branch_rise"):
+            value = getattr(self, key)
+            if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
+                raise ValueError(f"field.{key} must be >= 0, got {value!r}")
+        if not (0 <= self.occlusion_probability <= 1):
+            raise ValueError(
+                f"field.occlusion_probability must lie in [0, 1], got {self.occlusion_probability!r}"
+            )
+        if not (isinstance(self.context_rows, int) and 0 <= self.context_rows <= 5):
+            raise ValueError(f"field.context_rows must be an integer in 0..5, got {self.context_rows!r}")
+        if self.max_depth >= self.plant_height_mean:
+            raise ValueError(
+                f"field.max_depth ({self.max_depth}) must be below plant_height_mean "
+                f"({self.plant_height_mean})"
+            )
+
+
+@dataclass(frozen=True)
+class Field:
+    """Rows, plants and heads in the world frame. Arrays are read-only.
+
+    Shapes: ``P`` plants, ``H`` heads.
+    """
+
+    head_positions: NDArray[np.float64]
+    """(H, 3) capitulum centres (m)."""
+    head_plant: NDArray[np.int64]
+    """(H,) index of the carrying plant, -1 for a free-standing head (explicit lists)."""
+    head_occluded: NDArray[np.bool_]
+    """(H,) occlusion flag."""
+    branch_roots: NDArray[np.float64]
+    """(H, 3) where each head's branch leaves the stem; NaN rows where there is no plant."""
+    plant_positions: NDArray[np.float64]
+    """(P, 3) stem bases on the ground (z = 0)."""
+    plant_heights: NDArray[np.float64]
+    """(P,) canopy top of each plant (m)."""
+    plant_row: NDArray[np.int64]
+    """(P,) row index, 0 for the worked row, +-1... for context rows."""
+    row_spacing: float = 0.60
+    plant_spacing: float = 0.15
+    row_length: float = 0.0
+    metadata: dict[str, object] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        heads = self.head_positions
+        if heads.ndim != 2 or heads.shape[1] != 3:
+            raise ValueError(f"Field.head_positions must have shape (H, 3), got {heads.shape}")
+        n = len(heads)
+        for key in ("head_plant", "head_occluded"):
+            if getattr(self, key).shape != (n,):
+                raise ValueError(f"Field.{key} must have shape ({n},)")
+        if self.branch_roots.shape != (n, 3):
+            raise ValueError(f"Field.branch_roots must have shape ({n}, 3)")
+        if not np.all(np.isfinite(heads)):
+            raise ValueError("Field.head_positions holds NaN or inf")
+        p = len(self.plant_positions)
+        if self.plant_heights.shape != (p,) or self.plant_row.shape != (p,):
+            raise ValueError("Field plant arrays disagree in length")
+        for arr in (
+            heads,
+            self.head_plant,
+            self.head_occluded,
+            self.branch_roots,
+            self.plant_positions,
+            self.plant_heights,
+            self.plant_row,
+        ):
+            arr.setflags(write=False)
+
+    @property
+    def n_heads(self) -> int:
+        return len(self.head_positions)
+
+    @property
+    def n_plants(self) -> int:
+        return len(self.plant_positions)
+
+    def worked_row_heads(self) -> NDArray[np.int64]:
+        """Indices of heads on the worked row (or free-standing), which get collision geoms."""
+        free = self.head_plant < 0
+        rows = np.zeros(self.n_heads, dtype=np.int64)
+        rows[~free] = self.plant_row[self.head_plant[~free]]
+        return np.flatnonzero(rows == 0)
+
+
+def _negative_binomial(rng: np.random.Generator, mean: float, k: float, size: int) -> NDArray:
+    # Gamma-Poisson mixture: rate ~ Gamma(k, mean / k), count ~ Poisson(rate).
+    return rng.poisson(rng.gamma(k, mean / k, size=size))
+
+
+def sample_field(config: SampledFieldConfig, rng: np.random.Generator) -> Field:
+    """Sample plants, then heads per plant, for the worked row and its context rows."""
+    n_per_row = int(math.floor(config.row_length / config.plant_spacing + 1e-9)) + 1
+    rows = np.arange(-config.context_rows, config.context_rows + 1)
+    # Worked row first: its plants and heads get the lowest indices.
+    rows = np.array(sorted(rows, key=lambda r: (abs(r), r)))
+    plant_x = np.arange(n_per_row) * config.plant_spacing
+    plant_positions = np.array(
+        [[x, r * config.row_spacing, 0.0] for r in rows for x in plant_x], dtype=np.float64
+    ).reshape(-1, 3)
+    plant_row = np.repeat(rows, n_per_row).astype(np.int64)
+    n_plants = len(plant_positions)
+    heights = rng.normal(config.plant_height_mean, config.plant_height_sd, size=n_plants)
+    heights = np.clip(heights, 0.5 * config.plant_height_mean, 1.5 * config.plant_height_mean)
+    counts = _negative_binomial(
+        rng, config.heads_per_plant_mean, config.heads_per_plant_dispersion, n_plants
+    )
+    total = int(counts.sum())
+    head_plant = np.repeat(np.arange(n_plants), counts).astype(np.int64)
+    azimuth = rng.uniform(0.0, 2 * np.pi, size=total)
+    radial = np.minimum(rng.rayleigh(config.head_radial_spread, size=total), config.max_radial)
+    depth = np.minimum(
+        np.abs(rng.normal(0.0, config.head_vertical_spread, size=total)), config.max_depth
+    )
+    occluded = rng.random(total) < config.occlusion_probability
+    stem = plant_positions[head_plant]
+    heads = np.column_stack(
+        [
+            stem[:, 0] + radial * np.cos(azimuth),
+            stem[:, 1] + radial * np.sin(azimuth),
+            heights[head_plant] - depth,
+        ]
+    )
+    root_z = np.maximum(heads[:, 2] - config.branch_rise * radial, 0.05)
+    roots = np.column_stack([stem[:, 0], stem[:, 1], root_z])
+    return Field(
+        head_positions=heads,
+        head_plant=head_plant,
+        head_occluded=occluded,
+        branch_roots=roots,
+        plant_positions=plant_positions,
+        plant_heights=heights,
+        plant_row=plant_row,
+        row_spacing=config.row_spacing,
+        plant_spacing=config.plant_spacing,
+        row_length=config.row_length,
+        metadata={"kind": "sampled", **asdict(config)},
+    )
+
+
+def explicit_field(head_positions: NDArray[np.float64], metadata: dict | None = None) -> Field:
+    """Free-standing heads at given world positions (no plants, no stems)."""
+    heads = np.asarray(head_positions, dtype=np.float64).reshape(-1, 3)
+    n = len(heads)
+    return Field(
+        head_positions=heads.copy(),
+        head_plant=np.full(n, -1, dtype=np.int64),
+        head_occluded=np.zeros(n, dtype=bool),
+        branch_roots=np.full((n, 3), np.nan),
+        plant_positions=np.zeros((0, 3)),
+        plant_heights=np.zeros(0),
+        plant_row=np.zeros(0, dtype=np.int64),
+        metadata={"kind": "explicit", **(metadata or {})},
+    )
+
+
+@dataclass(frozen=True)
+class UnitCubeMapping:
+    """Maps the paper's normalised coordinates into the workspace, isotropically.
+
+    ``arm = centre + scale * (u - 0.5)``. One scale on every axis keeps tours
+    similar: a Euclidean length in metres is ``scale`` times its paper-unit value,
+    a squared length ``scale**2`` times. The default 0.30 m puts the unit cube
+    (side 0.30 m, half-diagonal of its square 0.21 m) inside the 0.30 x 0.30 m
+    workspace cylinder.
+    """
+
+    scale: float = 0.30
+    centre: tuple[float, float, float] = (0.0, 0.0, -0.77)
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.scale) and self.scale > 0):
+            raise ValueError(f"mapping.scale must be positive, got {self.scale!r}")
+        if len(self.centre) != 3 or not all(math.isfinite(c) for c in self.centre):
+            raise ValueError(f"mapping.centre must be three finite numbers, got {self.centre!r}")
+
+    @classmethod
+    def for_workspace(cls, geometry: DeltaGeometry, scale: float = 0.30) -> UnitCubeMapping:
+        return cls(scale=scale, centre=tuple(float(c) for c in geometry.workspace_centre))
+
+    def to_arm(self, unit_points: NDArray[np.float64]) -> NDArray[np.float64]:
+        u = np.asarray(unit_points, dtype=np.float64)
+        return np.asarray(self.centre) + self.scale * (u - 0.5)
+
+    def to_unit(self, arm_points: NDArray[np.float64]) -> NDArray[np.float64]:
+        p = np.asarray(arm_points, dtype=np.float64)
+        return (p - np.asarray(self.centre)) / self.scale + 0.5
+
+    def length_to_paper(self, length_m: float) -> float:
+        """A Euclidean length in metres expressed in the paper's normalised units."""
+        return length_m / self.scale
+
+    def squared_length_to_paper(self, squared_m2: float) -> float:
+        return squared_m2 / self.scale**2
+
+
+@dataclass(frozen=True)
+class Stop:
+    """One chassis stop: where the arm base is and what it can reach there."""
+
+    index: int
+    chassis_x: float
+    """Chassis position along the row (m); the arm frame origin is (chassis_x, 0, mount_height)."""
+    in_workspace: NDArray[np.int64]
+    """Head indices inside the workspace cylinder at this stop."""
+    reachable: NDArray[np.int64]
+    """Subset of ``in_workspace`` that passes every reach test."""
+    unreachable: dict[str, int]
+    """Count per :class:`Reach` reason name for heads in the cylinder's footprint that fail."""
+
+
+def stop_positions(row_length: float, workspace_radius: float, overlap: float) -> NDArray:
+    """Chassis x positions that cover a row of ``row_length`` with workspace discs.
+
+    Consecutive stops are ``2 * radius - overlap`` apart; the first has its
+    workspace starting at x = -overlap/2 so the row's first plant is well inside.
+    """
+    spacing = 2 * workspace_radius - overlap
+    if spacing <= 0:
+        raise ValueError(
+            f"trial.stop_overlap ({overlap}) must be smaller than the workspace diameter "
+            f"({2 * workspace_radius})"
+        )
+    first = workspace_radius - overlap / 2
+    count = max(1, int(math.ceil((row_length - (first + workspace_radius)) / spacing - 1e-9)) + 1)
+    return first + spacing * np.arange(count)
+
+
+def heads_in_arm_frame(
+    field_: Field, chassis_x: float, mount_height: float
+) -> NDArray[np.float64]:
+    return field_.head_positions - np.array([chassis_x, 0.0, mount_height])
+
+
+def plan_stops(
+    field_: Field,
+    geometry: DeltaGeometry,
+    mount_height: float,
+    chassis_xs: NDArray[np.float64],
+) -> list[Stop]:
+    """Which heads lie in the workspace, and which of them are reachable, at each stop.
+
+    Heads above or below the cylinder but within its radius are counted as
+    unreachable with reason ``OUTSIDE_WORKSPACE``: they stand in the arm's way
+    but cannot be picked from this stop.
+    """
+    stops = []
+    candidates = field_.worked_row_heads()
+    for k, x in enumerate(chassis_xs):
+        local = heads_in_arm_frame(field_, float(x), mount_height)[candidates]
+        footprint = np.hypot(local[:, 0], local[:, 1]) <= geometry.workspace_radius
+        idx = candidates[footprint]
+        pts = local[footprint]
+        reason = check_reach(geometry, pts) if len(pts) else np.zeros(0, dtype=np.int8)
+        inside = in_workspace(geometry, pts) if len(pts) else np.zeros(0, dtype=bool)
+        counts = {
+            Reach(code).name: int(np.sum(reason == code)) for code in np.unique(reason) if code != 0
+        }
+        stops.append(
+            Stop(
+                index=k,
+                chassis_x=float(x),
+                in_workspace=idx[inside],
+                reachable=idx[reason == Reach.OK],
+                unreachable=counts,
+            )
+        )
+    return stops
