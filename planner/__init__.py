@@ -1,0 +1,1 @@
+"""safpick planners: pick-sequencing solvers on points and cost matrices (no MuJoCo here)."""

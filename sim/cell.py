@@ -198,14 +198,16 @@ def _add_environment(spec: mujoco.MjSpec) -> None:
 
 
 def _crop_in_window(
-    field_: Field, window: tuple[float, float] | None
+    field_: Field, window: tuple[float, float] | None, context: bool
 ) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
-    """Plants and heads whose stem (or, for free heads, whose centre) lies in ``window`` along x."""
-    if window is None:
-        return np.arange(field_.n_plants), np.arange(field_.n_heads)
-    lo, hi = window
+    """Plants and heads to build: stems (or free heads) inside ``window`` along x, and
+    the context rows only if ``context``."""
+    lo, hi = window if window is not None else (-np.inf, np.inf)
     plant_x = field_.plant_positions[:, 0]
-    plants = np.flatnonzero((plant_x >= lo) & (plant_x <= hi))
+    wanted = (plant_x >= lo) & (plant_x <= hi)
+    if not context:
+        wanted &= field_.plant_row == 0
+    plants = np.flatnonzero(wanted)
     keep_plant = np.zeros(field_.n_plants, dtype=bool)
     keep_plant[plants] = True
     free = field_.head_plant < 0
@@ -215,13 +217,15 @@ def _crop_in_window(
     return plants, np.flatnonzero(in_window)
 
 
-def _add_crop(spec: mujoco.MjSpec, field_: Field, window: tuple[float, float] | None) -> None:
+def _add_crop(
+    spec: mujoco.MjSpec, field_: Field, window: tuple[float, float] | None, context: bool
+) -> None:
     world = spec.worldbody
     collide = np.zeros(field_.n_heads, dtype=bool)
     collide[field_.worked_row_heads()] = True
     crop = {"contype": CROP_BIT, "conaffinity": 0, "solref": list(CROP_SOLREF)}
     drawn = {"contype": 0, "conaffinity": 0}
-    plants, heads = _crop_in_window(field_, window)
+    plants, heads = _crop_in_window(field_, window, context)
     for p in plants:
         base = field_.plant_positions[p]
         top = base + np.array([0.0, 0.0, field_.plant_heights[p]])
@@ -266,6 +270,7 @@ def build_cell(
     scenario: Scenario,
     field_: Field | None = None,
     crop_window: tuple[float, float] | None = None,
+    context: bool = True,
 ) -> Cell:
     """Assemble and compile the cell for ``scenario`` (field sampled from its seed unless given).
 
@@ -273,6 +278,8 @@ def build_cell(
     of the row (world x, m). Every static geom costs pose updates each step, so a
     cell for one stop steps about twice as fast as one holding a whole 3 m row
     (benchmarks/bench_cell.py); head geoms keep their field-wide names either way.
+    ``context = False`` leaves out the neighbouring rows, which are out of reach and
+    only drawn: physics-only runs (trials, benchmarks) need not pay for them.
     """
     field_ = field_ if field_ is not None else make_field(scenario)
     spec = build_arm_spec(scenario.robot, scenario.dynamics, scenario.chassis)
@@ -283,7 +290,7 @@ def build_cell(
     spec.option.iterations = scenario.sim.iterations
     spec.option.ls_iterations = scenario.sim.ls_iterations
     _add_environment(spec)
-    _add_crop(spec, field_, crop_window)
+    _add_crop(spec, field_, crop_window, context)
     model = spec.compile()
     add_home_key(spec, model)
     model = spec.compile()

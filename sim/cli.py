@@ -1,0 +1,266 @@
+"""The ``safpick`` command line.
+
+Every user mistake (a bad scenario, a missing file, a bad option) ends with one
+line on stderr, ``safpick: error: ...``, and exit status 2; no traceback. Output
+files are written whole or not at all.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from sim import __version__
+from sim.robot import Reach
+from sim.scenario import DEFAULT_SCENARIO, ScenarioError, shipped_names
+
+
+class UserError(Exception):
+    """A mistake the user can fix; printed as one line."""
+
+
+def _write_atomically(path: Path, text: str) -> None:
+    path = Path(path)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    except OSError as exc:
+        raise UserError(f"{path}: cannot write ({exc.strerror})") from None
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as handle:
+            handle.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def _load_scenario(name: str, seed: int | None):
+    from sim import scenario as scenario_mod
+
+    loaded = scenario_mod.load(name)
+    return loaded.with_seed(seed) if seed is not None else loaded
+
+
+def _scene_summary(cell, step_report) -> dict:
+    model, field_, sc = cell.model, cell.field, cell.scenario
+    collide = int(np.sum((model.geom_contype != 0) | (model.geom_conaffinity != 0)))
+    stops = []
+    for stop in cell.stops:
+        stops.append(
+            {
+                "index": stop.index,
+                "chassis_x_m": round(stop.chassis_x, 6),
+                "in_workspace": len(stop.in_workspace),
+                "reachable": len(stop.reachable),
+                "unreachable": int(sum(stop.unreachable.values())),
+                "unreachable_by_reason": stop.unreachable,
+            }
+        )
+    worked = field_.worked_row_heads()
+    summary = {
+        "scenario": sc.name,
+        "file": str(sc.path) if sc.path else None,
+        "seed": sc.seed,
+        "model": {
+            "bodies": model.nbody,
+            "dof": model.nv,
+            "nq": model.nq,
+            "equality_constraints": model.neq,
+            "actuators": model.nu,
+            "geoms": model.ngeom,
+            "collision_geoms": collide,
+            "sensors": model.nsensor,
+            "timestep_s": model.opt.timestep,
+            "control_dt_s": sc.sim.control_dt,
+            "n_substeps": sc.sim.n_substeps,
+        },
+        "field": {
+            "kind": field_.metadata.get("kind"),
+            "heads": field_.n_heads,
+            "plants": field_.n_plants,
+            "worked_row_heads": len(worked),
+            "occluded_heads": int(np.sum(field_.head_occluded)),
+        },
+        "stops": stops,
+        "paper_units_per_metre": (1.0 / sc.paper_mapping.scale) if sc.paper_mapping else None,
+    }
+    if step_report is not None:
+        summary["step"] = {
+            "simulated_s": step_report.seconds,
+            "steps": step_report.steps,
+            "steps_per_second": step_report.steps_per_second,
+            "real_time_factor": step_report.real_time_factor,
+            "max_loop_violation_mm": step_report.max_loop_violation * 1e3,
+            "max_platform_tilt_deg": float(np.degrees(step_report.max_tilt)),
+            "max_tracking_error_mm": step_report.max_tracking_error * 1e3,
+            "warnings": step_report.warnings,
+            "finite": step_report.finite,
+        }
+    return summary
+
+
+def _print_summary(summary: dict) -> None:
+    m, f = summary["model"], summary["field"]
+    print(f"scenario  {summary['scenario']} (seed {summary['seed']})  {summary['file'] or ''}")
+    print(
+        f"model     {m['bodies']} bodies, {m['dof']} dof (nq {m['nq']}), "
+        f"{m['equality_constraints']} loop-closure equalities, {m['actuators']} actuators, "
+        f"{m['geoms']} geoms ({m['collision_geoms']} can collide), {m['sensors']} sensors"
+    )
+    print(
+        f"timing    timestep {m['timestep_s'] * 1e3:g} ms, control every {m['control_dt_s'] * 1e3:g} ms "
+        f"({m['n_substeps']} substeps)"
+    )
+    plants = f" on {f['plants']} plants" if f["plants"] else " (explicit list)"
+    print(
+        f"field     {f['heads']} heads{plants}; {f['worked_row_heads']} on the worked row, "
+        f"{f['occluded_heads']} occluded"
+    )
+    if summary["paper_units_per_metre"]:
+        print(f"units     1 m = {summary['paper_units_per_metre']:.4g} paper units (unit-cube mapping)")
+    print("stops     stop  chassis_x/m  in_workspace  reachable  unreachable")
+    for s in summary["stops"]:
+        why = ", ".join(
+            f"{n}: {Reach[k].description}" for k, n in s["unreachable_by_reason"].items()
+        )
+        print(
+            f"          {s['index']:>4}  {s['chassis_x_m']:>11.3f}  {s['in_workspace']:>12}  "
+            f"{s['reachable']:>9}  {s['unreachable']:>11}" + (f"  ({why})" if why else "")
+        )
+    counts = [s["in_workspace"] for s in summary["stops"]]
+    if len(counts) > 1:
+        print(f"          mean heads in workspace per stop: {np.mean(counts):.1f}")
+    if "step" in summary:
+        st = summary["step"]
+        print(
+            f"step      {st['simulated_s']:.2f} s of random smooth shoulder moves: "
+            f"{st['steps_per_second']:,.0f} steps/s ({st['real_time_factor']:.1f}x real time), "
+            f"loop gap <= {st['max_loop_violation_mm']:.3f} mm, tilt <= {st['max_platform_tilt_deg']:.3f} deg, "
+            f"tracking <= {st['max_tracking_error_mm']:.2f} mm, warnings: {st['warnings'] or 'none'}"
+        )
+
+
+def cmd_scene(args: argparse.Namespace) -> int:
+    from sim import cell as cell_mod
+    from sim import excite
+
+    sc = _load_scenario(args.scenario, args.seed)
+    if args.step is not None and not (args.step > 0):
+        raise UserError(f"--step must be a positive number of seconds, got {args.step}")
+    cell = cell_mod.build_cell(sc)
+    report = None
+    if args.step:
+        data = cell.make_data()
+        reference = excite.random_smooth_reference(
+            sc.robot, args.step, sc.sim.control_dt, np.random.default_rng(sc.seed), segment_time=0.6
+        )
+        report = excite.play_reference(cell, data, reference)
+    summary = _scene_summary(cell, report)
+    _print_summary(summary)
+    if args.xml:
+        _write_atomically(Path(args.xml), cell.spec.to_xml())
+        print(f"wrote     {args.xml}")
+    if args.json:
+        _write_atomically(Path(args.json), json.dumps(summary, indent=2) + "\n")
+        print(f"wrote     {args.json}")
+    if report is not None and (not report.finite or report.warnings):
+        print("safpick: error: the simulation diverged or warned (see above)", file=sys.stderr)
+        return 1
+    return 0
+
+
+def _has_display() -> bool:
+    if sys.platform == "darwin" or sys.platform.startswith("win"):
+        return True
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
+def cmd_view(args: argparse.Namespace) -> int:
+    from sim import cell as cell_mod
+
+    sc = _load_scenario(args.scenario, args.seed)
+    if not _has_display():
+        raise UserError(
+            "no display: 'safpick view' opens a window and needs DISPLAY or WAYLAND_DISPLAY; "
+            "on a headless machine use 'safpick scene SCENARIO --xml cell.xml' and open the file elsewhere"
+        )
+    cell = cell_mod.build_cell(sc)
+    import mujoco.viewer
+
+    data = cell.make_data()
+    mujoco.viewer.launch(cell.model, data)
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="safpick",
+        description=(
+            "Virtual field-trial bench for robotic safflower picking: a MuJoCo delta arm on a "
+            "high-clearance chassis picks sampled safflower heads."
+        ),
+        epilog=f"Shipped scenarios: {', '.join(shipped_names())}. A SCENARIO is one of these or a TOML file.",
+    )
+    parser.add_argument("--version", action="version", version=f"safpick {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+
+    scene = sub.add_parser(
+        "scene",
+        help="build the picking cell for a scenario and summarise it",
+        description=(
+            "Build the cell (robot, chassis, field) for SCENARIO, print its size, the field and the "
+            "heads reachable at every chassis stop; optionally step it and write the compiled MJCF "
+            "and a JSON summary."
+        ),
+    )
+    scene.add_argument("scenario", nargs="?", default=DEFAULT_SCENARIO, help=f"default: {DEFAULT_SCENARIO}")
+    scene.add_argument("--seed", type=int, help="field seed (overrides the scenario's)")
+    scene.add_argument(
+        "--step",
+        type=float,
+        metavar="SECONDS",
+        help="also run SECONDS of random smooth shoulder moves and report step rate and loop closure",
+    )
+    scene.add_argument("--xml", metavar="OUT", help="write the compiled cell as MJCF")
+    scene.add_argument("--json", metavar="OUT", help="write the summary as JSON")
+    scene.set_defaults(func=cmd_scene)
+
+    view = sub.add_parser(
+        "view",
+        help="open the cell in MuJoCo's interactive viewer",
+        description="Open SCENARIO's cell in MuJoCo's interactive viewer (needs a display).",
+    )
+    view.add_argument("scenario", nargs="?", default=DEFAULT_SCENARIO, help=f"default: {DEFAULT_SCENARIO}")
+    view.add_argument("--seed", type=int, help="field seed (overrides the scenario's)")
+    view.set_defaults(func=cmd_view)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help()
+        return 2
+    if getattr(args, "seed", None) is not None and args.seed < 0:
+        print(f"safpick: error: --seed must be >= 0, got {args.seed}", file=sys.stderr)
+        return 2
+    try:
+        return args.func(args)
+    except (ScenarioError, UserError) as exc:
+        print(f"safpick: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("safpick: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

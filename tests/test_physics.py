@@ -1,0 +1,121 @@
+"""The MJCF robot in the physics: settling accuracy, loop closure, every scene steps cleanly."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+
+from sim import scenario as scenario_mod
+from sim.arm_model import ASSET_DIR
+from sim.cell import Cell, CellHandles, build_cell
+from sim.excite import JointReference, play_reference, random_smooth_reference, random_workspace_points
+from sim.field import explicit_field
+from sim.robot import DeltaGeometry, ik
+
+SCENE_FILES = sorted(ASSET_DIR.rglob("*.xml"))
+
+
+def _bare_cell(timestep: float = 0.001) -> Cell:
+    """The shipped robot scene (no crop) wrapped as a cell."""
+    model = mujoco.MjModel.from_xml_path(str(ASSET_DIR / "delta_arm" / "scene.xml"))
+    model.opt.timestep = timestep
+    field = explicit_field(np.zeros((0, 3)))
+    sc = scenario_mod.Scenario(
+        name="bare", field=scenario_mod.ExplicitFieldConfig(points=((0.0, 0.0, -0.7),))
+    )
+    return Cell(scenario=sc, field=field, stops=[], spec=None, model=model,
+                handles=CellHandles.resolve(model, field))
+
+
+def test_home_keyframe_is_assembled():
+    cell = build_cell(scenario_mod.load("paper-25"))
+    data = cell.make_data()
+    assert cell.loop_violation(data) < 1e-9
+    assert cell.platform_tilt(data) < 1e-9
+    geometry = cell.scenario.robot
+    assert np.allclose(cell.tcp_in_arm_frame(data), [0, 0, geometry.workspace_top], atol=1e-9)
+
+
+def test_shipped_xml_home_is_assembled_to_its_printed_precision():
+    # MJCF stores 6 significant digits, so the file closes its loops to ~2e-7 m.
+    cell = _bare_cell()
+    data = cell.make_data()
+    assert cell.loop_violation(data) < 1e-6
+    assert np.allclose(cell.tcp_in_arm_frame(data), [0, 0, DeltaGeometry().workspace_top], atol=1e-6)
+
+
+def _minimum_jerk(start: np.ndarray, goal: np.ndarray, move: float, settle: float, dt: float):
+    t = np.arange(int(round(move / dt)) + 1) * dt / move
+    blend = 10 * t**3 - 15 * t**4 + 6 * t**5
+    rate = (30 * t**2 - 60 * t**3 + 30 * t**4) / move
+    hold = int(round(settle / dt))
+    q = np.vstack([start + blend[:, None] * (goal - start), np.repeat(goal[None], hold, 0)])
+    qdot = np.vstack([rate[:, None] * (goal - start), np.zeros((hold, 3))])
+    return JointReference(dt=dt, q=q, qdot=qdot)
+
+
+@pytest.mark.parametrize("timestep", [0.001, 0.002])
+def test_settles_on_ik_targets(timestep):
+    cell = _bare_cell(timestep)
+    data = cell.make_data()
+    geometry = cell.scenario.robot
+    targets = random_workspace_points(geometry, 20, np.random.default_rng(7))
+    goal_angles, ok = ik(geometry, targets)
+    assert ok.all()
+    start = data.qpos[cell.handles.shoulder_qpos].copy()
+    for target, goal in zip(targets, goal_angles, strict=True):
+        report = play_reference(cell, data, _minimum_jerk(start, goal, 0.6, 0.4, 0.002))
+        assert report.finite and not report.warnings
+        assert np.linalg.norm(cell.tcp_in_arm_frame(data) - target) < 1.0e-3
+        assert np.degrees(cell.platform_tilt(data)) < 0.1
+        assert cell.loop_violation(data) < 0.1e-3
+        start = goal
+
+
+def _assert_steps_cleanly(cell: Cell, seed: int) -> None:
+    data = cell.make_data()
+    geometry = cell.scenario.robot
+    reference = random_smooth_reference(
+        geometry, 2.0, 0.002, np.random.default_rng(seed), segment_time=0.6
+    )
+    report = play_reference(cell, data, reference)
+    assert report.finite
+    assert report.warnings == {}
+    # Same assembly mode throughout: the platform stays level and where FK puts it.
+    assert np.degrees(report.max_tilt) < 1.0
+    assert report.max_fk_deviation < 1.0e-3
+    assert report.max_loop_violation < 1.0e-3
+
+
+@pytest.mark.parametrize("path", SCENE_FILES, ids=lambda p: str(p.relative_to(ASSET_DIR)))
+def test_every_asset_scene_compiles_and_steps(path: Path):
+    model = mujoco.MjModel.from_xml_path(str(path))
+    field = explicit_field(np.zeros((0, 3)))
+    cell = _bare_cell()
+    cell = Cell(scenario=cell.scenario, field=field, stops=[], spec=None, model=model,
+                handles=CellHandles.resolve(model, field))
+    _assert_steps_cleanly(cell, seed=1)
+
+
+@pytest.mark.parametrize("name", scenario_mod.shipped_names())
+def test_every_shipped_scenario_compiles_and_steps(name: str):
+    cell = build_cell(scenario_mod.load(name))
+    _assert_steps_cleanly(cell, seed=2)
+
+
+def test_stop_cell_matches_full_cell_heads():
+    sc = scenario_mod.load("field-yuhong1")
+    full = build_cell(sc)
+    stop = full.stops[2]
+    from sim.cell import stop_window
+
+    part = build_cell(sc, full.field, crop_window=stop_window(sc, stop), context=False)
+    assert part.model.ngeom < full.model.ngeom
+    # Every head in reach at that stop has a collision geom in the smaller cell, by the same name.
+    assert np.all(part.handles.head_geoms[stop.in_workspace] >= 0)
+    for head in stop.in_workspace:
+        a, b = full.handles.head_geoms[head], part.handles.head_geoms[head]
+        assert np.allclose(full.model.geom_pos[a], part.model.geom_pos[b])
