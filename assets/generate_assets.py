@@ -76,7 +76,7 @@ def capitulum_mesh() -> trimesh.Trimesh:
     radius = r * np.sqrt(np.clip(1 - (z / r) ** 2, 0, None))
     profile = np.column_stack([radius, z])
     profile = np.vstack([[0.0, -r], profile[1:], [0.9 * r, 0.9 * r], [0.0, 0.9 * r]])
-    return trimesh.creation.revolve(profile[::-1], sections=20)
+    return trimesh.creation.revolve(profile, sections=20)
 
 
 def _stl_bytes(mesh: trimesh.Trimesh) -> bytes:

@@ -40,8 +40,7 @@ def main(path: str) -> None:
     data = json.loads(Path(path).read_text())
     for table, n in ((1, "25"), (2, "31"), (3, "43")):
         rows = "\n".join(
-            f"  [{x:.5f}, {y:.5f}, {z:.5f}],  # {i + 1}"
-            for i, (x, y, z) in enumerate(data["instances"][n])
+            f"  [{x:.5f}, {y:.5f}, {z:.5f}],  # {i + 1}" for i, (x, y, z) in enumerate(data["instances"][n])
         )
         out = HERE / f"paper-{n}.toml"
         out.write_text(TEMPLATE.format(table=table, n=n, points=rows))

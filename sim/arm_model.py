@@ -96,17 +96,13 @@ class ChassisGeometry:
     def __post_init__(self) -> None:
         for key, value in asdict(self).items():
             if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
-                raise ValueError(
-                    f"ChassisGeometry.{key} must be a positive finite number, got {value!r}"
-                )
+                raise ValueError(f"ChassisGeometry.{key} must be a positive finite number, got {value!r}")
         if self.mount_height > self.height:
             raise ValueError(
                 f"ChassisGeometry.mount_height ({self.mount_height}) must not exceed height ({self.height})"
             )
         if self.track > self.width:
-            raise ValueError(
-                f"ChassisGeometry.track ({self.track}) must not exceed width ({self.width})"
-            )
+            raise ValueError(f"ChassisGeometry.track ({self.track}) must not exceed width ({self.width})")
 
 
 def home_angles(geometry: DeltaGeometry) -> np.ndarray:
@@ -362,7 +358,7 @@ def build_arm_spec(
 
     platform = spec.worldbody.add_body(
         name=names.PLATFORM_BODY,
-        pos=list(platform_home + [0, 0, chassis.mount_height]),
+        pos=list(platform_home + np.array([0.0, 0.0, chassis.mount_height])),
         gravcomp=1,
     )
     platform.add_freejoint(name=names.PLATFORM_JOINT)
@@ -439,7 +435,11 @@ def build_arm_spec(
 def _add_sensors(spec: mujoco.MjSpec) -> None:
     """Measurements computed in C every step, so rollouts need no Python per step."""
     # XBODY is the body frame; BODY would be its inertial frame.
-    site, body, joint = mujoco.mjtObj.mjOBJ_SITE, mujoco.mjtObj.mjOBJ_XBODY, mujoco.mjtObj.mjOBJ_JOINT
+    site, body, joint = (
+        mujoco.mjtObj.mjOBJ_SITE,
+        mujoco.mjtObj.mjOBJ_XBODY,
+        mujoco.mjtObj.mjOBJ_JOINT,
+    )
     spec.add_sensor(
         name=names.TCP_POS_SENSOR,
         type=mujoco.mjtSensor.mjSENS_FRAMEPOS,

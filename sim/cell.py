@@ -95,6 +95,7 @@ class CellHandles:
             mujoco.mjtObj.mjOBJ_BODY,
             mujoco.mjtObj.mjOBJ_GEOM,
         )
+
         def sensor(name: str) -> NDArray[np.int64]:
             index = ident(mujoco.mjtObj.mjOBJ_SENSOR, name)
             adr, dim = model.sensor_adr[index], model.sensor_dim[index]
@@ -173,11 +174,12 @@ def make_field(scenario: Scenario) -> Field:
 
 def make_stops(scenario: Scenario, field_: Field) -> list[Stop]:
     if isinstance(scenario.field, ExplicitFieldConfig):
-        xs = np.array([0.0])
-    else:
-        xs = stop_positions(
-            scenario.field.row_length, scenario.robot.workspace_radius, scenario.trial.stop_overlap
+        return plan_stops(
+            field_, scenario.robot, scenario.chassis.mount_height, np.array([0.0]), every_head=True
         )
+    xs = stop_positions(
+        scenario.field.row_length, scenario.robot.workspace_radius, scenario.trial.stop_overlap
+    )
     return plan_stops(field_, scenario.robot, scenario.chassis.mount_height, xs)
 
 
@@ -217,9 +219,7 @@ def _crop_in_window(
     return plants, np.flatnonzero(in_window)
 
 
-def _add_crop(
-    spec: mujoco.MjSpec, field_: Field, window: tuple[float, float] | None, context: bool
-) -> None:
+def _add_crop(spec: mujoco.MjSpec, field_: Field, window: tuple[float, float] | None, context: bool) -> None:
     world = spec.worldbody
     collide = np.zeros(field_.n_heads, dtype=bool)
     collide[field_.worked_row_heads()] = True

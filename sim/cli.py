@@ -127,9 +127,7 @@ def _print_summary(summary: dict) -> None:
         print(f"units     1 m = {summary['paper_units_per_metre']:.4g} paper units (unit-cube mapping)")
     print("stops     stop  chassis_x/m  in_workspace  reachable  unreachable")
     for s in summary["stops"]:
-        why = ", ".join(
-            f"{n}: {Reach[k].description}" for k, n in s["unreachable_by_reason"].items()
-        )
+        why = ", ".join(f"{n}: {Reach[k].description}" for k, n in s["unreachable_by_reason"].items())
         print(
             f"          {s['index']:>4}  {s['chassis_x_m']:>11.3f}  {s['in_workspace']:>12}  "
             f"{s['reachable']:>9}  {s['unreachable']:>11}" + (f"  ({why})" if why else "")
@@ -142,7 +140,8 @@ def _print_summary(summary: dict) -> None:
         print(
             f"step      {st['simulated_s']:.2f} s of random smooth shoulder moves: "
             f"{st['steps_per_second']:,.0f} steps/s ({st['real_time_factor']:.1f}x real time), "
-            f"loop gap <= {st['max_loop_violation_mm']:.3f} mm, tilt <= {st['max_platform_tilt_deg']:.3f} deg, "
+            f"loop gap <= {st['max_loop_violation_mm']:.3f} mm, "
+            f"tilt <= {st['max_platform_tilt_deg']:.3f} deg, "
             f"tracking <= {st['max_tracking_error_mm']:.2f} mm, warnings: {st['warnings'] or 'none'}"
         )
 

@@ -56,7 +56,7 @@ def random_smooth_reference(
     n_segments = max(1, int(np.ceil(duration / segment_time)))
     first = np.array([0.0, 0.0, geometry.workspace_top]) if start is None else np.asarray(start)
     waypoints = np.vstack([first, random_workspace_points(geometry, n_segments, rng)])
-    t = np.arange(int(round(duration / dt)) + 1) * dt
+    t = np.arange(round(duration / dt) + 1) * dt
     seg = np.minimum((t // segment_time).astype(int), n_segments - 1)
     u = np.clip((t - seg * segment_time) / segment_time, 0.0, 1.0)
     s = 10 * u**3 - 15 * u**4 + 6 * u**5
@@ -151,9 +151,7 @@ def play_reference(
         lagged = np.vstack([target_tcp[start : start + 1], target_tcp[start : start + len(chunk) - 1]])
         track = max(track, float(np.max(np.linalg.norm(lagged - tcp, axis=1))))
     mujoco.mj_forward(model, data)
-    warnings = {
-        mujoco.mjtWarning(i).name: int(w.number) for i, w in enumerate(data.warning) if w.number
-    }
+    warnings = {mujoco.mjtWarning(i).name: int(w.number) for i, w in enumerate(data.warning) if w.number}
     return StepReport(
         seconds=len(control) * model.opt.timestep,
         steps=len(control),

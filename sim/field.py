@@ -178,7 +178,7 @@ def _negative_binomial(rng: np.random.Generator, mean: float, k: float, size: in
 
 def sample_field(config: SampledFieldConfig, rng: np.random.Generator) -> Field:
     """Sample plants, then heads per plant, for the worked row and its context rows."""
-    n_per_row = int(math.floor(config.row_length / config.plant_spacing + 1e-9)) + 1
+    n_per_row = math.floor(config.row_length / config.plant_spacing + 1e-9) + 1
     rows = np.arange(-config.context_rows, config.context_rows + 1)
     # Worked row first: its plants and heads get the lowest indices.
     rows = np.array(sorted(rows, key=lambda r: (abs(r), r)))
@@ -190,16 +190,12 @@ def sample_field(config: SampledFieldConfig, rng: np.random.Generator) -> Field:
     n_plants = len(plant_positions)
     heights = rng.normal(config.plant_height_mean, config.plant_height_sd, size=n_plants)
     heights = np.clip(heights, 0.5 * config.plant_height_mean, 1.5 * config.plant_height_mean)
-    counts = _negative_binomial(
-        rng, config.heads_per_plant_mean, config.heads_per_plant_dispersion, n_plants
-    )
+    counts = _negative_binomial(rng, config.heads_per_plant_mean, config.heads_per_plant_dispersion, n_plants)
     total = int(counts.sum())
     head_plant = np.repeat(np.arange(n_plants), counts).astype(np.int64)
     azimuth = rng.uniform(0.0, 2 * np.pi, size=total)
     radial = np.minimum(rng.rayleigh(config.head_radial_spread, size=total), config.max_radial)
-    depth = np.minimum(
-        np.abs(rng.normal(0.0, config.head_vertical_spread, size=total)), config.max_depth
-    )
+    depth = np.minimum(np.abs(rng.normal(0.0, config.head_vertical_spread, size=total)), config.max_depth)
     occluded = rng.random(total) < config.occlusion_probability
     stem = plant_positions[head_plant]
     heads = np.column_stack(
@@ -310,13 +306,11 @@ def stop_positions(row_length: float, workspace_radius: float, overlap: float) -
             f"({2 * workspace_radius})"
         )
     first = workspace_radius - overlap / 2
-    count = max(1, int(math.ceil((row_length - (first + workspace_radius)) / spacing - 1e-9)) + 1)
+    count = max(1, math.ceil((row_length - (first + workspace_radius)) / spacing - 1e-9) + 1)
     return first + spacing * np.arange(count)
 
 
-def heads_in_arm_frame(
-    field_: Field, chassis_x: float, mount_height: float
-) -> NDArray[np.float64]:
+def heads_in_arm_frame(field_: Field, chassis_x: float, mount_height: float) -> NDArray[np.float64]:
     return field_.head_positions - np.array([chassis_x, 0.0, mount_height])
 
 
@@ -325,25 +319,27 @@ def plan_stops(
     geometry: DeltaGeometry,
     mount_height: float,
     chassis_xs: NDArray[np.float64],
+    every_head: bool = False,
 ) -> list[Stop]:
     """Which heads lie in the workspace, and which of them are reachable, at each stop.
 
     Heads above or below the cylinder but within its radius are counted as
     unreachable with reason ``OUTSIDE_WORKSPACE``: they stand in the arm's way
-    but cannot be picked from this stop.
+    but cannot be picked from this stop. With ``every_head`` (explicit lists,
+    where each head is meant for this stop) every head that fails is counted.
     """
     stops = []
     candidates = field_.worked_row_heads()
     for k, x in enumerate(chassis_xs):
         local = heads_in_arm_frame(field_, float(x), mount_height)[candidates]
         footprint = np.hypot(local[:, 0], local[:, 1]) <= geometry.workspace_radius
+        if every_head:
+            footprint[:] = True
         idx = candidates[footprint]
         pts = local[footprint]
         reason = check_reach(geometry, pts) if len(pts) else np.zeros(0, dtype=np.int8)
         inside = in_workspace(geometry, pts) if len(pts) else np.zeros(0, dtype=bool)
-        counts = {
-            Reach(code).name: int(np.sum(reason == code)) for code in np.unique(reason) if code != 0
-        }
+        counts = {Reach(code).name: int(np.sum(reason == code)) for code in np.unique(reason) if code != 0}
         stops.append(
             Stop(
                 index=k,

@@ -207,9 +207,7 @@ def elbow_positions(geometry: DeltaGeometry, angles: ArrayLike) -> NDArray[np.fl
     theta = np.asarray(angles, dtype=np.float64).reshape(-1, 3)
     cos_phi, sin_phi = _azimuth_rotations(geometry)
     radial = geometry.base_radius + geometry.upper_arm * np.cos(theta)
-    return np.stack(
-        [radial * cos_phi, radial * sin_phi, -geometry.upper_arm * np.sin(theta)], axis=-1
-    )
+    return np.stack([radial * cos_phi, radial * sin_phi, -geometry.upper_arm * np.sin(theta)], axis=-1)
 
 
 def _elbow_tangents(geometry: DeltaGeometry, angles: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -217,7 +215,8 @@ def _elbow_tangents(geometry: DeltaGeometry, angles: NDArray[np.float64]) -> NDA
     cos_phi, sin_phi = _azimuth_rotations(geometry)
     radial_rate = -geometry.upper_arm * np.sin(angles)
     return np.stack(
-        [radial_rate * cos_phi, radial_rate * sin_phi, -geometry.upper_arm * np.cos(angles)], axis=-1
+        [radial_rate * cos_phi, radial_rate * sin_phi, -geometry.upper_arm * np.cos(angles)],
+        axis=-1,
     )
 
 
@@ -385,16 +384,22 @@ def workspace_grid(geometry: DeltaGeometry, spacing: float = 0.01) -> NDArray[np
     """A regular grid filling the workspace cylinder (boundary included), ``(N, 3)``."""
     r = geometry.workspace_radius
     xs = np.arange(-r, r + 0.5 * spacing, spacing)
-    zs = np.linspace(geometry.workspace_bottom, geometry.workspace_top, 
-                     max(2, round(geometry.workspace_height / spacing) + 1))
+    zs = np.linspace(
+        geometry.workspace_bottom,
+        geometry.workspace_top,
+        max(2, round(geometry.workspace_height / spacing) + 1),
+    )
     gx, gy, gz = np.meshgrid(xs, xs, zs, indexing="ij")
     pts = np.stack([gx.ravel(), gy.ravel(), gz.ravel()], axis=1)
     pts = pts[np.hypot(pts[:, 0], pts[:, 1]) <= r + 1e-12]
     # Add the rim so the boundary circle itself is checked.
     ang = np.linspace(0, 2 * np.pi, 72, endpoint=False)
     rim = np.stack(
-        [np.repeat(r * np.cos(ang), len(zs)), np.repeat(r * np.sin(ang), len(zs)), np.tile(zs, len(ang))],
+        [
+            np.repeat(r * np.cos(ang), len(zs)),
+            np.repeat(r * np.sin(ang), len(zs)),
+            np.tile(zs, len(ang)),
+        ],
         axis=1,
     )
     return np.concatenate([pts, rim])
-

@@ -240,9 +240,7 @@ def loads(text: str, source: str = "<string>", path: Path | None = None) -> Scen
     elif kind == "explicit":
         field_cfg = _build(ExplicitFieldConfig, field_table, "field", source)
     else:
-        raise ScenarioError(
-            f"{source}: field.kind = {kind!r}: must be 'sampled' or 'explicit'"
-        )
+        raise ScenarioError(f"{source}: field.kind = {kind!r}: must be 'sampled' or 'explicit'")
 
     robot_table = _take(data, "robot", source)
     dynamics_table = robot_table.pop("dynamics", {})
@@ -275,9 +273,7 @@ def _take(data: dict, table: str, source: str) -> dict:
 
 def _reject_unknown(table: dict, name: str, source: str, known: typing.Iterable[str]) -> None:
     for key in table:
-        raise ScenarioError(
-            f"{source}: unknown key '{name}.{key}' (known: {', '.join(sorted(known))})"
-        )
+        raise ScenarioError(f"{source}: unknown key '{name}.{key}' (known: {', '.join(sorted(known))})")
 
 
 def _coerce(value: object, annotation: object, key: str, source: str) -> object:
@@ -317,9 +313,7 @@ def _build(cls: type, table: dict, name: str, source: str) -> object:
     kwargs = {}
     for key, value in table.items():
         if key not in fields:
-            raise ScenarioError(
-                f"{source}: unknown key '{name}.{key}' (known: {', '.join(sorted(fields))})"
-            )
+            raise ScenarioError(f"{source}: unknown key '{name}.{key}' (known: {', '.join(sorted(fields))})")
         kwargs[key] = _coerce(value, hints[key], f"{name}.{key}", source)
     try:
         return cls(**kwargs)

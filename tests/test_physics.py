@@ -11,7 +11,12 @@ import pytest
 from sim import scenario as scenario_mod
 from sim.arm_model import ASSET_DIR
 from sim.cell import Cell, CellHandles, build_cell
-from sim.excite import JointReference, play_reference, random_smooth_reference, random_workspace_points
+from sim.excite import (
+    JointReference,
+    play_reference,
+    random_smooth_reference,
+    random_workspace_points,
+)
 from sim.field import explicit_field
 from sim.robot import DeltaGeometry, ik
 
@@ -26,8 +31,14 @@ def _bare_cell(timestep: float = 0.001) -> Cell:
     sc = scenario_mod.Scenario(
         name="bare", field=scenario_mod.ExplicitFieldConfig(points=((0.0, 0.0, -0.7),))
     )
-    return Cell(scenario=sc, field=field, stops=[], spec=None, model=model,
-                handles=CellHandles.resolve(model, field))
+    return Cell(
+        scenario=sc,
+        field=field,
+        stops=[],
+        spec=None,
+        model=model,
+        handles=CellHandles.resolve(model, field),
+    )
 
 
 def test_home_keyframe_is_assembled():
@@ -48,10 +59,10 @@ def test_shipped_xml_home_is_assembled_to_its_printed_precision():
 
 
 def _minimum_jerk(start: np.ndarray, goal: np.ndarray, move: float, settle: float, dt: float):
-    t = np.arange(int(round(move / dt)) + 1) * dt / move
+    t = np.arange(round(move / dt) + 1) * dt / move
     blend = 10 * t**3 - 15 * t**4 + 6 * t**5
     rate = (30 * t**2 - 60 * t**3 + 30 * t**4) / move
-    hold = int(round(settle / dt))
+    hold = round(settle / dt)
     q = np.vstack([start + blend[:, None] * (goal - start), np.repeat(goal[None], hold, 0)])
     qdot = np.vstack([rate[:, None] * (goal - start), np.zeros((hold, 3))])
     return JointReference(dt=dt, q=q, qdot=qdot)
@@ -78,9 +89,7 @@ def test_settles_on_ik_targets(timestep):
 def _assert_steps_cleanly(cell: Cell, seed: int) -> None:
     data = cell.make_data()
     geometry = cell.scenario.robot
-    reference = random_smooth_reference(
-        geometry, 2.0, 0.002, np.random.default_rng(seed), segment_time=0.6
-    )
+    reference = random_smooth_reference(geometry, 2.0, 0.002, np.random.default_rng(seed), segment_time=0.6)
     report = play_reference(cell, data, reference)
     assert report.finite
     assert report.warnings == {}
@@ -95,8 +104,14 @@ def test_every_asset_scene_compiles_and_steps(path: Path):
     model = mujoco.MjModel.from_xml_path(str(path))
     field = explicit_field(np.zeros((0, 3)))
     cell = _bare_cell()
-    cell = Cell(scenario=cell.scenario, field=field, stops=[], spec=None, model=model,
-                handles=CellHandles.resolve(model, field))
+    cell = Cell(
+        scenario=cell.scenario,
+        field=field,
+        stops=[],
+        spec=None,
+        model=model,
+        handles=CellHandles.resolve(model, field),
+    )
     _assert_steps_cleanly(cell, seed=1)
 
 

@@ -131,7 +131,12 @@ def test_points_must_be_n_by_3(geometry):
 
 @pytest.mark.parametrize(
     ("field", "value"),
-    [("forearm", -0.8), ("base_radius", float("nan")), ("workspace_top", 0.2), ("tcp_offset", -0.01)],
+    [
+        ("forearm", -0.8),
+        ("base_radius", float("nan")),
+        ("workspace_top", 0.2),
+        ("tcp_offset", -0.01),
+    ],
 )
 def test_bad_geometry_names_the_field(field, value):
     with pytest.raises(ValueError, match=field):

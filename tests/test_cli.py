@@ -1,0 +1,97 @@
+"""The ``safpick`` command line: summaries, outputs, and errors without tracebacks."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import mujoco
+import pytest
+
+from sim.cli import main
+
+
+def test_scene_prints_summary_and_writes_outputs(tmp_path, capsys):
+    out_json, out_xml = tmp_path / "o" / "scene.json", tmp_path / "o" / "cell.xml"
+    code = main(["scene", "paper-25", "--step", "0.5", "--json", str(out_json), "--xml", str(out_xml)])
+    assert code == 0
+    text = capsys.readouterr().out
+    assert "25 heads" in text and "6 loop-closure equalities" in text
+    summary = json.loads(out_json.read_text())
+    assert summary["model"]["dof"] == 28
+    assert summary["stops"][0]["reachable"] == 25
+    assert summary["paper_units_per_metre"] == pytest.approx(1 / 0.3)
+    assert summary["step"]["warnings"] == {} and summary["step"]["finite"]
+    model = mujoco.MjModel.from_xml_path(str(out_xml))
+    assert model.nv == 28
+    assert not list((tmp_path / "o").glob(".*tmp"))
+
+
+def test_default_scene_reports_every_stop(capsys):
+    assert main(["scene"]) == 0
+    text = capsys.readouterr().out
+    assert "field-yuhong1" in text and "mean heads in workspace per stop" in text
+
+
+def test_unreachable_explicit_heads_are_counted_not_fatal(tmp_path, capsys):
+    path = tmp_path / "far.toml"
+    path.write_text(
+        "[field]\nkind = 'explicit'\npoints = [[0.0, 0.0, -0.7], [0.5, 0.0, -0.7], [0.0, 0.0, -1.3]]\n"
+    )
+    out = tmp_path / "far.json"
+    assert main(["scene", str(path), "--json", str(out)]) == 0
+    stop = json.loads(out.read_text())["stops"][0]
+    assert stop["reachable"] == 1
+    assert stop["unreachable"] == 2
+    assert stop["unreachable_by_reason"] == {"OUTSIDE_WORKSPACE": 2}
+    assert "2: outside the workspace cylinder" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    ("args", "fragment"),
+    [
+        (["scene", "nope-scenario"], "no such scenario file"),
+        (["scene", "paper-25", "--step", "-1"], "--step must be a positive"),
+        (["scene", "paper-25", "--seed", "-2"], "--seed must be >= 0"),
+    ],
+)
+def test_user_errors_exit_2_with_one_line(args, fragment, capsys):
+    assert main(args) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("safpick: error:") and fragment in err
+    assert "\n" not in err
+
+
+def test_bad_scenario_from_a_real_process(tmp_path):
+    path = tmp_path / "bad.toml"
+    path.write_text("[field]\nplant_spacing = -0.15\n")
+    out = tmp_path / "never.json"
+    result = subprocess.run(
+        [sys.executable, "-m", "sim.cli", "scene", str(path), "--json", str(out)],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert result.returncode == 2
+    assert "Traceback" not in result.stderr
+    assert result.stderr.strip() == (
+        f"safpick: error: {path}: field.plant_spacing must be a positive number, got -0.15"
+    )
+    assert not out.exists()
+
+
+def test_view_without_display_says_so(monkeypatch, capsys):
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    monkeypatch.setattr(sys, "platform", "linux")
+    assert main(["view", "paper-25"]) == 2
+    assert "no display" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("command", [[], ["scene"], ["view"]])
+def test_help_explains_itself(command, capsys):
+    with pytest.raises(SystemExit) as info:
+        main([*command, "--help"])
+    assert info.value.code == 0
+    assert "usage: safpick" in capsys.readouterr().out
