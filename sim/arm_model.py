@@ -224,16 +224,17 @@ def _build_chassis(spec: mujoco.MjSpec, chassis: ChassisGeometry) -> mujoco.MjsB
                 quat=[math.sqrt(0.5), math.sqrt(0.5), 0, 0],
                 material="rubber",
             )
-    for sy in (-1, 1):  # longitudinal beams over the wheels and at the outer edge
-        for y in (sy * leg_y, sy * (half_w - beam)):
-            _visual(
-                body,
-                type=mujoco.mjtGeom.mjGEOM_BOX,
-                size=[half_l, beam, beam],
-                pos=[0, y, top],
-                material="chassis_paint",
-            )
-    for x in (-leg_x, -0.25, 0.25, leg_x):  # cross beams; the middle two carry the arm
+    # Frame members stay out of the upper arms' sweep (radius up to base + upper arm
+    # = 0.55 m around the base): long beams at the outer edges, cross beams beyond it.
+    for sy in (-1, 1):
+        _visual(
+            body,
+            type=mujoco.mjtGeom.mjGEOM_BOX,
+            size=[half_l, beam, beam],
+            pos=[0, sy * (half_w - beam), top],
+            material="chassis_paint",
+        )
+    for x in (-leg_x, -0.62, 0.62, leg_x):
         _visual(
             body,
             type=mujoco.mjtGeom.mjGEOM_BOX,

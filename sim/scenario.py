@@ -22,14 +22,13 @@ from __future__ import annotations
 import dataclasses
 import math
 import tomllib
-import types
 import typing
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from sim.arm_model import ArmDynamics, ChassisGeometry
+from sim.arm_model import ArmDynamics, ChassisGeometry, home_angles
 from sim.field import SampledFieldConfig, UnitCubeMapping
 from sim.robot import DeltaGeometry
 
@@ -251,6 +250,10 @@ def loads(text: str, source: str = "<string>", path: Path | None = None) -> Scen
     robot = _build(DeltaGeometry, robot_table, "robot", source)
     dynamics = _build(ArmDynamics, dynamics_table, "robot.dynamics", source)
     chassis = _build(ChassisGeometry, chassis_table, "robot.chassis", source)
+    try:
+        home_angles(robot)
+    except ValueError as exc:
+        raise ScenarioError(f"{source}: [robot] {exc}") from None
 
     return Scenario(
         name=name,
@@ -272,7 +275,8 @@ def _take(data: dict, table: str, source: str) -> dict:
 
 
 def _reject_unknown(table: dict, name: str, source: str, known: typing.Iterable[str]) -> None:
-    for key in table:
+    if table:
+        key = next(iter(table))
         raise ScenarioError(f"{source}: unknown key '{name}.{key}' (known: {', '.join(sorted(known))})")
 
 
@@ -302,9 +306,7 @@ def _coerce(value: object, annotation: object, key: str, source: str) -> object:
         return tuple(
             _coerce(v, a, f"{key}[{i}]", source) for i, (v, a) in enumerate(zip(value, args, strict=True))
         )
-    if origin in (types.UnionType, typing.Union):
-        raise ScenarioError(f"{source}: {key}: unsupported field type")  # not used by any config
-    return value
+    raise TypeError(f"no TOML conversion for {key}: {annotation!r}")  # a config field of a new type
 
 
 def _build(cls: type, table: dict, name: str, source: str) -> object:

@@ -134,3 +134,24 @@ def test_stop_cell_matches_full_cell_heads():
     for head in stop.in_workspace:
         a, b = full.handles.head_geoms[head], part.handles.head_geoms[head]
         assert np.allclose(full.model.geom_pos[a], part.model.geom_pos[b])
+
+
+def test_overridden_geometry_builds_an_assembled_cell(tmp_path):
+    path = tmp_path / "long.toml"
+    path.write_text(
+        "[field]\nkind = 'explicit'\npoints = [[0.0, 0.0, -0.8]]\n"
+        "[robot]\nforearm = 0.85\nupper_arm = 0.38\nworkspace_top = -0.68\n"
+    )
+    sc = scenario_mod.load(path)
+    cell = build_cell(sc)
+    data = cell.make_data()
+    assert cell.loop_violation(data) < 1e-9
+    assert np.allclose(cell.tcp_in_arm_frame(data), [0, 0, -0.68], atol=1e-9)
+    _assert_steps_cleanly(cell, seed=3)
+
+
+def test_unreachable_home_is_refused(tmp_path):
+    path = tmp_path / "short.toml"
+    path.write_text("[field]\nkind = 'explicit'\npoints = [[0.0, 0.0, -0.7]]\n[robot]\nforearm = 0.2\n")
+    with pytest.raises(scenario_mod.ScenarioError, match=r"short.toml: \[robot\] .*home pose"):
+        scenario_mod.load(path)

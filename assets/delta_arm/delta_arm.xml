@@ -30,13 +30,11 @@
       <geom size="0.22 0.06" pos="0.76 -0.3 0.22" quat="0.707107 0.707107 0 0" type="cylinder" contype="0" conaffinity="0" group="1" density="0" material="rubber"/>
       <geom size="0.04 0.04 0.57" pos="0.76 0.3 0.79" type="box" contype="0" conaffinity="0" group="1" density="0" material="chassis_paint"/>
       <geom size="0.22 0.06" pos="0.76 0.3 0.22" quat="0.707107 0.707107 0 0" type="cylinder" contype="0" conaffinity="0" group="1" density="0" material="rubber"/>
-      <geom size="0.8 0.04 0.04" pos="0 -0.3 1.36" type="box" contype="0" conaffinity="0" group="1" density="0" material="chassis_paint"/>
       <geom size="0.8 0.04 0.04" pos="0 -0.6 1.36" type="box" contype="0" conaffinity="0" group="1" density="0" material="chassis_paint"/>
-      <geom size="0.8 0.04 0.04" pos="0 0.3 1.36" type="box" contype="0" conaffinity="0" group="1" density="0" material="chassis_paint"/>
       <geom size="0.8 0.04 0.04" pos="0 0.6 1.36" type="box" contype="0" conaffinity="0" group="1" density="0" material="chassis_paint"/>
       <geom size="0.04 0.64 0.04" pos="-0.76 0 1.36" type="box" contype="0" conaffinity="0" group="1" density="0" material="chassis_paint"/>
-      <geom size="0.04 0.64 0.04" pos="-0.25 0 1.36" type="box" contype="0" conaffinity="0" group="1" density="0" material="chassis_paint"/>
-      <geom size="0.04 0.64 0.04" pos="0.25 0 1.36" type="box" contype="0" conaffinity="0" group="1" density="0" material="chassis_paint"/>
+      <geom size="0.04 0.64 0.04" pos="-0.62 0 1.36" type="box" contype="0" conaffinity="0" group="1" density="0" material="chassis_paint"/>
+      <geom size="0.04 0.64 0.04" pos="0.62 0 1.36" type="box" contype="0" conaffinity="0" group="1" density="0" material="chassis_paint"/>
       <geom size="0.04 0.64 0.04" pos="0.76 0 1.36" type="box" contype="0" conaffinity="0" group="1" density="0" material="chassis_paint"/>
       <body name="arm_base" pos="0 0 1.35">
         <geom quat="1 0 0 0" type="mesh" contype="0" conaffinity="0" group="1" density="0" material="aluminium" mesh="base_plate"/>
