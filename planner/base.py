@@ -1,0 +1,128 @@
+"""What every planner shares: parameters, timing, trivial sizes, the result.
+
+A planner subclasses :class:`CyclePlanner`, declares a frozen ``Params``
+dataclass, and implements :meth:`CyclePlanner.solve_cycle` on the reduced
+problem (a closed tour from node 0 over ``instance.cycle_matrix``; see
+:mod:`planner.types`). :meth:`CyclePlanner.solve` does the rest the same way for
+all of them: it times the call, answers instances of three nodes or fewer by
+enumeration, maps the cycle back to a :class:`~planner.types.Tour`, and
+recomputes the cost from the instance so a planner can never misreport it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import time
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import numpy as np
+from numpy.typing import NDArray
+
+from planner.types import PickInstance, PlanResult, ProgressCallback, cycle_cost
+
+
+@dataclass(frozen=True)
+class NoParams:
+    """For planners without parameters."""
+
+
+@dataclass
+class CycleAnswer:
+    """What :meth:`CyclePlanner.solve_cycle` returns."""
+
+    cycle: NDArray[np.int64]
+    evaluations: int = 0
+    iterations: int = 0
+    lower_bound: float | None = None
+    optimal: bool = False
+    extra: dict[str, Any] = dataclasses.field(default_factory=dict)
+
+
+def check_params(params_type: type, values: dict[str, Any], planner: str) -> Any:
+    """Build ``params_type(**values)``, naming the planner and the known keys on a bad key."""
+    known = {f.name for f in dataclasses.fields(params_type)}
+    for key in values:
+        if key not in known:
+            names = ", ".join(sorted(known)) or "none"
+            raise ValueError(f"planner '{planner}' has no parameter '{key}' (known: {names})")
+    return params_type(**values)
+
+
+def enumerate_cycles(matrix: NDArray[np.float64]) -> tuple[NDArray[np.int64], float]:
+    """The best closed tour from node 0 by enumeration; for tiny ``M`` only."""
+    m = len(matrix)
+    best, best_cost = None, float("inf")
+    for rest in itertools.permutations(range(1, m)):
+        cycle = np.array((0, *rest), dtype=np.int64)
+        cost = cycle_cost(matrix, cycle)
+        if cost < best_cost:
+            best, best_cost = cycle, cost
+    return best, best_cost
+
+
+class CyclePlanner:
+    """Base class of the registered planners."""
+
+    name: ClassVar[str] = ""
+    Params: ClassVar[type] = NoParams
+
+    def __init__(self, **params: Any) -> None:
+        self.params = check_params(self.Params, params, self.name)
+
+    def solve_cycle(
+        self,
+        instance: PickInstance,
+        rng: np.random.Generator,
+        callback: ProgressCallback | None,
+    ) -> CycleAnswer:
+        raise NotImplementedError
+
+    def solve(
+        self, instance: PickInstance, *, seed: int = 0, callback: ProgressCallback | None = None
+    ) -> PlanResult:
+        if not isinstance(seed, int | np.integer) or seed < 0:
+            raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+        start = time.perf_counter()
+        matrix = instance.cycle_matrix
+        if len(matrix) <= 3:
+            cycle, _ = enumerate_cycles(matrix)
+            answer = CycleAnswer(cycle=cycle, evaluations=2, optimal=True)
+            answer.lower_bound = cycle_cost(matrix, cycle)
+        else:
+            answer = self.solve_cycle(instance, np.random.default_rng(seed), callback)
+        elapsed = time.perf_counter() - start
+        tour = instance.tour_from_cycle(answer.cycle)
+        cost = instance.cost(tour)
+        if callback is not None:
+            callback.on_progress(answer.iterations, answer.evaluations, cost)
+        return PlanResult(
+            planner=self.name,
+            tour=tour,
+            cost=cost,
+            planning_time_s=elapsed,
+            seed=int(seed),
+            params=dataclasses.asdict(self.params),
+            evaluations=answer.evaluations,
+            iterations=answer.iterations,
+            lower_bound=answer.lower_bound,
+            optimal=answer.optimal,
+            extra=answer.extra,
+        )
+
+
+class BestSoFar:
+    """Tracks the best cost and forwards improvements to an optional callback."""
+
+    def __init__(self, callback: ProgressCallback | None) -> None:
+        self.callback = callback
+        self.cost = float("inf")
+        self.cycle: NDArray[np.int64] | None = None
+
+    def offer(self, cycle: NDArray[np.int64], cost: float, iteration: int, evaluations: int) -> None:
+        if cost < self.cost:
+            self.cost = cost
+            self.cycle = np.array(cycle, dtype=np.int64)
+        if self.callback is not None:
+            self.callback.on_progress(iteration, evaluations, self.cost)

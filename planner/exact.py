@@ -1,0 +1,183 @@
+"""Exact TSP by MILP with lazily added subtour-elimination cuts (scipy's HiGHS).
+
+Symmetric matrices use one binary per undirected edge and degree-2 rows;
+asymmetric ones one binary per arc, out- and in-degree 1, and the 2-cycle cuts
+``x_ij + x_ji <= 1`` from the start. Each round solves the MILP, finds the
+connected components of the chosen edges, and adds a Dantzig-Fulkerson-Johnson
+cut ``sum_{i,j in S} x_ij <= |S| - 1`` for every component ``S`` that is not
+the whole node set; it stops when the solution is one tour.
+
+That tour is optimal: it is optimal for a relaxation of the TSP (only some
+subtour cuts) and feasible for the TSP itself. The MILP's dual bound is
+reported as ``lower_bound``; with ``mip_rel_gap = 0`` it equals the cost up to
+HiGHS's feasibility tolerance. A time limit, if set, ends the search with the
+best tour found so far and no optimality claim.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy import sparse
+from scipy.optimize import Bounds, LinearConstraint, milp
+from scipy.sparse.csgraph import connected_components
+
+from planner.base import CycleAnswer, CyclePlanner
+from planner.construct import nearest_neighbour_cycle
+from planner.local_search import local_search
+from planner.types import PickInstance, ProgressCallback, cycle_cost
+
+
+@dataclass(frozen=True)
+class ExactParams:
+    time_limit: float | None = None
+    """Wall-clock seconds for the whole search; None proves optimality however long it takes."""
+    max_rounds: int = 500
+    """Cut rounds before giving up (each is one MILP solve)."""
+
+    def __post_init__(self) -> None:
+        if self.time_limit is not None and not self.time_limit > 0:
+            raise ValueError(f"exact: time_limit must be positive, got {self.time_limit!r}")
+        if self.max_rounds < 1:
+            raise ValueError(f"exact: max_rounds must be >= 1, got {self.max_rounds!r}")
+
+
+def _components(m: int, i: NDArray, j: NDArray) -> list[NDArray[np.int64]]:
+    graph = sparse.coo_matrix((np.ones(len(i)), (i, j)), shape=(m, m))
+    count, labels = connected_components(graph, directed=False)
+    return [np.flatnonzero(labels == c) for c in range(count)]
+
+
+def _cycle_from_edges(m: int, i: NDArray, j: NDArray, directed: bool) -> NDArray[np.int64]:
+    if directed:
+        succ = np.full(m, -1)
+        succ[i] = j
+        cycle = [0]
+        while len(cycle) < m:
+            cycle.append(int(succ[cycle[-1]]))
+        return np.array(cycle, dtype=np.int64)
+    neighbours = [[] for _ in range(m)]
+    for a, b in zip(i.tolist(), j.tolist(), strict=True):
+        neighbours[a].append(b)
+        neighbours[b].append(a)
+    cycle, prev = [0], -1
+    while len(cycle) < m:
+        step = next(n for n in neighbours[cycle[-1]] if n != prev)
+        prev = cycle[-1]
+        cycle.append(step)
+    return np.array(cycle, dtype=np.int64)
+
+
+def solve_exact(
+    matrix: NDArray[np.float64],
+    symmetric: bool,
+    time_limit: float | None = None,
+    max_rounds: int = 500,
+    callback: ProgressCallback | None = None,
+) -> CycleAnswer:
+    m = len(matrix)
+    start = time.perf_counter()
+    if symmetric:
+        ei, ej = np.triu_indices(m, k=1)
+    else:
+        mask = ~np.eye(m, dtype=bool)
+        ei, ej = np.nonzero(mask)
+    n_var = len(ei)
+    cost = matrix[ei, ej]
+    # Degree rows: symmetric -> each node touches 2 edges; asymmetric -> 1 out, 1 in.
+    var = np.arange(n_var)
+    if symmetric:
+        rows = sparse.coo_matrix(
+            (np.ones(2 * n_var), (np.concatenate([ei, ej]), np.concatenate([var, var]))),
+            shape=(m, n_var),
+        ).tocsr()
+        constraints = [LinearConstraint(rows, 2, 2)]
+    else:
+        out_rows = sparse.coo_matrix((np.ones(n_var), (ei, var)), shape=(m, n_var))
+        in_rows = sparse.coo_matrix((np.ones(n_var), (ej, var)), shape=(m, n_var))
+        constraints = [LinearConstraint(sparse.vstack([out_rows, in_rows]).tocsr(), 1, 1)]
+        index = {(int(a), int(b)): k for k, (a, b) in enumerate(zip(ei, ej, strict=True))}
+        pairs = [(index[(a, b)], index[(b, a)]) for a in range(m) for b in range(a + 1, m)]
+        if pairs:
+            r = np.repeat(np.arange(len(pairs)), 2)
+            c = np.array(pairs).reshape(-1)
+            two = sparse.coo_matrix((np.ones(len(c)), (r, c)), shape=(len(pairs), n_var)).tocsr()
+            constraints.append(LinearConstraint(two, -np.inf, 1))
+    integrality = np.ones(n_var)
+    bounds = Bounds(0, 1)
+    # A good tour to return if the time limit strikes before the proof.
+    incumbent, _ = local_search(matrix, nearest_neighbour_cycle(matrix))
+    incumbent_cost = cycle_cost(matrix, incumbent)
+    lower = None
+    rounds = 0
+    cut_count = 0
+    while rounds < max_rounds:
+        options = {"mip_rel_gap": 0.0, "disp": False}
+        if time_limit is not None:
+            remaining = time_limit - (time.perf_counter() - start)
+            if remaining <= 0:
+                break
+            options["time_limit"] = remaining
+        result = milp(cost, constraints=constraints, integrality=integrality, bounds=bounds, options=options)
+        rounds += 1
+        if result.x is None:
+            break  # out of time inside the solve
+        if result.status != 0:
+            break
+        lower = float(result.mip_dual_bound) if result.mip_dual_bound is not None else float(result.fun)
+        chosen = np.flatnonzero(result.x > 0.5)
+        parts = _components(m, ei[chosen], ej[chosen])
+        if callback is not None:
+            callback.on_progress(rounds, rounds, incumbent_cost)
+        if len(parts) == 1:
+            cycle = _cycle_from_edges(m, ei[chosen], ej[chosen], directed=not symmetric)
+            return CycleAnswer(
+                cycle=cycle,
+                iterations=rounds,
+                evaluations=rounds,
+                lower_bound=lower,
+                optimal=True,
+                extra={"cuts": cut_count},
+            )
+        rows, cols, upper = [], [], []
+        for r, part in enumerate(parts):
+            inside = np.isin(ei, part) & np.isin(ej, part)
+            members = np.flatnonzero(inside)
+            rows.append(np.full(len(members), r))
+            cols.append(members)
+            upper.append(len(part) - 1)
+        cut = sparse.coo_matrix(
+            (np.ones(sum(len(c) for c in cols)), (np.concatenate(rows), np.concatenate(cols))),
+            shape=(len(parts), n_var),
+        ).tocsr()
+        constraints.append(LinearConstraint(cut, -np.inf, np.array(upper, dtype=float)))
+        cut_count += len(parts)
+    return CycleAnswer(
+        cycle=incumbent,
+        iterations=rounds,
+        evaluations=rounds,
+        lower_bound=lower,
+        optimal=False,
+        extra={"cuts": cut_count, "stopped": "time_limit" if time_limit else "max_rounds"},
+    )
+
+
+class ExactPlanner(CyclePlanner):
+    """Proven optimum by MILP (HiGHS) with subtour-elimination cuts; symmetric or asymmetric."""
+
+    name = "exact"
+    Params = ExactParams
+
+    def solve_cycle(
+        self, instance: PickInstance, rng: np.random.Generator, callback: ProgressCallback | None
+    ) -> CycleAnswer:
+        return solve_exact(
+            instance.cycle_matrix,
+            instance.is_symmetric,
+            time_limit=self.params.time_limit,
+            max_rounds=self.params.max_rounds,
+            callback=callback,
+        )

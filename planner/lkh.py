@@ -1,0 +1,86 @@
+"""LKH-3 (Helsgaun's Lin-Kernighan-Helsgaun) through elkai.
+
+LKH works on integer costs: the matrix is scaled by a power of ten so that its
+largest entry is about 1e7, then rounded (micrometres for metre-sized tours,
+sub-microsecond for motion times). The tour is then costed in floats by
+:class:`~planner.base.CyclePlanner`, so rounding only affects which tour LKH
+prefers among ones within ~1e-7 relative of each other. Asymmetric matrices are
+given to LKH as ATSP, which it solves through its own symmetric transformation.
+
+elkai's public ``DistanceMatrix.solve_tsp`` fixes LKH's random seed; we call
+the same entry point, ``elkai._elkai.solve_problem``, with ``SEED`` added, so
+the seed reaches LKH.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from elkai import _elkai
+from numpy.typing import NDArray
+
+from planner.base import CycleAnswer, CyclePlanner
+from planner.types import PickInstance, ProgressCallback
+
+INTEGER_RANGE = 1e7
+"""Largest scaled cost; keeps sums of up to ~200 edges below LKH's 2^31."""
+
+
+@dataclass(frozen=True)
+class LKHParams:
+    runs: int = 1
+    """Independent LKH runs (restarts); the best tour is kept."""
+    max_trials: int | None = None
+    """Trials per run; None is LKH's default, the number of nodes."""
+
+    def __post_init__(self) -> None:
+        if self.runs < 1:
+            raise ValueError(f"lkh: runs must be >= 1, got {self.runs!r}")
+        if self.max_trials is not None and self.max_trials < 1:
+            raise ValueError(f"lkh: max_trials must be >= 1, got {self.max_trials!r}")
+
+
+def integer_scale(matrix: NDArray[np.float64]) -> float:
+    """Power of ten that maps the largest entry to at most ``INTEGER_RANGE``."""
+    largest = float(np.max(matrix))
+    if largest <= 0:
+        return 1.0
+    return 10.0 ** math.floor(math.log10(INTEGER_RANGE / largest))
+
+
+def solve_lkh(
+    matrix: NDArray[np.float64], symmetric: bool, seed: int, runs: int, max_trials: int | None
+) -> NDArray[np.int64]:
+    m = len(matrix)
+    scaled = np.rint(matrix * integer_scale(matrix)).astype(np.int64)
+    if symmetric:
+        scaled = np.minimum(scaled, scaled.T)  # exact symmetry after rounding
+    params = f"RUNS = {runs}\nSEED = {seed + 1}\nPROBLEM_FILE = :stdin:\n"
+    if max_trials is not None:
+        params += f"MAX_TRIALS = {max_trials}\n"
+    kind = "TSP" if symmetric else "ATSP"
+    rows = "\n".join(" ".join(map(str, row)) for row in scaled.tolist())
+    problem = (
+        f"TYPE : {kind}\nDIMENSION : {m}\nEDGE_WEIGHT_TYPE : EXPLICIT\n"
+        f"EDGE_WEIGHT_FORMAT : FULL_MATRIX\nEDGE_WEIGHT_SECTION\n{rows}\n"
+    )
+    order = np.array(_elkai.solve_problem(params, problem), dtype=np.int64) - 1
+    return np.roll(order, -int(np.flatnonzero(order == 0)[0]))
+
+
+class LKHPlanner(CyclePlanner):
+    """LKH-3 via elkai, on integer-scaled costs."""
+
+    name = "lkh"
+    Params = LKHParams
+
+    def solve_cycle(
+        self, instance: PickInstance, rng: np.random.Generator, callback: ProgressCallback | None
+    ) -> CycleAnswer:
+        seed = int(rng.integers(0, 2**31 - 2))
+        cycle = solve_lkh(
+            instance.cycle_matrix, instance.is_symmetric, seed, self.params.runs, self.params.max_trials
+        )
+        return CycleAnswer(cycle=cycle, iterations=self.params.runs, evaluations=self.params.runs)

@@ -1,0 +1,131 @@
+"""NSGA-II on permutations (Deb et al. 2002), with pymoo.
+
+Objectives, both minimised:
+
+1. the tour cost under the instance's objective (length, squared length or time);
+2. the **longest single move** of the tour: in a picking cell the longest
+   transfer sets the worst-case swing of the arm through the canopy, so a
+   sequence of short hops is preferred among tours of equal length.
+
+Encoding and operators: a permutation of the nodes after the depot
+(pymoo's ``PermutationRandomSampling``), order crossover (OX, Davis 1985;
+``OrderCrossover``) and inversion mutation (``InversionMutation``, which reverses
+a random slice: a random 2-opt move), binary tournament on rank and crowding,
+duplicates eliminated. Population 100, the NSGA-II paper's setting for its test
+problems; crossover probability 0.9 and mutation probability 1/n-ish are
+pymoo's defaults for these operators.
+
+The result is the length-best member of the final non-dominated front; the
+whole front (cost, longest move, tour) is returned in ``extra["front"]``.
+
+Budget: ``evaluations`` tours (pymoo's ``n_eval`` termination). ``polish``
+applies 2-opt to the chosen tour (off by default). pymoo draws from numpy's
+global generator, which ``minimize(seed=...)`` seeds, so a seed gives one result.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from planner.base import CycleAnswer, CyclePlanner
+from planner.local_search import two_opt
+from planner.pso import DEFAULT_EVALUATIONS
+from planner.types import PickInstance, ProgressCallback, cycle_cost
+
+
+@dataclass(frozen=True)
+class NSGAParams:
+    evaluations: int = DEFAULT_EVALUATIONS
+    population: int = 100
+    polish: bool = False
+
+    def __post_init__(self) -> None:
+        if self.population < 4:
+            raise ValueError(f"nsga2: population must be >= 4, got {self.population!r}")
+        if self.evaluations < self.population:
+            raise ValueError(
+                f"nsga2: evaluations ({self.evaluations}) must cover one population ({self.population})"
+            )
+
+
+def _objectives(matrix: NDArray[np.float64], orders: NDArray[np.int64]) -> NDArray[np.float64]:
+    cycles = np.hstack([np.zeros((len(orders), 1), dtype=np.int64), orders + 1])
+    edges = matrix[cycles, np.roll(cycles, -1, axis=1)]
+    return np.column_stack([edges.sum(axis=1), edges.max(axis=1)])
+
+
+class NSGAPlanner(CyclePlanner):
+    """NSGA-II (pymoo) on tour cost and longest single move."""
+
+    name = "nsga2"
+    Params = NSGAParams
+
+    def solve_cycle(
+        self, instance: PickInstance, rng: np.random.Generator, callback: ProgressCallback | None
+    ) -> CycleAnswer:
+        from pymoo.algorithms.moo.nsga2 import NSGA2
+        from pymoo.core.callback import Callback
+        from pymoo.core.problem import Problem
+        from pymoo.operators.crossover.ox import OrderCrossover
+        from pymoo.operators.mutation.inversion import InversionMutation
+        from pymoo.operators.sampling.rnd import PermutationRandomSampling
+        from pymoo.optimize import minimize
+
+        p = self.params
+        matrix = instance.cycle_matrix
+        n_var = len(matrix) - 1
+
+        class Sequencing(Problem):
+            def __init__(self) -> None:
+                super().__init__(n_var=n_var, n_obj=2, xl=0, xu=n_var - 1, vtype=int)
+
+            def _evaluate(self, x, out, *args, **kwargs):
+                out["F"] = _objectives(matrix, np.asarray(x, dtype=np.int64))
+
+        class Progress(Callback):
+            def notify(self, algorithm):
+                if callback is not None:
+                    f = algorithm.pop.get("F")
+                    callback.on_progress(algorithm.n_gen, algorithm.evaluator.n_eval, float(f[:, 0].min()))
+
+        algorithm = NSGA2(
+            pop_size=p.population,
+            sampling=PermutationRandomSampling(),
+            crossover=OrderCrossover(),
+            mutation=InversionMutation(),
+            eliminate_duplicates=True,
+        )
+        seed = int(rng.integers(0, 2**31 - 1))
+        result = minimize(
+            Sequencing(),
+            algorithm,
+            ("n_eval", p.evaluations),
+            seed=seed,
+            callback=Progress(),
+            verbose=False,
+        )
+        front_x = np.atleast_2d(np.asarray(result.X, dtype=np.int64))
+        front_f = np.atleast_2d(result.F)
+        order = np.lexsort((front_f[:, 1], front_f[:, 0]))
+        best = front_x[order[0]]
+        cycle = np.concatenate([[0], best + 1]).astype(np.int64)
+        unpolished = cycle_cost(matrix, cycle)
+        if p.polish:
+            cycle, _ = two_opt(matrix, cycle)
+        front = [
+            {
+                "cost": float(front_f[k, 0]),
+                "longest_move": float(front_f[k, 1]),
+                "tour": instance.tour_from_cycle(np.concatenate([[0], front_x[k] + 1])).tolist(),
+            }
+            for k in order
+        ]
+        return CycleAnswer(
+            cycle=cycle,
+            evaluations=int(result.algorithm.evaluator.n_eval),
+            iterations=int(result.algorithm.n_gen),
+            extra={"front": front, "unpolished_cost": unpolished},
+        )
