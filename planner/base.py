@@ -14,6 +14,8 @@ from __future__ import annotations
 import dataclasses
 import itertools
 import time
+import types
+import typing
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
@@ -40,13 +42,38 @@ class CycleAnswer:
     extra: dict[str, Any] = dataclasses.field(default_factory=dict)
 
 
+def _type_ok(value: Any, annotation: Any) -> bool:
+    options = (
+        typing.get_args(annotation)
+        if typing.get_origin(annotation) in (types.UnionType, typing.Union)
+        else (annotation,)
+    )
+    for option in options:
+        if option is type(None) and value is None:
+            return True
+        if option is bool and isinstance(value, bool):
+            return True
+        if option is int and isinstance(value, int | np.integer) and not isinstance(value, bool):
+            return True
+        if option is float and isinstance(value, int | float | np.number) and not isinstance(value, bool):
+            return True
+        if option is str and isinstance(value, str):
+            return True
+    return False
+
+
 def check_params(params_type: type, values: dict[str, Any], planner: str) -> Any:
-    """Build ``params_type(**values)``, naming the planner and the known keys on a bad key."""
+    """Build ``params_type(**values)``; a bad key or type names the planner and the parameter."""
+    hints = typing.get_type_hints(params_type)
     known = {f.name for f in dataclasses.fields(params_type)}
-    for key in values:
+    for key, value in values.items():
         if key not in known:
             names = ", ".join(sorted(known)) or "none"
             raise ValueError(f"planner '{planner}' has no parameter '{key}' (known: {names})")
+        if not _type_ok(value, hints[key]):
+            hint = hints[key]
+            expected = hint.__name__ if isinstance(hint, type) else str(hint).replace("typing.", "")
+            raise ValueError(f"planner '{planner}': parameter {key} must be {expected}, got {value!r}")
     return params_type(**values)
 
 

@@ -198,6 +198,144 @@ def cmd_view(args: argparse.Namespace) -> int:
     return 0
 
 
+def _parse_params(pairs: list[str]) -> dict[str, object]:
+    """``key=value`` pairs; values read as TOML literals (numbers, booleans), else strings."""
+    import tomllib
+
+    params: dict[str, object] = {}
+    for pair in pairs:
+        key, sep, raw = pair.partition("=")
+        if not sep or not key.strip():
+            raise UserError(f"--param must look like key=value, got {pair!r}")
+        try:
+            value = tomllib.loads(f"v = {raw}")["v"]
+        except tomllib.TOMLDecodeError:
+            value = raw
+        params[key.strip()] = None if raw == "none" else value
+    return params
+
+
+class _ProgressBar:
+    """Planner progress as a tqdm bar on stderr (silent when stderr is not a terminal)."""
+
+    def __init__(self, total: int | None, label: str) -> None:
+        from tqdm import tqdm
+
+        self.bar = tqdm(total=total, desc=label, unit="eval", leave=False, disable=None)
+        self.seen = 0
+
+    def on_progress(self, iteration: int, evaluations: int, best_cost: float) -> None:
+        if evaluations > self.seen:
+            self.bar.update(evaluations - self.seen)
+            self.seen = evaluations
+        self.bar.set_postfix(best=f"{best_cost:.5g}", refresh=False)
+
+    def close(self) -> None:
+        self.bar.close()
+
+
+def cmd_plan(args: argparse.Namespace) -> int:
+    import planner
+    from sim import cell as cell_mod
+    from sim.instance import stop_problem
+
+    sc = _load_scenario(args.scenario, args.seed)
+    params = _parse_params(args.param or [])
+    try:
+        solver = planner.get(args.planner, **params)
+    except (TypeError, ValueError) as exc:
+        raise UserError(str(exc)) from None
+    field_ = cell_mod.make_field(sc)
+    stops = cell_mod.make_stops(sc, field_)
+    if not 0 <= args.stop < len(stops):
+        raise UserError(f"--stop {args.stop}: the scenario has stops 0..{len(stops) - 1}")
+    with_home = {"auto": None, "yes": True, "no": False}[args.home]
+    try:
+        problem = stop_problem(sc, field_, stops[args.stop], args.objective, with_home)
+    except ValueError as exc:
+        raise UserError(str(exc)) from None
+    instance = problem.instance
+    budget = getattr(solver.params, "evaluations", None)
+    bar = _ProgressBar(budget, args.planner)
+    try:
+        result = solver.solve(instance, seed=sc.seed if args.seed is None else args.seed, callback=bar)
+    finally:
+        bar.close()
+    optimum = None
+    if args.optimum_time > 0 and instance.n <= 80:
+        proof = planner.get("exact", time_limit=args.optimum_time).solve(instance)
+        optimum = proof.cost if proof.optimal else None
+    mapping = sc.paper_mapping
+    unit = "m^2" if args.objective == "squared" else "m"
+
+    def to_paper(value: float | None) -> float | None:
+        if mapping is None or value is None:
+            return None
+        if args.objective == "squared":
+            return mapping.squared_length_to_paper(value)
+        return mapping.length_to_paper(value)
+
+    heads = problem.heads[result.tour.order]
+    gap = (result.cost / optimum - 1.0) if optimum else None
+    setting = (
+        "closed tour from home and back" if instance.has_home else "closed tour without home (the paper's)"
+    )
+    print(f"scenario  {sc.name}, stop {args.stop}: {instance.n} heads, {setting}, objective {args.objective}")
+    shown = ", ".join(f"{k}={v}" for k, v in result.params.items()) or "defaults"
+    print(f"planner   {result.planner} ({shown}), seed {result.seed}")
+    labels = (heads + 1) if mapping is not None else heads
+    what = "paper labels" if mapping is not None else "field head indices"
+    print(f"sequence  ({what}) " + " ".join(str(int(h)) for h in labels))
+    line = f"cost      {result.cost:.6f} {unit}"
+    if mapping is not None:
+        line += f" = {to_paper(result.cost):.4f} paper units"
+    print(line)
+    if optimum is not None:
+        opt_line = f"optimum   {optimum:.6f} {unit} (proven by the exact solver)"
+        if mapping is not None:
+            opt_line += f" = {to_paper(optimum):.4f} paper units"
+        print(opt_line + f"; gap {100 * gap:.3f}%")
+    elif args.optimum_time <= 0:
+        print("optimum   not computed (--optimum-time 0)")
+    else:
+        print(f"optimum   not proven within {args.optimum_time:g} s (--optimum-time)")
+    print(f"time      {result.planning_time_s * 1e3:.1f} ms planning, {result.evaluations} evaluations")
+    if args.json:
+        payload = {
+            "scenario": sc.name,
+            "stop": args.stop,
+            "objective": args.objective,
+            "home": instance.has_home,
+            "planner": result.planner,
+            "params": result.params,
+            "seed": result.seed,
+            "tour": [int(h) for h in heads],
+            "cost": result.cost,
+            "cost_unit": unit,
+            "cost_paper_units": to_paper(result.cost),
+            "optimal_cost": optimum,
+            "optimal_cost_paper_units": to_paper(optimum),
+            "gap": gap,
+            "planning_time_s": result.planning_time_s,
+            "evaluations": result.evaluations,
+            "iterations": result.iterations,
+        }
+        if "front" in result.extra:
+            payload["pareto_front"] = result.extra["front"]
+        _write_atomically(Path(args.json), json.dumps(payload, indent=2) + "\n")
+        print(f"wrote     {args.json}")
+    return 0
+
+
+def cmd_planners(args: argparse.Namespace) -> int:
+    import planner
+
+    width = max(len(n) for n in planner.available())
+    for name in planner.available():
+        print(f"{name:<{width}}  {planner.describe(name)}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="safpick",
@@ -239,6 +377,40 @@ def build_parser() -> argparse.ArgumentParser:
     view.add_argument("scenario", nargs="?", default=DEFAULT_SCENARIO, help=f"default: {DEFAULT_SCENARIO}")
     view.add_argument("--seed", type=int, help="field seed (overrides the scenario's)")
     view.set_defaults(func=cmd_view)
+
+    plan = sub.add_parser(
+        "plan",
+        help="sequence the heads of one chassis stop with a planner",
+        description=(
+            "Plan the picking order of the reachable heads at one stop of SCENARIO and print the "
+            "sequence, its cost (in metres, and in the paper's units for paper scenarios), the gap "
+            "to the proven optimum and the planning time."
+        ),
+    )
+    plan.add_argument("scenario", nargs="?", default=DEFAULT_SCENARIO, help=f"default: {DEFAULT_SCENARIO}")
+    plan.add_argument("--planner", required=True, help="a name from 'safpick planners'")
+    plan.add_argument("--objective", choices=["euclidean", "squared"], default="euclidean")
+    plan.add_argument("--seed", type=int, help="planner and field seed (default: the scenario's)")
+    plan.add_argument("--stop", type=int, default=0, help="chassis stop index (default 0)")
+    plan.add_argument(
+        "--home",
+        choices=["auto", "yes", "no"],
+        default="auto",
+        help="start and end at the arm's home pose (auto: yes for field scenarios, no for the paper's)",
+    )
+    plan.add_argument("--param", action="append", metavar="KEY=VALUE", help="planner parameter, repeatable")
+    plan.add_argument(
+        "--optimum-time",
+        type=float,
+        default=10.0,
+        metavar="SECONDS",
+        help="time allowed to prove the optimum for the gap (0 skips it; default 10)",
+    )
+    plan.add_argument("--json", metavar="OUT", help="write the result as JSON")
+    plan.set_defaults(func=cmd_plan)
+
+    planners = sub.add_parser("planners", help="list the registered planners")
+    planners.set_defaults(func=cmd_planners)
     return parser
 
 

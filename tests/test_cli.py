@@ -95,3 +95,53 @@ def test_help_explains_itself(command, capsys):
         main([*command, "--help"])
     assert info.value.code == 0
     assert "usage: safpick" in capsys.readouterr().out
+
+
+def test_plan_writes_the_documented_json(tmp_path, capsys):
+    out = tmp_path / "plan.json"
+    assert main(["plan", "paper-25", "--planner", "lkh", "--json", str(out)]) == 0
+    payload = json.loads(out.read_text())
+    for key in ("planner", "tour", "cost", "cost_paper_units", "optimal_cost", "gap", "planning_time_s"):
+        assert key in payload
+    assert payload["planner"] == "lkh" and sorted(payload["tour"]) == list(range(25))
+    assert payload["cost_paper_units"] == pytest.approx(payload["cost"] / 0.3)
+    # The paper's Table 1 optimum in its own units: 5.7346 (the paper's model reached 5.826).
+    assert payload["optimal_cost_paper_units"] == pytest.approx(5.7346, abs=1e-4)
+    assert payload["gap"] == pytest.approx(0.0, abs=1e-9)
+    text = capsys.readouterr().out
+    assert "paper units" in text and "gap 0.000%" in text
+
+
+def test_plan_on_a_field_scenario_starts_from_home(tmp_path):
+    out = tmp_path / "plan.json"
+    assert (
+        main(["plan", "field-yuhong1", "--planner", "local-search", "--stop", "1", "--json", str(out)]) == 0
+    )
+    payload = json.loads(out.read_text())
+    assert payload["home"] is True and payload["cost_paper_units"] is None
+    assert payload["gap"] >= 0
+
+
+def test_planners_lists_every_registered_planner(capsys):
+    import planner
+
+    assert main(["planners"]) == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    assert [line.split()[0] for line in lines] == planner.available()
+
+
+@pytest.mark.parametrize(
+    ("args", "fragment"),
+    [
+        (["plan", "paper-25", "--planner", "tabu"], "unknown planner 'tabu' (known:"),
+        (["plan", "paper-25", "--planner", "pso", "--param", "swarm=3"], "has no parameter 'swarm'"),
+        (["plan", "paper-25", "--planner", "pso", "--param", "swarm_size=abc"], "swarm_size must be int"),
+        (["plan", "paper-25", "--planner", "pso", "--param", "oops"], "key=value"),
+        (["plan", "paper-25", "--planner", "lkh", "--stop", "3"], "stops 0..0"),
+        (["plan", "missing.toml", "--planner", "lkh"], "file not found"),
+    ],
+)
+def test_plan_errors_are_one_line(args, fragment, capsys):
+    assert main(args) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("safpick: error:") and fragment in err and "\n" not in err

@@ -165,7 +165,7 @@ def test_nsga_reports_a_pareto_front():
     longest = [f["longest_move"] for f in front]
     assert costs == sorted(costs)
     # Along a 2-objective front sorted by cost, the longest move falls.
-    assert all(b <= a + 1e-12 for a, b in zip(longest, longest[1:], strict=False))
+    assert all(b <= a + 1e-12 for a, b in itertools.pairwise(longest))
     for f in front:
         assert instance.cost(np.array(f["tour"])) == pytest.approx(f["cost"])
         assert instance.longest_move(np.array(f["tour"])) == pytest.approx(f["longest_move"])
@@ -218,9 +218,9 @@ def test_bad_instances_are_refused_clearly(kwargs, message):
 
 
 def test_unknown_planner_and_parameter_list_what_is_known():
-    with pytest.raises(ValueError, match="unknown planner 'tabu' \\(known: .*lkh"):
+    with pytest.raises(ValueError, match=r"unknown planner 'tabu' \(known: .*lkh"):
         planner.get("tabu")
-    with pytest.raises(ValueError, match="no parameter 'iterations' \\(known: .*evaluations"):
+    with pytest.raises(ValueError, match=r"no parameter 'iterations' \(known: .*evaluations"):
         planner.get("aco", iterations=3)
     with pytest.raises(ValueError, match="seed must be a non-negative integer"):
         planner.get("lkh").solve(random_instance(5, 0), seed=-1)
