@@ -14,10 +14,12 @@ equalities tie it to the rods wherever the chassis is. Every body is placed at
 the IK home pose, so ``qpos0`` is already assembled (residual ~1e-16 m) and the
 ``home`` keyframe equals it.
 
-Collision bits: arm geoms that can touch the crop have ``contype = 0`` and
-``conaffinity = ARM_BIT``; crop geoms have ``contype = CROP_BIT``. Arm-arm,
-crop-crop, arm-chassis and anything-ground pairs are never tested, which keeps
-the broadphase cheap and rules out self-collision of the closed chains.
+Collision bits: MuJoCo tests a pair when ``contype_a & conaffinity_b`` or
+``contype_b & conaffinity_a`` is non-zero. Arm geoms that can touch the crop
+have ``contype = 0``, ``conaffinity = CROP_BIT``; crop geoms have
+``contype = CROP_BIT``, ``conaffinity = 0``. So arm-crop pairs are tested, and
+arm-arm, crop-crop, chassis and ground pairs never are: no self-collision of
+the closed chains, and a cheap broadphase.
 """
 
 from __future__ import annotations
@@ -32,8 +34,8 @@ import numpy as np
 from sim import names
 from sim.robot import DeltaGeometry, elbow_positions, ik, platform_offsets, shoulder_positions
 
-ARM_BIT = 1
 CROP_BIT = 2
+"""Set in crop geoms' contype and in arm geoms' conaffinity: arm-crop pairs only."""
 
 ASSET_DIR = Path(__file__).resolve().parent.parent / "assets"
 DELTA_MESH_DIR = ASSET_DIR / "delta_arm" / "meshes"
@@ -264,7 +266,7 @@ def build_arm_spec(
     spec.meshdir = str(mesh_dir)
     spec.compiler.autolimits = True
     spec.compiler.degree = False
-    spec.option.timestep = 0.001
+    spec.option.timestep = 0.002
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     spec.option.solver = mujoco.mjtSolver.mjSOL_NEWTON
     _add_materials(spec)
@@ -320,7 +322,7 @@ def build_arm_spec(
             mass=tube_mass,
             material="carbon",
             contype=0,
-            conaffinity=ARM_BIT,
+            conaffinity=CROP_BIT,
         )
         upper.add_geom(
             type=mujoco.mjtGeom.mjGEOM_CAPSULE,
@@ -329,7 +331,7 @@ def build_arm_spec(
             mass=dynamics.upper_arm_mass - tube_mass,
             material="aluminium",
             contype=0,
-            conaffinity=ARM_BIT,
+            conaffinity=CROP_BIT,
         )
         rod_dir_world = (platform_home + attach[arm]) - elbows[arm]
         rod_dir_local = _rotate(_conjugate(q_arm), rod_dir_world)
@@ -353,7 +355,7 @@ def build_arm_spec(
                 mass=dynamics.rod_mass,
                 material="carbon",
                 contype=0,
-                conaffinity=ARM_BIT,
+                conaffinity=CROP_BIT,
             )
             rod_body.add_site(name=names.rod_tip_site(arm, rod), pos=[0, 0, geometry.forearm])
 
@@ -369,7 +371,7 @@ def build_arm_spec(
         mass=dynamics.platform_mass,
         material="aluminium",
         contype=0,
-        conaffinity=ARM_BIT,
+        conaffinity=CROP_BIT,
     )
     platform.add_geom(
         type=mujoco.mjtGeom.mjGEOM_MESH,
@@ -377,7 +379,7 @@ def build_arm_spec(
         mass=dynamics.nozzle_mass,
         material="nozzle",
         contype=0,
-        conaffinity=ARM_BIT,
+        conaffinity=CROP_BIT,
     )
     platform.add_site(
         name=names.TCP_SITE,

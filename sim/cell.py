@@ -1,9 +1,11 @@
 """The picking cell: robot + chassis + field assembled with ``mujoco.MjSpec`` into one model.
 
-Crop geoms are static (children of the world body, no joints), so the crop never
-collides with itself and costs nothing to integrate. Only the worked row gets
+Crop geoms are static (geoms of the world body, no joints, not separate
+bodies), so the crop never collides with itself and costs nothing to
+integrate; each head geom is named ``head_<index>`` after its field index, so
+later code can recolour it or switch its collisions off once it is picked. Only the worked row gets
 collision geoms (capitula, stems and branches, ``contype = CROP_BIT``); context
-rows are drawn only. Arm geoms have ``conaffinity = ARM_BIT``, so the only pairs
+rows are drawn only. Arm geoms have ``conaffinity = CROP_BIT``, so the only pairs
 MuJoCo tests are arm against crop (see :mod:`sim.arm_model`).
 
 Every MuJoCo id the rest of the code needs is resolved once, here, into
@@ -37,8 +39,20 @@ HEAD_RGBA = (0.95, 0.35, 0.05, 1.0)
 OCCLUDED_HEAD_RGBA = (0.75, 0.30, 0.10, 1.0)
 STEM_RGBA = (0.35, 0.55, 0.20, 1.0)
 CONTEXT_RGBA = (0.35, 0.55, 0.20, 0.5)
-CROP_SOLREF = (0.02, 1.0)
-"""Crop contacts are soft: a stem or head gives way rather than acting like steel."""
+# Crop contact: a weak "brush" penalty. The crop is static, so a contact as stiff
+# as a real obstacle would jam the arm on the first stem it sweeps, where a real
+# stem bends away. Direct stiffness/damping (negative solref) with a tiny
+# impedance gives forces of about 0.3-0.5 N typical and a few N at worst when
+# the arm sweeps the canopy (benchmarks/bench_cell.py), so contacts are detected
+# and counted (collateral damage) while the arm moves on. priority = 1 makes
+# the crop's settings win over the arm geom's in every arm-crop pair; condim 1
+# (frictionless) keeps one constraint row per contact.
+CROP_CONTACT = {
+    "priority": 1,
+    "condim": 1,
+    "solref": [-100.0, -10.0],
+    "solimp": [0.0001, 0.0001, 0.001, 0.5, 2.0],
+}
 
 _INTEGRATORS = {
     "euler": mujoco.mjtIntegrator.mjINT_EULER,
@@ -63,6 +77,8 @@ class CellHandles:
     velocity_actuators: NDArray[np.int64]
     chassis_qpos: int
     chassis_actuator: int
+    platform_qpos: int
+    """qpos address of the platform free joint's x coordinate."""
     tcp_site: int
     arm_base_body: int
     platform_body: int
@@ -118,6 +134,7 @@ class CellHandles:
             ),
             chassis_qpos=int(model.jnt_qposadr[ident(joint, names.CHASSIS_JOINT)]),
             chassis_actuator=ident(act, names.CHASSIS_ACTUATOR),
+            platform_qpos=int(model.jnt_qposadr[ident(joint, names.PLATFORM_JOINT)]),
             tcp_site=ident(site, names.TCP_SITE),
             arm_base_body=ident(body, names.ARM_BASE_BODY),
             platform_body=ident(body, names.PLATFORM_BODY),
@@ -142,10 +159,18 @@ class Cell:
     model: mujoco.MjModel
     handles: CellHandles
 
-    def make_data(self) -> mujoco.MjData:
-        """Fresh data at the home keyframe, forward kinematics done."""
+    def make_data(self, chassis_x: float = 0.0) -> mujoco.MjData:
+        """Fresh data at the home keyframe with the chassis at ``chassis_x`` (m along the row).
+
+        The platform is a world child, so it is moved with the chassis to keep the
+        loops closed; the drive is commanded to hold the chassis there.
+        """
         data = mujoco.MjData(self.model)
         mujoco.mj_resetDataKeyframe(self.model, data, 0)
+        h = self.handles
+        data.qpos[h.chassis_qpos] = chassis_x
+        data.qpos[h.platform_qpos] += chassis_x
+        data.ctrl[h.chassis_actuator] = chassis_x
         mujoco.mj_forward(self.model, data)
         return data
 
@@ -223,7 +248,7 @@ def _add_crop(spec: mujoco.MjSpec, field_: Field, window: tuple[float, float] | 
     world = spec.worldbody
     collide = np.zeros(field_.n_heads, dtype=bool)
     collide[field_.worked_row_heads()] = True
-    crop = {"contype": CROP_BIT, "conaffinity": 0, "solref": list(CROP_SOLREF)}
+    crop = {"contype": CROP_BIT, "conaffinity": 0, **CROP_CONTACT}
     drawn = {"contype": 0, "conaffinity": 0}
     plants, heads = _crop_in_window(field_, window, context)
     for p in plants:

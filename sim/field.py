@@ -96,6 +96,19 @@ class SampledFieldConfig:
             )
         if not (isinstance(self.context_rows, int) and 0 <= self.context_rows <= 5):
             raise ValueError(f"field.context_rows must be an integer in 0..5, got {self.context_rows!r}")
+        # Upper bounds keep a typo from asking for millions of geoms.
+        limits = {
+            "row_length": (None, 200.0),
+            "plant_spacing": (0.02, None),
+            "row_spacing": (0.1, None),
+            "heads_per_plant_mean": (None, 100.0),
+            "plant_height_mean": (None, 3.0),
+        }
+        for key, (low, high) in limits.items():
+            value = getattr(self, key)
+            if (low is not None and value < low) or (high is not None and value > high):
+                bound = f">= {low}" if low is not None and value < low else f"<= {high}"
+                raise ValueError(f"field.{key} must be {bound}, got {value!r}")
         if self.max_depth >= self.plant_height_mean:
             raise ValueError(
                 f"field.max_depth ({self.max_depth}) must be below plant_height_mean "

@@ -126,8 +126,17 @@ class DeltaGeometry:
             raise ValueError(
                 f"DeltaGeometry.workspace_top must be below the base (negative), got {self.workspace_top!r}"
             )
-        if len(self.shoulder_azimuths) != 3:
-            raise ValueError("DeltaGeometry.shoulder_azimuths must hold three angles")
+        azimuths = self.shoulder_azimuths
+        if len(azimuths) != 3 or not all(isinstance(a, int | float) and math.isfinite(a) for a in azimuths):
+            raise ValueError(f"DeltaGeometry.shoulder_azimuths must be three finite angles, got {azimuths!r}")
+        for i in range(3):
+            for j in range(i + 1, 3):
+                gap = abs((azimuths[i] - azimuths[j] + math.pi) % (2 * math.pi) - math.pi)
+                if gap < math.radians(30):
+                    raise ValueError(
+                        f"DeltaGeometry.shoulder_azimuths {i} and {j} are {math.degrees(gap):.1f} deg apart; "
+                        "a delta needs its shoulders spread around the base (at least 30 deg apart)"
+                    )
         for name in ("min_parallel_measure", "min_serial_measure"):
             value = getattr(self, name)
             if not (0 <= value < 1):
@@ -372,7 +381,8 @@ def check_reach(geometry: DeltaGeometry, points: ArrayLike) -> NDArray[np.int8]:
     serial = np.zeros(len(pts))
     if np.any(solvable):
         parallel[solvable], serial[solvable] = singularity_measures(geometry, angles[solvable])
-    singular = (parallel < geometry.min_parallel_measure) | (serial < geometry.min_serial_measure)
+    # NaN measures (FK failed on a degenerate arm) count as singular.
+    singular = ~(parallel >= geometry.min_parallel_measure) | ~(serial >= geometry.min_serial_measure)
     reason[singular] = Reach.NEAR_SINGULARITY
     reason[~within] = Reach.JOINT_LIMIT
     reason[~solvable] = Reach.BEYOND_REACH

@@ -28,9 +28,9 @@ from pathlib import Path
 
 import numpy as np
 
-from sim.arm_model import ArmDynamics, ChassisGeometry, home_angles
+from sim.arm_model import ArmDynamics, ChassisGeometry
 from sim.field import SampledFieldConfig, UnitCubeMapping
-from sim.robot import DeltaGeometry
+from sim.robot import DeltaGeometry, Reach, check_reach, workspace_grid
 
 SCENARIO_DIR = Path(__file__).resolve().parent.parent / "scenarios"
 DEFAULT_SCENARIO = "field-yuhong1"
@@ -108,7 +108,9 @@ _SOLVERS = ("newton", "cg", "pgs")
 class SimConfig:
     """Physics timing and solver. ``control_dt`` must be a whole number of timesteps."""
 
-    timestep: float = 0.001
+    timestep: float = 0.002
+    """Physics step (s). 2 ms meets the settling and loop-closure checks (tests/test_physics.py)
+    and keeps a stop cell with crop contacts above 50x real time (benchmarks/bench_cell.py)."""
     control_dt: float = 0.002
     integrator: str = "implicitfast"
     solver: str = "newton"
@@ -202,8 +204,12 @@ def load(name_or_path: str | Path) -> Scenario:
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError:
         raise ScenarioError(f"{path}: file not found") from None
+    except IsADirectoryError:
+        raise ScenarioError(f"{path}: is a directory, not a scenario file") from None
     except OSError as exc:
         raise ScenarioError(f"{path}: cannot read ({exc.strerror})") from None
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(f"{path}: not UTF-8 text (byte {exc.start})") from None
     return loads(text, source=str(path), path=path)
 
 
@@ -229,6 +235,8 @@ def loads(text: str, source: str = "<string>", path: Path | None = None) -> Scen
     _reject_unknown(meta, "scenario", source, ("name", "description", "seed"))
     if not isinstance(name, str):
         raise ScenarioError(f"{source}: scenario.name must be a string, got {name!r}")
+    if not isinstance(description, str):
+        raise ScenarioError(f"{source}: scenario.description must be a string, got {description!r}")
     if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
         raise ScenarioError(f"{source}: scenario.seed must be a non-negative integer, got {seed!r}")
 
@@ -237,6 +245,8 @@ def loads(text: str, source: str = "<string>", path: Path | None = None) -> Scen
     if kind == "sampled":
         field_cfg = _build(SampledFieldConfig, field_table, "field", source)
     elif kind == "explicit":
+        if field_table.get("frame", "arm") == "arm" and "mapping_scale" in field_table:
+            raise ScenarioError(f"{source}: field.mapping_scale applies only with field.frame = 'unit_cube'")
         field_cfg = _build(ExplicitFieldConfig, field_table, "field", source)
     else:
         raise ScenarioError(f"{source}: field.kind = {kind!r}: must be 'sampled' or 'explicit'")
@@ -250,11 +260,14 @@ def loads(text: str, source: str = "<string>", path: Path | None = None) -> Scen
     robot = _build(DeltaGeometry, robot_table, "robot", source)
     dynamics = _build(ArmDynamics, dynamics_table, "robot.dynamics", source)
     chassis = _build(ChassisGeometry, chassis_table, "robot.chassis", source)
-    try:
-        home_angles(robot)
-    except ValueError as exc:
-        raise ScenarioError(f"{source}: [robot] {exc}") from None
+    _check_workspace(robot, source)
 
+    trial = _build(TrialConfig, _take(data, "trial", source), "trial", source)
+    if trial.stop_overlap >= 2 * robot.workspace_radius:
+        raise ScenarioError(
+            f"{source}: trial.stop_overlap = {trial.stop_overlap}: must be below the workspace diameter "
+            f"(2 x robot.workspace_radius = {2 * robot.workspace_radius})"
+        )
     return Scenario(
         name=name,
         description=description,
@@ -265,9 +278,24 @@ def loads(text: str, source: str = "<string>", path: Path | None = None) -> Scen
         chassis=chassis,
         motion=_build(MotionConfig, _take(data, "motion", source), "motion", source),
         sim=_build(SimConfig, _take(data, "sim", source), "sim", source),
-        trial=_build(TrialConfig, _take(data, "trial", source), "trial", source),
+        trial=trial,
         path=path,
     )
+
+
+def _check_workspace(robot: DeltaGeometry, source: str) -> None:
+    """The workspace cylinder is the task's promise: the arm must reach all of it."""
+    grid = workspace_grid(robot, spacing=0.03)
+    reasons = check_reach(robot, grid)
+    bad = np.flatnonzero(reasons != Reach.OK)
+    if len(bad):
+        worst = grid[bad[0]]
+        raise ScenarioError(
+            f"{source}: [robot] the arm cannot reach {100 * len(bad) / len(grid):.0f}% of its workspace "
+            f"cylinder (e.g. [{worst[0]:.3f}, {worst[1]:.3f}, {worst[2]:.3f}] m: "
+            f"{Reach(reasons[bad[0]]).description}); change robot.workspace_radius, "
+            "robot.workspace_height, robot.workspace_top or the arm's dimensions"
+        )
 
 
 def _take(data: dict, table: str, source: str) -> dict:

@@ -86,8 +86,15 @@ def test_settles_on_ik_targets(timestep):
         start = goal
 
 
+def _busiest_stop_x(cell: Cell) -> float:
+    """Chassis position of the stop with the most heads in reach, so the arm sweeps the crop."""
+    if not cell.stops:
+        return 0.0
+    return max(cell.stops, key=lambda s: len(s.in_workspace)).chassis_x
+
+
 def _assert_steps_cleanly(cell: Cell, seed: int) -> None:
-    data = cell.make_data()
+    data = cell.make_data(_busiest_stop_x(cell))
     geometry = cell.scenario.robot
     reference = random_smooth_reference(geometry, 2.0, 0.002, np.random.default_rng(seed), segment_time=0.6)
     report = play_reference(cell, data, reference)
@@ -97,6 +104,8 @@ def _assert_steps_cleanly(cell: Cell, seed: int) -> None:
     assert np.degrees(report.max_tilt) < 1.0
     assert report.max_fk_deviation < 1.0e-3
     assert report.max_loop_violation < 1.0e-3
+    # The crop pushes back only lightly, so tracking stays at the servo's own level.
+    assert report.max_tracking_error < 5.0e-3
 
 
 @pytest.mark.parametrize("path", SCENE_FILES, ids=lambda p: str(p.relative_to(ASSET_DIR)))
@@ -153,5 +162,43 @@ def test_overridden_geometry_builds_an_assembled_cell(tmp_path):
 def test_unreachable_home_is_refused(tmp_path):
     path = tmp_path / "short.toml"
     path.write_text("[field]\nkind = 'explicit'\npoints = [[0.0, 0.0, -0.7]]\n[robot]\nforearm = 0.2\n")
-    with pytest.raises(scenario_mod.ScenarioError, match=r"short.toml: \[robot\] .*home pose"):
+    with pytest.raises(scenario_mod.ScenarioError, match=r"short.toml: \[robot\] the arm cannot reach 100%"):
         scenario_mod.load(path)
+
+
+def test_arm_touching_a_head_is_a_detected_light_contact():
+    sc = scenario_mod.load("paper-25")
+    cell = build_cell(sc)
+    data = cell.make_data()
+    head = 0
+    target = cell.field.head_positions[head] - np.array([0.0, 0.0, sc.chassis.mount_height])
+    goal, ok = ik(sc.robot, target[None])
+    assert ok.all()
+    start = data.qpos[cell.handles.shoulder_qpos].copy()
+    play_reference(cell, data, _minimum_jerk(start, goal[0], 0.6, 0.3, 0.002))
+    mujoco.mj_forward(cell.model, data)
+    geom = cell.handles.head_geoms[head]
+    touching = [c for c in data.contact[: data.ncon] if geom in (c.geom1, c.geom2)]
+    assert touching, "the nozzle inside the head must register a contact"
+    force = np.zeros(6)
+    mujoco.mj_contactForce(
+        cell.model,
+        data,
+        int(np.flatnonzero([geom in (c.geom1, c.geom2) for c in data.contact[: data.ncon]])[0]),
+        force,
+    )
+    assert abs(force[0]) < 5.0  # newtons: a brush, not a wall
+    # ... so the nozzle still reaches the head's centre.
+    assert np.linalg.norm(cell.tcp_in_arm_frame(data) - target) < 1.0e-3
+
+
+def test_only_arm_crop_pairs_can_collide():
+    cell = build_cell(scenario_mod.load("field-yuhong1"))
+    m = cell.model
+    arm = np.flatnonzero(m.geom_conaffinity != 0)
+    crop = np.flatnonzero(m.geom_contype != 0)
+    assert len(arm) >= 14 and len(crop) > 100
+    assert set(arm).isdisjoint(crop)
+    assert np.all(m.geom_contype[arm] & m.geom_conaffinity[arm] == 0)  # arm-arm: never
+    assert np.all(m.geom_contype[crop][:, None] & m.geom_conaffinity[crop][None, :] == 0)
+    assert np.all(m.geom_contype[crop][:, None] & m.geom_conaffinity[arm][None, :] != 0)

@@ -1,7 +1,7 @@
 <mujoco model="delta_arm">
   <compiler angle="radian" meshdir="meshes"/>
 
-  <option timestep="0.001" integrator="implicitfast"/>
+  <option integrator="implicitfast"/>
 
   <size nkey="1"/>
 
@@ -43,46 +43,46 @@
         <geom size="0.045 0.05" pos="-0.160622 -0.138205 0" quat="0.707107 0.353553 0.612372 0" type="cylinder" contype="0" conaffinity="0" group="1" density="0" material="steel"/>
         <body name="upper_arm_0" pos="0.2 0 0" quat="0.99649 0 -0.0837172 0" gravcomp="1">
           <joint name="shoulder_0" range="-0.872665 1.48353" ref="-0.167631" armature="0.03" damping="0.05" axis="0 1 0"/>
-          <geom size="0.018 0.175" pos="0.175 0 0" quat="0.707107 0 -0.707107 0" type="capsule" contype="0" mass="0.44" material="carbon"/>
-          <geom size="0.012 0.04" pos="0.35 0 0" quat="0.707107 0.707107 0 0" type="capsule" contype="0" mass="0.11" material="aluminium"/>
+          <geom size="0.018 0.175" pos="0.175 0 0" quat="0.707107 0 -0.707107 0" type="capsule" contype="0" conaffinity="2" mass="0.44" material="carbon"/>
+          <geom size="0.012 0.04" pos="0.35 0 0" quat="0.707107 0.707107 0 0" type="capsule" contype="0" conaffinity="2" mass="0.11" material="aluminium"/>
           <body name="rod_0_0" pos="0.35 -0.04 0" quat="0.405445 0 -0.91412 0" gravcomp="1">
             <joint name="rod_0_0_ball" type="ball" damping="0.0001"/>
-            <geom size="0.007 0.4" pos="0 0 0.4" quat="0 1 0 0" type="capsule" contype="0" mass="0.06" material="carbon"/>
+            <geom size="0.007 0.4" pos="0 0 0.4" quat="0 1 0 0" type="capsule" contype="0" conaffinity="2" mass="0.06" material="carbon"/>
             <site name="rod_0_0_tip" pos="0 0 0.8"/>
           </body>
           <body name="rod_0_1" pos="0.35 0.04 0" quat="0.405445 0 -0.91412 0" gravcomp="1">
             <joint name="rod_0_1_ball" type="ball" damping="0.0001"/>
-            <geom size="0.007 0.4" pos="0 0 0.4" quat="0 1 0 0" type="capsule" contype="0" mass="0.06" material="carbon"/>
+            <geom size="0.007 0.4" pos="0 0 0.4" quat="0 1 0 0" type="capsule" contype="0" conaffinity="2" mass="0.06" material="carbon"/>
             <site name="rod_0_1_tip" pos="0 0 0.8"/>
           </body>
         </body>
         <body name="upper_arm_1" pos="-0.1 0.173205 0" quat="0.498245 0.0725012 -0.0418586 0.862985" gravcomp="1">
           <joint name="shoulder_1" range="-0.872665 1.48353" ref="-0.167631" armature="0.03" damping="0.05" axis="0 1 0"/>
-          <geom size="0.018 0.175" pos="0.175 0 0" quat="0.707107 0 -0.707107 0" type="capsule" contype="0" mass="0.44" material="carbon"/>
-          <geom size="0.012 0.04" pos="0.35 0 0" quat="0.707107 0.707107 0 0" type="capsule" contype="0" mass="0.11" material="aluminium"/>
+          <geom size="0.018 0.175" pos="0.175 0 0" quat="0.707107 0 -0.707107 0" type="capsule" contype="0" conaffinity="2" mass="0.44" material="carbon"/>
+          <geom size="0.012 0.04" pos="0.35 0 0" quat="0.707107 0.707107 0 0" type="capsule" contype="0" conaffinity="2" mass="0.11" material="aluminium"/>
           <body name="rod_1_0" pos="0.35 -0.04 0" quat="0.405445 0 -0.91412 0" gravcomp="1">
             <joint name="rod_1_0_ball" type="ball" damping="0.0001"/>
-            <geom size="0.007 0.4" pos="0 0 0.4" quat="0 1 0 0" type="capsule" contype="0" mass="0.06" material="carbon"/>
+            <geom size="0.007 0.4" pos="0 0 0.4" quat="0 1 0 0" type="capsule" contype="0" conaffinity="2" mass="0.06" material="carbon"/>
             <site name="rod_1_0_tip" pos="0 0 0.8"/>
           </body>
           <body name="rod_1_1" pos="0.35 0.04 0" quat="0.405445 0 -0.91412 0" gravcomp="1">
             <joint name="rod_1_1_ball" type="ball" damping="0.0001"/>
-            <geom size="0.007 0.4" pos="0 0 0.4" quat="0 1 0 0" type="capsule" contype="0" mass="0.06" material="carbon"/>
+            <geom size="0.007 0.4" pos="0 0 0.4" quat="0 1 0 0" type="capsule" contype="0" conaffinity="2" mass="0.06" material="carbon"/>
             <site name="rod_1_1_tip" pos="0 0 0.8"/>
           </body>
         </body>
         <body name="upper_arm_2" pos="-0.1 -0.173205 0" quat="-0.498245 0.0725012 0.0418586 0.862985" gravcomp="1">
           <joint name="shoulder_2" range="-0.872665 1.48353" ref="-0.167631" armature="0.03" damping="0.05" axis="0 1 0"/>
-          <geom size="0.018 0.175" pos="0.175 0 0" quat="0.707107 0 -0.707107 0" type="capsule" contype="0" mass="0.44" material="carbon"/>
-          <geom size="0.012 0.04" pos="0.35 0 0" quat="0.707107 0.707107 0 0" type="capsule" contype="0" mass="0.11" material="aluminium"/>
+          <geom size="0.018 0.175" pos="0.175 0 0" quat="0.707107 0 -0.707107 0" type="capsule" contype="0" conaffinity="2" mass="0.44" material="carbon"/>
+          <geom size="0.012 0.04" pos="0.35 0 0" quat="0.707107 0.707107 0 0" type="capsule" contype="0" conaffinity="2" mass="0.11" material="aluminium"/>
           <body name="rod_2_0" pos="0.35 -0.04 0" quat="0.405445 0 -0.91412 0" gravcomp="1">
             <joint name="rod_2_0_ball" type="ball" damping="0.0001"/>
-            <geom size="0.007 0.4" pos="0 0 0.4" quat="0 1 0 0" type="capsule" contype="0" mass="0.06" material="carbon"/>
+            <geom size="0.007 0.4" pos="0 0 0.4" quat="0 1 0 0" type="capsule" contype="0" conaffinity="2" mass="0.06" material="carbon"/>
             <site name="rod_2_0_tip" pos="0 0 0.8"/>
           </body>
           <body name="rod_2_1" pos="0.35 0.04 0" quat="0.405445 0 -0.91412 0" gravcomp="1">
             <joint name="rod_2_1_ball" type="ball" damping="0.0001"/>
-            <geom size="0.007 0.4" pos="0 0 0.4" quat="0 1 0 0" type="capsule" contype="0" mass="0.06" material="carbon"/>
+            <geom size="0.007 0.4" pos="0 0 0.4" quat="0 1 0 0" type="capsule" contype="0" conaffinity="2" mass="0.06" material="carbon"/>
             <site name="rod_2_1_tip" pos="0 0 0.8"/>
           </body>
         </body>
@@ -90,8 +90,8 @@
     </body>
     <body name="platform" pos="0 0 0.78" gravcomp="1">
       <joint name="platform_free" type="free"/>
-      <geom quat="1 0 0 0" type="mesh" contype="0" mass="0.35" material="aluminium" mesh="platform_plate"/>
-      <geom type="mesh" contype="0" mass="0.15" material="nozzle" mesh="nozzle"/>
+      <geom quat="1 0 0 0" type="mesh" contype="0" conaffinity="2" mass="0.35" material="aluminium" mesh="platform_plate"/>
+      <geom type="mesh" contype="0" conaffinity="2" mass="0.15" material="nozzle" mesh="nozzle"/>
       <site name="tcp" size="0.004" pos="0 0 -0.05" rgba="1 0.1 0.1 1"/>
       <site name="platform_0_0" pos="0.05 -0.04 0"/>
       <site name="platform_0_1" pos="0.05 0.04 0"/>
