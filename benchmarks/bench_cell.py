@@ -5,7 +5,8 @@
 The cell is the robot, the chassis and the field around one chassis stop of the
 default scenario (field-yuhong1): the stop whose workspace holds the number of
 heads closest to 40, every crop geom of the worked row within the workspace
-plus a 0.15 m margin, with collision geoms. The reference (random smooth
+plus a 0.15 m margin, with collision geoms, and the chassis parked at that stop
+so the arm sweeps through the crop (arm-crop contacts are counted). The reference (random smooth
 shoulder moves across the whole workspace cylinder, 0.6 s per move) is
 precomputed; it runs through ``mujoco.rollout`` on the calling thread, so one
 core does the work. Each configuration is timed ``repeats`` times; the table
@@ -41,13 +42,31 @@ def _stop_near_40(sc):
     return field, best
 
 
-def _time(cell, seconds: float, repeats: int, seed: int) -> dict:
+def _contacts(cell, reference, chassis_x: float) -> tuple[float, float]:
+    """Mean arm-crop contacts per step, median and largest contact force (N), in an untimed replay."""
+    model, h = cell.model, cell.handles
+    data = cell.make_data(chassis_x)
+    counts, forces = [], [0.0]
+    force = np.zeros(6)
+    n_sub = round(reference.dt / model.opt.timestep)
+    for k in range(len(reference.q)):
+        data.ctrl[h.position_actuators] = reference.q[k]
+        data.ctrl[h.velocity_actuators] = reference.qdot[k]
+        mujoco.mj_step(model, data, n_sub)
+        counts.append(data.ncon)
+        for i in range(data.ncon):
+            mujoco.mj_contactForce(model, data, i, force)
+            forces.append(abs(force[0]))
+    return float(np.mean(counts)), float(np.median(forces[1:] or forces)), float(np.max(forces))
+
+
+def _time(cell, seconds: float, repeats: int, seed: int, chassis_x: float) -> dict:
     reference = random_smooth_reference(
         cell.scenario.robot, seconds, cell.scenario.sim.control_dt, np.random.default_rng(seed), 0.6
     )
     rates, rtfs, loops, tracks = [], [], [], []
     for _ in range(repeats):
-        data = cell.make_data()
+        data = cell.make_data(chassis_x)
         report = play_reference(cell, data, reference)
         if not report.finite or report.warnings:
             raise RuntimeError(f"simulation failed: {report.warnings}")
@@ -55,7 +74,11 @@ def _time(cell, seconds: float, repeats: int, seed: int) -> dict:
         rtfs.append(report.real_time_factor)
         loops.append(report.max_loop_violation)
         tracks.append(report.max_tracking_error)
+    mean_contacts, median_force, max_force = _contacts(cell, reference, chassis_x)
     return {
+        "mean_contacts": mean_contacts,
+        "median_contact_force_n": median_force,
+        "max_contact_force_n": max_force,
         "steps_per_second": statistics.median(rates),
         "real_time_factor": statistics.median(rtfs),
         "min_real_time_factor": min(rtfs),
@@ -82,17 +105,18 @@ def main() -> int:
             ("stop cell (worked row)", build_cell(sc, field, crop_window=window, context=False)),
             ("stop cell + context rows", build_cell(sc, field, crop_window=window, context=True)),
             ("whole 3 m row + context", build_cell(sc, field)),
-            ("robot only, no crop", build_cell(sc, field, crop_window=(-9.0, -8.0), context=False)),
+            ("robot only, no crop", build_cell(sc, field, crop_window=(-9.0, -9.0), context=False)),
         ]
         for label, cell in configs:
             model = cell.model
             heads = int(np.sum(cell.handles.head_geoms >= 0))
             colliding = int(np.sum(model.geom_contype != 0))
-            timing = _time(cell, args.seconds, args.repeats, args.seed)
+            timing = _time(cell, args.seconds, args.repeats, args.seed, stop.chassis_x)
             rows.append(
                 {
                     "cell": label,
                     "timestep_ms": timestep * 1e3,
+                    "stop": stop.index,
                     "stop_heads_in_workspace": len(stop.in_workspace),
                     "head_geoms": heads,
                     "crop_collision_geoms": colliding,
@@ -110,17 +134,17 @@ def main() -> int:
 
     print()
     header = (
-        "| cell | timestep | heads in workspace | crop collision geoms | geoms | steps/s | "
-        "real-time factor | loop gap max | tracking max |"
+        "| cell | timestep | crop collision geoms | geoms | contacts (mean) | contact force median / max | "
+        "steps/s | real-time factor | loop gap max | tracking max |"
     )
     print(header)
-    print("|" + "---|" * 9)
+    print("|" + "---|" * 10)
     for r in rows:
         print(
-            f"| {r['cell']} | {r['timestep_ms']:.0f} ms | {r['stop_heads_in_workspace']} | "
-            f"{r['crop_collision_geoms']} | {r['geoms']} | {r['steps_per_second']:,.0f} | "
-            f"{r['real_time_factor']:.1f}x | {r['max_loop_violation_mm']:.3f} mm | "
-            f"{r['max_tracking_error_mm']:.2f} mm |"
+            f"| {r['cell']} | {r['timestep_ms']:.0f} ms | {r['crop_collision_geoms']} | {r['geoms']} | "
+            f"{r['mean_contacts']:.1f} | {r['median_contact_force_n']:.2f} / {r['max_contact_force_n']:.1f} N | "
+            f"{r['steps_per_second']:,.0f} | {r['real_time_factor']:.1f}x | "
+            f"{r['max_loop_violation_mm']:.3f} mm | {r['max_tracking_error_mm']:.2f} mm |"
         )
     result = {
         "benchmark": "bench_cell",

@@ -42,7 +42,7 @@ CONTEXT_RGBA = (0.35, 0.55, 0.20, 0.5)
 # Crop contact: a weak "brush" penalty. The crop is static, so a contact as stiff
 # as a real obstacle would jam the arm on the first stem it sweeps, where a real
 # stem bends away. Direct stiffness/damping (negative solref) with a tiny
-# impedance gives forces of about 0.3-0.5 N typical and a few N at worst when
+# impedance gives forces of about 0.1 N per contact (median) and 11 N at worst when
 # the arm sweeps the canopy (benchmarks/bench_cell.py), so contacts are detected
 # and counted (collateral damage) while the arm moves on. priority = 1 makes
 # the crop's settings win over the arm geom's in every arm-crop pair; condim 1

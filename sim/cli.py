@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import sys
 import tempfile
@@ -25,20 +26,36 @@ class UserError(Exception):
     """A mistake the user can fix; printed as one line."""
 
 
-def _write_atomically(path: Path, text: str) -> None:
+def _write_atomically(path: Path, text: str | bytes) -> None:
+    """Write to a temporary file beside ``path``, then rename: a reader never sees half a file."""
     path = Path(path)
+    if path.is_dir():
+        raise UserError(f"{path}: is a directory; give a file name")
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     except OSError as exc:
         raise UserError(f"{path}: cannot write ({exc.strerror})") from None
     try:
-        with os.fdopen(fd, "w", encoding="utf-8") as handle:
-            handle.write(text)
+        with os.fdopen(fd, "wb") as handle:
+            handle.write(text.encode("utf-8") if isinstance(text, str) else text)
         os.replace(tmp, path)
+    except OSError as exc:
+        Path(tmp).unlink(missing_ok=True)
+        raise UserError(f"{path}: cannot write ({exc.strerror})") from None
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+def _write_mjcf(cell, path: Path) -> None:
+    """The compiled cell as MJCF with its meshes copied beside it, so the folder is portable."""
+    path = Path(path)
+    mesh_dir = Path(cell.spec.meshdir)
+    xml = cell.spec.to_xml().replace(f'meshdir="{mesh_dir}"', f'meshdir="{path.stem}_meshes"')
+    for mesh in sorted(mesh_dir.glob("*.stl")):
+        _write_atomically(path.parent / f"{path.stem}_meshes" / mesh.name, mesh.read_bytes())
+    _write_atomically(path, xml)
 
 
 def _load_scenario(name: str, seed: int | None):
@@ -48,9 +65,15 @@ def _load_scenario(name: str, seed: int | None):
     return loaded.with_seed(seed) if seed is not None else loaded
 
 
-def _scene_summary(cell, step_report) -> dict:
+MAX_LOOP_GAP = 1.0e-3
+"""A step check fails above this loop-closure gap (m): the physics is then too coarse to trust."""
+MAX_TILT_DEG = 1.0
+
+
+def _scene_summary(cell, step_report, stop_index: int = 0) -> dict:
     model, field_, sc = cell.model, cell.field, cell.scenario
-    collide = int(np.sum((model.geom_contype != 0) | (model.geom_conaffinity != 0)))
+    crop_collide = int(np.sum(model.geom_contype != 0))
+    arm_collide = int(np.sum(model.geom_conaffinity != 0))
     stops = []
     for stop in cell.stops:
         stops.append(
@@ -75,7 +98,8 @@ def _scene_summary(cell, step_report) -> dict:
             "equality_constraints": model.neq,
             "actuators": model.nu,
             "geoms": model.ngeom,
-            "collision_geoms": collide,
+            "crop_collision_geoms": crop_collide,
+            "arm_collision_geoms": arm_collide,
             "sensors": model.nsensor,
             "timestep_s": model.opt.timestep,
             "control_dt_s": sc.sim.control_dt,
@@ -90,6 +114,7 @@ def _scene_summary(cell, step_report) -> dict:
         },
         "stops": stops,
         "paper_units_per_metre": (1.0 / sc.paper_mapping.scale) if sc.paper_mapping else None,
+        "seed_note": "the explicit field does not depend on the seed" if sc.is_explicit else None,
     }
     if step_report is not None:
         summary["step"] = {
@@ -102,6 +127,7 @@ def _scene_summary(cell, step_report) -> dict:
             "max_tracking_error_mm": step_report.max_tracking_error * 1e3,
             "warnings": step_report.warnings,
             "finite": step_report.finite,
+            "stop": stop_index,
         }
     return summary
 
@@ -112,7 +138,8 @@ def _print_summary(summary: dict) -> None:
     print(
         f"model     {m['bodies']} bodies, {m['dof']} dof (nq {m['nq']}), "
         f"{m['equality_constraints']} loop-closure equalities, {m['actuators']} actuators, "
-        f"{m['geoms']} geoms ({m['collision_geoms']} can collide), {m['sensors']} sensors"
+        f"{m['geoms']} geoms ({m['arm_collision_geoms']} arm and {m['crop_collision_geoms']} crop "
+        f"collision geoms), {m['sensors']} sensors"
     )
     print(
         f"timing    timestep {m['timestep_s'] * 1e3:g} ms, control every {m['control_dt_s'] * 1e3:g} ms "
@@ -123,22 +150,28 @@ def _print_summary(summary: dict) -> None:
         f"field     {f['heads']} heads{plants}; {f['worked_row_heads']} on the worked row, "
         f"{f['occluded_heads']} occluded"
     )
+    if summary.get("seed_note"):
+        print(f"note      {summary['seed_note']}")
     if summary["paper_units_per_metre"]:
         print(f"units     1 m = {summary['paper_units_per_metre']:.4g} paper units (unit-cube mapping)")
-    print("stops     stop  chassis_x/m  in_workspace  reachable  unreachable")
+    print("stops     stop  chassis_x/m  in_workspace  reachable  not_pickable")
     for s in summary["stops"]:
         why = ", ".join(f"{n}: {Reach[k].description}" for k, n in s["unreachable_by_reason"].items())
         print(
             f"          {s['index']:>4}  {s['chassis_x_m']:>11.3f}  {s['in_workspace']:>12}  "
-            f"{s['reachable']:>9}  {s['unreachable']:>11}" + (f"  ({why})" if why else "")
+            f"{s['reachable']:>9}  {s['unreachable']:>12}" + (f"  ({why})" if why else "")
         )
+    print(
+        "          not_pickable: heads over the workspace's footprint (or listed for the stop) "
+        "that no pick can reach, by reason"
+    )
     counts = [s["in_workspace"] for s in summary["stops"]]
     if len(counts) > 1:
         print(f"          mean heads in workspace per stop: {np.mean(counts):.1f}")
     if "step" in summary:
         st = summary["step"]
         print(
-            f"step      {st['simulated_s']:.2f} s of random smooth shoulder moves: "
+            f"step      {st['simulated_s']:.2f} s of random smooth shoulder moves at stop {st['stop']}: "
             f"{st['steps_per_second']:,.0f} steps/s ({st['real_time_factor']:.1f}x real time), "
             f"loop gap <= {st['max_loop_violation_mm']:.3f} mm, "
             f"tilt <= {st['max_platform_tilt_deg']:.3f} deg, "
@@ -150,28 +183,41 @@ def cmd_scene(args: argparse.Namespace) -> int:
     from sim import cell as cell_mod
     from sim import excite
 
+    if args.step is not None and not (math.isfinite(args.step) and 0 < args.step <= 3600):
+        raise UserError(f"--step must be a number of seconds in (0, 3600], got {args.step}")
+    for out in (args.xml, args.json):
+        if out and Path(out).is_dir():
+            raise UserError(f"{out}: is a directory; give a file name")
     sc = _load_scenario(args.scenario, args.seed)
-    if args.step is not None and not (args.step > 0):
-        raise UserError(f"--step must be a positive number of seconds, got {args.step}")
     cell = cell_mod.build_cell(sc)
+    if not 0 <= args.stop < len(cell.stops):
+        raise UserError(f"--stop {args.stop}: the scenario has stops 0..{len(cell.stops) - 1}")
     report = None
     if args.step:
-        data = cell.make_data()
+        data = cell.make_data(cell.stops[args.stop].chassis_x)
         reference = excite.random_smooth_reference(
             sc.robot, args.step, sc.sim.control_dt, np.random.default_rng(sc.seed), segment_time=0.6
         )
         report = excite.play_reference(cell, data, reference)
-    summary = _scene_summary(cell, report)
+    summary = _scene_summary(cell, report, args.stop)
     _print_summary(summary)
     if args.xml:
-        _write_atomically(Path(args.xml), cell.spec.to_xml())
-        print(f"wrote     {args.xml}")
+        _write_mjcf(cell, Path(args.xml))
+        print(f"wrote     {args.xml} (meshes in {Path(args.xml).stem}_meshes/)")
     if args.json:
         _write_atomically(Path(args.json), json.dumps(summary, indent=2) + "\n")
         print(f"wrote     {args.json}")
-    if report is not None and (not report.finite or report.warnings):
-        print("safpick: error: the simulation diverged or warned (see above)", file=sys.stderr)
-        return 1
+    if report is not None:
+        problems = []
+        if not report.finite or report.warnings:
+            problems.append("the simulation diverged or warned")
+        if report.max_loop_violation > MAX_LOOP_GAP:
+            problems.append(f"loop-closure gap {report.max_loop_violation * 1e3:.2f} mm exceeds 1 mm")
+        if np.degrees(report.max_tilt) > MAX_TILT_DEG:
+            problems.append(f"platform tilt {np.degrees(report.max_tilt):.2f} deg exceeds 1 deg")
+        if problems:
+            print(f"safpick: error: {'; '.join(problems)} (try a smaller sim.timestep)", file=sys.stderr)
+            return 1
     return 0
 
 
@@ -194,7 +240,11 @@ def cmd_view(args: argparse.Namespace) -> int:
     import mujoco.viewer
 
     data = cell.make_data()
-    mujoco.viewer.launch(cell.model, data)
+    try:
+        mujoco.viewer.launch(cell.model, data)
+    except Exception as exc:  # GLFW/OpenGL failures surface here as various types
+        display = os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+        raise UserError(f"could not open a viewer window on display {display!r}: {exc}") from None
     return 0
 
 
@@ -239,6 +289,8 @@ def cmd_plan(args: argparse.Namespace) -> int:
     from sim import cell as cell_mod
     from sim.instance import stop_problem
 
+    if args.json and Path(args.json).is_dir():
+        raise UserError(f"{args.json}: is a directory; give a file name")
     sc = _load_scenario(args.scenario, args.seed)
     params = _parse_params(args.param or [])
     try:
@@ -359,6 +411,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     scene.add_argument("scenario", nargs="?", default=DEFAULT_SCENARIO, help=f"default: {DEFAULT_SCENARIO}")
     scene.add_argument("--seed", type=int, help="field seed (overrides the scenario's)")
+    scene.add_argument("--stop", type=int, default=0, help="chassis stop for --step (default 0)")
     scene.add_argument(
         "--step",
         type=float,

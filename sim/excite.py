@@ -41,7 +41,8 @@ class JointReference:
 
     @property
     def duration(self) -> float:
-        return self.dt * (len(self.q) - 1)
+        """Seconds the reference lasts when each sample is held for ``dt``."""
+        return self.dt * len(self.q)
 
 
 def random_smooth_reference(
@@ -56,7 +57,8 @@ def random_smooth_reference(
     n_segments = max(1, int(np.ceil(duration / segment_time)))
     first = np.array([0.0, 0.0, geometry.workspace_top]) if start is None else np.asarray(start)
     waypoints = np.vstack([first, random_workspace_points(geometry, n_segments, rng)])
-    t = np.arange(round(duration / dt) + 1) * dt
+    # Each sample is held for one control step, so n samples last exactly n * dt.
+    t = np.arange(max(1, round(duration / dt))) * dt
     seg = np.minimum((t // segment_time).astype(int), n_segments - 1)
     u = np.clip((t - seg * segment_time) / segment_time, 0.0, 1.0)
     s = 10 * u**3 - 15 * u**4 + 6 * u**5

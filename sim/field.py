@@ -260,6 +260,10 @@ class UnitCubeMapping:
     a squared length ``scale**2`` times. The default 0.30 m puts the unit cube
     (side 0.30 m, half-diagonal of its square 0.21 m) inside the 0.30 x 0.30 m
     workspace cylinder.
+
+    The paper's coordinates are in its stereo camera's frame; they are taken as
+    the arm frame's x, y and z directly (z up). Which axis is which changes where
+    the heads sit, not any tour length.
     """
 
     scale: float = 0.30

@@ -52,7 +52,9 @@ def test_unreachable_explicit_heads_are_counted_not_fatal(tmp_path, capsys):
     ("args", "fragment"),
     [
         (["scene", "nope-scenario"], "no such scenario file"),
-        (["scene", "paper-25", "--step", "-1"], "--step must be a positive"),
+        (["scene", "paper-25", "--step", "-1"], "--step must be a number of seconds in (0, 3600]"),
+        (["scene", "paper-25", "--step", "inf"], "--step must be a number of seconds"),
+        (["scene", "paper-25", "--xml", "."], "is a directory"),
         (["scene", "paper-25", "--seed", "-2"], "--seed must be >= 0"),
     ],
 )
@@ -145,3 +147,21 @@ def test_plan_errors_are_one_line(args, fragment, capsys):
     assert main(args) == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith("safpick: error:") and fragment in err and "\n" not in err
+
+
+def test_coarse_physics_fails_the_step_check(tmp_path, capsys):
+    path = tmp_path / "coarse.toml"
+    path.write_text(
+        "[field]\nkind = 'explicit'\npoints = [[0.0, 0.0, -0.7]]\n[sim]\ntimestep = 0.01\ncontrol_dt = 0.01\n"
+    )
+    assert main(["scene", str(path), "--step", "2"]) == 1
+    assert "loop-closure gap" in capsys.readouterr().err
+
+
+def test_exported_mjcf_loads_from_anywhere(tmp_path, monkeypatch):
+    out = tmp_path / "export" / "cell.xml"
+    assert main(["scene", "paper-25", "--xml", str(out)]) == 0
+    assert (tmp_path / "export" / "cell_meshes" / "nozzle.stl").exists()
+    monkeypatch.chdir(tmp_path)
+    assert mujoco.MjModel.from_xml_path(str(out)).nv == 28
+    assert 'meshdir="cell_meshes"' in out.read_text()

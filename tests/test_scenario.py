@@ -70,6 +70,19 @@ control_dt = 0.004
         ),
         ("[field]\nkind = 'grid'", "field.kind = 'grid'"),
         ("[scenario]\nseed = -3", "scenario.seed must be a non-negative integer"),
+        ("[scenario]\ndescription = 5", "scenario.description must be a string"),
+        ("[trial]\nstop_overlap = 0.7", "trial.stop_overlap = 0.7: must be below the workspace diameter"),
+        ("[robot]\nworkspace_radius = 0.8", "[robot] the arm cannot reach"),
+        ("[robot]\nshoulder_azimuths = [0, 0, 0]", "robot.shoulder_azimuths 0 and 1 are 0.0 deg apart"),
+        ("[robot]\nshoulder_azimuths = [0, nan, 4]", "robot.shoulder_azimuths must be three finite angles"),
+        ("[field]\nheads_per_plant_mean = 1e9", "field.heads_per_plant_mean must be <= 100.0"),
+        ("[field]\nplant_spacing = 1e-6", "field.plant_spacing must be >= 0.02"),
+        ("[field]\nrow_length = 1e6", "field.row_length must be <= 200.0"),
+        (
+            "[field]\nkind = 'explicit'\nmapping_scale = 0.2\npoints = [[0.0, 0.0, -0.7]]",
+            "field.mapping_scale applies only with field.frame = 'unit_cube'",
+        ),
+        ("[robot]\nforearm = true", "robot.forearm = True: expected a number"),
     ],
 )
 def test_bad_input_is_one_line_naming_file_and_key(tmp_path, text, expected):
@@ -80,6 +93,17 @@ def test_bad_input_is_one_line_naming_file_and_key(tmp_path, text, expected):
     assert "\n" not in message
     assert message.startswith(str(path))
     assert expected in message
+
+
+def test_unreadable_files_are_one_line_errors(tmp_path):
+    binary = tmp_path / "binary.toml"
+    binary.write_bytes(b"\xff\xfe\x00")
+    with pytest.raises(ScenarioError, match="not UTF-8 text"):
+        scenario_mod.load(binary)
+    folder = tmp_path / "folder.toml"
+    folder.mkdir()
+    with pytest.raises(ScenarioError, match="is a directory"):
+        scenario_mod.load(folder)
 
 
 def test_missing_file_and_unknown_name(tmp_path):
