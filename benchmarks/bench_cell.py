@@ -142,7 +142,8 @@ def main() -> int:
     for r in rows:
         print(
             f"| {r['cell']} | {r['timestep_ms']:.0f} ms | {r['crop_collision_geoms']} | {r['geoms']} | "
-            f"{r['mean_contacts']:.1f} | {r['median_contact_force_n']:.2f} / {r['max_contact_force_n']:.1f} N | "
+            f"{r['mean_contacts']:.1f} | "
+            f"{r['median_contact_force_n']:.2f} / {r['max_contact_force_n']:.1f} N | "
             f"{r['steps_per_second']:,.0f} | {r['real_time_factor']:.1f}x | "
             f"{r['max_loop_violation_mm']:.3f} mm | {r['max_tracking_error_mm']:.2f} mm |"
         )
