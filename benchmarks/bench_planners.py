@@ -125,14 +125,19 @@ def _plot(records: list[dict], path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(8, 5.5))
-    for name in planner.available():
+    fig, ax = plt.subplots(figsize=(8.5, 6))
+    top = 0.0
+    for k, name in enumerate(planner.available()):
         gaps = [100 * r["planners"][name]["gap"] for r in records if r["group"] != "paper"]
         times = [r["planners"][name]["time_s"] for r in records if r["group"] != "paper"]
-        ax.scatter(np.median(times), np.mean(gaps), s=60, label=name)
-        ax.annotate(name, (np.median(times), np.mean(gaps)), textcoords="offset points", xytext=(5, 4))
+        x, y = float(np.median(times)), float(np.mean(gaps))
+        top = max(top, y)
+        ax.scatter(x, y, s=60)
+        # Alternate label sides so neighbours on the plot do not overprint each other.
+        ax.annotate(name, (x, y), textcoords="offset points", xytext=(6, 6 if k % 2 else -12))
     ax.set_xscale("log")
     ax.set_yscale("symlog", linthresh=0.1)
+    ax.set_ylim(0, top * 2.5)
     ax.set_xlabel("median planning time per instance (s, log)")
     ax.set_ylabel("mean gap to the proven optimum (%, symlog)")
     ax.set_title("Planners on random 3D instances (n = 25, 40, 50 pooled)")

@@ -34,8 +34,14 @@ class LKHParams:
     """Independent LKH runs (restarts); the best tour is kept."""
     max_trials: int | None = None
     """Trials per run; None is LKH's default, the number of nodes."""
+    max_candidates: int = 8
+    """Alpha-nearest candidate edges per node. LKH's default is 5; on 300 random 3D
+    instances (benchmarks/bench_planners.py) 5 left 3 of 100 at n = 40 up to 0.18%
+    above the optimum and 8 closed them, for about 1.5x the time."""
 
     def __post_init__(self) -> None:
+        if self.max_candidates < 2:
+            raise ValueError(f"lkh: max_candidates must be >= 2, got {self.max_candidates!r}")
         if self.runs < 1:
             raise ValueError(f"lkh: runs must be >= 1, got {self.runs!r}")
         if self.max_trials is not None and self.max_trials < 1:
@@ -51,13 +57,18 @@ def integer_scale(matrix: NDArray[np.float64]) -> float:
 
 
 def solve_lkh(
-    matrix: NDArray[np.float64], symmetric: bool, seed: int, runs: int, max_trials: int | None
+    matrix: NDArray[np.float64],
+    symmetric: bool,
+    seed: int,
+    runs: int,
+    max_trials: int | None,
+    max_candidates: int = 8,
 ) -> NDArray[np.int64]:
     m = len(matrix)
     scaled = np.rint(matrix * integer_scale(matrix)).astype(np.int64)
     if symmetric:
         scaled = np.minimum(scaled, scaled.T)  # exact symmetry after rounding
-    params = f"RUNS = {runs}\nSEED = {seed + 1}\nPROBLEM_FILE = :stdin:\n"
+    params = f"RUNS = {runs}\nSEED = {seed + 1}\nMAX_CANDIDATES = {max_candidates}\nPROBLEM_FILE = :stdin:\n"
     if max_trials is not None:
         params += f"MAX_TRIALS = {max_trials}\n"
     kind = "TSP" if symmetric else "ATSP"
@@ -80,7 +91,8 @@ class LKHPlanner(CyclePlanner):
         self, instance: PickInstance, rng: np.random.Generator, callback: ProgressCallback | None
     ) -> CycleAnswer:
         seed = int(rng.integers(0, 2**31 - 2))
+        p = self.params
         cycle = solve_lkh(
-            instance.cycle_matrix, instance.is_symmetric, seed, self.params.runs, self.params.max_trials
+            instance.cycle_matrix, instance.is_symmetric, seed, p.runs, p.max_trials, p.max_candidates
         )
         return CycleAnswer(cycle=cycle, iterations=self.params.runs, evaluations=self.params.runs)

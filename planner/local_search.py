@@ -18,6 +18,8 @@ neither can make a tour worse.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -138,22 +140,38 @@ def or_opt(
     return cycle, moves
 
 
-def local_search(matrix: NDArray[np.float64], cycle: NDArray[np.int64]) -> tuple[NDArray[np.int64], int]:
-    """Alternate 2-opt and Or-opt until neither improves; returns the cycle and total moves."""
+def local_search(
+    matrix: NDArray[np.float64], cycle: NDArray[np.int64], max_moves: int | None = None
+) -> tuple[NDArray[np.int64], int]:
+    """Alternate 2-opt and Or-opt until neither improves (or ``max_moves``); returns cycle, moves."""
     cycle = np.array(cycle, dtype=np.int64)
     total = 0
-    while True:
-        cycle, a = two_opt(matrix, cycle)
-        cycle, b = or_opt(matrix, cycle)
+    while max_moves is None or total < max_moves:
+        left = None if max_moves is None else max_moves - total
+        cycle, a = two_opt(matrix, cycle, left)
+        left = None if max_moves is None else max_moves - total - a
+        cycle, b = or_opt(matrix, cycle, left)
         total += a + b
         if b == 0:
-            return cycle, total
+            break
+    return cycle, total
+
+
+@dataclass(frozen=True)
+class LocalSearchParams:
+    max_moves: int | None = None
+    """Improving moves allowed; None runs to a local optimum."""
+
+    def __post_init__(self) -> None:
+        if self.max_moves is not None and self.max_moves < 0:
+            raise ValueError(f"local search: max_moves must be >= 0, got {self.max_moves!r}")
 
 
 class LocalSearchPlanner(CyclePlanner):
     """Nearest neighbour from node 0, then 2-opt and Or-opt to a common local optimum."""
 
     name = "local-search"
+    Params = LocalSearchParams
     use_or_opt = True
 
     def solve_cycle(
@@ -161,10 +179,11 @@ class LocalSearchPlanner(CyclePlanner):
     ) -> CycleAnswer:
         matrix = instance.cycle_matrix
         cycle = nearest_neighbour_cycle(matrix)
+        budget = self.params.max_moves
         if self.use_or_opt:
-            cycle, moves = local_search(matrix, cycle)
+            cycle, moves = local_search(matrix, cycle, budget)
         else:
-            cycle, moves = two_opt(matrix, cycle)
+            cycle, moves = two_opt(matrix, cycle, budget)
         if callback is not None:
             callback.on_progress(moves, moves, cycle_cost(matrix, cycle))
         return CycleAnswer(cycle=cycle, iterations=moves, evaluations=moves)
