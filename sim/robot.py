@@ -69,7 +69,7 @@ class DeltaGeometry:
     """Distance between the two rods of one parallelogram (m)."""
     shoulder_azimuths: tuple[float, float, float] = (0.0, 2 * math.pi / 3, 4 * math.pi / 3)
     """Azimuth of each shoulder about the base z axis (rad)."""
-    joint_min: float = math.radians(-50.0)
+    joint_min: float = math.radians(-65.0)
     """Lower shoulder angle limit, upper arm raised above horizontal (rad)."""
     joint_max: float = math.radians(85.0)
     """Upper shoulder angle limit, upper arm lowered (rad)."""

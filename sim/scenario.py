@@ -88,10 +88,34 @@ class MotionConfig:
     """Suction dwell at the capitulum (s)."""
     pick_tolerance: float = 0.003
     """TCP distance to the capitulum that counts as on target during the dwell (m)."""
+    tcp_max_speed: float = 0.8
+    """Transfer speed limit of the TCP (m/s); keeps the shoulders under 5 rad/s (sim/motion.py)."""
+    tcp_max_acceleration: float = 6.0
+    """Transfer acceleration limit (m/s^2)."""
+    tcp_max_jerk: float = 150.0
+    """Transfer jerk limit (m/s^3)."""
+    approach_speed: float = 0.25
+    """Speed limit of the approach and retreat along the nozzle axis (m/s): gentle near the flower."""
+    approach_acceleration: float = 3.0
+    approach_jerk: float = 60.0
+    settle_timeout: float = 0.5
+    """Longest wait for the TCP to come within pick_tolerance before a dwell (s); then the pick fails."""
 
     def __post_init__(self) -> None:
         if self.transfer not in ("direct", "arch"):
             raise ValueError(f"motion.transfer must be 'direct' or 'arch', got {self.transfer!r}")
+        for key in (
+            "tcp_max_speed",
+            "tcp_max_acceleration",
+            "tcp_max_jerk",
+            "approach_speed",
+            "approach_acceleration",
+            "approach_jerk",
+            "settle_timeout",
+        ):
+            value = getattr(self, key)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"motion.{key} must be positive, got {value!r}")
         for key in ("arch_clearance", "approach_distance", "dwell_time"):
             value = getattr(self, key)
             if not (math.isfinite(value) and value >= 0):
@@ -260,7 +284,8 @@ def loads(text: str, source: str = "<string>", path: Path | None = None) -> Scen
     robot = _build(DeltaGeometry, robot_table, "robot", source)
     dynamics = _build(ArmDynamics, dynamics_table, "robot.dynamics", source)
     chassis = _build(ChassisGeometry, chassis_table, "robot.chassis", source)
-    _check_workspace(robot, source)
+    motion = _build(MotionConfig, _take(data, "motion", source), "motion", source)
+    _check_workspace(robot, motion, source)
 
     trial = _build(TrialConfig, _take(data, "trial", source), "trial", source)
     if trial.stop_overlap >= 2 * robot.workspace_radius:
@@ -276,23 +301,35 @@ def loads(text: str, source: str = "<string>", path: Path | None = None) -> Scen
         robot=robot,
         dynamics=dynamics,
         chassis=chassis,
-        motion=_build(MotionConfig, _take(data, "motion", source), "motion", source),
+        motion=motion,
         sim=_build(SimConfig, _take(data, "sim", source), "sim", source),
         trial=trial,
         path=path,
     )
 
 
-def _check_workspace(robot: DeltaGeometry, source: str) -> None:
-    """The workspace cylinder is the task's promise: the arm must reach all of it."""
-    grid = workspace_grid(robot, spacing=0.03)
-    reasons = check_reach(robot, grid)
+def _check_workspace(robot: DeltaGeometry, motion: MotionConfig, source: str) -> None:
+    """The arm must reach the workspace cylinder and the room above it that picks move through.
+
+    Approach points sit ``approach_distance`` above a head and arches rise
+    ``arch_clearance`` above those, so the checked cylinder is taller than the
+    workspace by both.
+    """
+    headroom = motion.approach_distance + (motion.arch_clearance if motion.transfer == "arch" else 0.0)
+    envelope = dataclasses.replace(
+        robot,
+        workspace_top=robot.workspace_top + headroom,
+        workspace_height=robot.workspace_height + headroom,
+    )
+    grid = workspace_grid(envelope, spacing=0.03)
+    reasons = check_reach(envelope, grid)
     bad = np.flatnonzero(reasons != Reach.OK)
     if len(bad):
         worst = grid[bad[0]]
         raise ScenarioError(
             f"{source}: [robot] the arm cannot reach {100 * len(bad) / len(grid):.0f}% of its workspace "
-            f"cylinder (e.g. [{worst[0]:.3f}, {worst[1]:.3f}, {worst[2]:.3f}] m: "
+            f"cylinder and the {headroom:.2f} m above it that picks move through "
+            f"(e.g. [{worst[0]:.3f}, {worst[1]:.3f}, {worst[2]:.3f}] m: "
             f"{Reach(reasons[bad[0]]).description}); change robot.workspace_radius, "
             "robot.workspace_height, robot.workspace_top or the arm's dimensions"
         )

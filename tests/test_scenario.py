@@ -32,7 +32,7 @@ seed = 4
 [field]
 plant_spacing = 0.2
 [robot]
-forearm = 0.82
+forearm = 0.79
 [robot.chassis]
 mount_height = 1.38
 [sim]
@@ -42,7 +42,7 @@ control_dt = 0.004
     )
     sc = scenario_mod.load(path)
     assert sc.seed == 4 and sc.field.plant_spacing == 0.2
-    assert sc.robot.forearm == 0.82 and sc.chassis.mount_height == 1.38
+    assert sc.robot.forearm == 0.79 and sc.chassis.mount_height == 1.38
     assert sc.sim.n_substeps == 2
 
 

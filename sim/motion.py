@@ -1,0 +1,291 @@
+"""The motion model: how the arm gets from pick to pick, and how long it takes.
+
+A pick of head ``h`` is: **transfer** to the approach point above ``h``,
+**approach** straight down the nozzle axis to the capitulum, **dwell** (suction)
+and **retreat** straight back up. Transfers are ``direct`` (one straight move
+between approach points) or an ``arch`` over the canopy: lift to the apex
+height, traverse, descend; the apex is ``arch_clearance`` above the higher of
+the two approach points.
+
+Why Cartesian straight lines, each planned by ruckig as a 1-DoF rest-to-rest
+motion along the line (time-optimal and jerk-limited in path length):
+
+* approach and retreat must be straight along the nozzle axis, and straight
+  transfers keep the nozzle on a predictable path through the canopy;
+  joint-space moves bow the TCP path of a delta in ways that depend on where in
+  the workspace they happen;
+* bounding the TCP's speed, acceleration and jerk (the Euclidean norm, not per
+  axis) is what matters near plants; the defaults (0.8 m/s, 6 m/s^2,
+  150 m/s^3 for transfers; 0.25 m/s, 3 m/s^2, 60 m/s^3 for approach and
+  retreat) keep the shoulders below their 5 rad/s limit everywhere in the
+  workspace, since the Jacobian's smallest singular value there is 0.173 m/rad
+  (assets/delta_arm/README.md): 0.8 / 0.173 = 4.6 rad/s;
+* a 1-DoF rest-to-rest profile has a closed-form duration, so the time-cost
+  matrix over all pairs of picks is one vectorised expression; a test checks it
+  against ruckig to 1e-9 s.
+
+ruckig's waypoint mode needs its cloud service, so segments are chained rest
+to rest: the arch stops briefly at its two corners. Joint references come from
+the sampled TCP path by vectorised closed-form IK, with shoulder rates from the
+Jacobian, for the split-PD servos' feedforward.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+from ruckig import InputParameter, Result, Ruckig, Trajectory
+
+from sim.robot import DeltaGeometry, ik, jacobian
+from sim.scenario import MotionConfig
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Scalar path limits: speed (m/s), acceleration (m/s^2), jerk (m/s^3)."""
+
+    speed: float
+    acceleration: float
+    jerk: float
+
+
+def transfer_limits(motion: MotionConfig) -> Limits:
+    return Limits(motion.tcp_max_speed, motion.tcp_max_acceleration, motion.tcp_max_jerk)
+
+
+def approach_limits(motion: MotionConfig) -> Limits:
+    return Limits(motion.approach_speed, motion.approach_acceleration, motion.approach_jerk)
+
+
+def rest_to_rest_duration(distance: NDArray[np.float64] | float, limits: Limits) -> NDArray[np.float64]:
+    """Time-optimal jerk-limited rest-to-rest time over ``distance`` (vectorised, closed form).
+
+    The profile is the classic seven-phase S-curve: the peak speed is the limit
+    if the distance allows it, otherwise the speed at which the accelerating and
+    braking halves meet; the peak acceleration is the limit if that speed allows
+    it, otherwise ``sqrt(speed * jerk)``.
+    """
+    d = np.abs(np.asarray(distance, dtype=np.float64))
+    v, a, j = limits.speed, limits.acceleration, limits.jerk
+
+    def accel_time(vp: NDArray) -> NDArray:
+        full = vp >= a * a / j  # constant-acceleration phase exists
+        return np.where(full, vp / a + a / j, 2.0 * np.sqrt(np.maximum(vp, 0.0) / j))
+
+    t_v = accel_time(np.asarray(v))
+    d_v = v * t_v  # distance of accelerating to v and braking from it
+    cruise = d >= d_v
+    # Peak speed when v is not reached: with a constant-acceleration phase ...
+    vp_full = 0.5 * a * (-a / j + np.sqrt((a / j) ** 2 + 4.0 * d / a))
+    # ... or without one (pure jerk ramps).
+    vp_jerk = (0.5 * d * np.sqrt(j)) ** (2.0 / 3.0)
+    vp = np.where(vp_full >= a * a / j, vp_full, vp_jerk)
+    short = 2.0 * accel_time(vp)
+    long = 2.0 * t_v + (d - d_v) / v
+    return np.where(d <= 0, 0.0, np.where(cruise, long, short))
+
+
+@dataclass(frozen=True)
+class Segment:
+    """A straight, rest-to-rest TCP move (or a hold when ``start == end``)."""
+
+    kind: str
+    """'transfer', 'lift', 'traverse', 'descend', 'approach', 'retreat', 'dwell', 'home'."""
+    start: NDArray[np.float64]
+    end: NDArray[np.float64]
+    duration: float
+    limits: Limits | None
+    target: int = -1
+    """Index (into the instance's points) of the head this segment serves; -1 for home moves."""
+
+    @property
+    def length(self) -> float:
+        return float(np.linalg.norm(self.end - self.start))
+
+
+def _line(kind: str, start, end, limits: Limits, target: int) -> Segment:
+    start = np.asarray(start, dtype=np.float64)
+    end = np.asarray(end, dtype=np.float64)
+    duration = float(rest_to_rest_duration(np.linalg.norm(end - start), limits))
+    return Segment(kind, start, end, duration, limits, target)
+
+
+def approach_point(head: NDArray[np.float64], motion: MotionConfig) -> NDArray[np.float64]:
+    """Where the approach starts: straight above the head along the (vertical) nozzle axis."""
+    return np.asarray(head, dtype=np.float64) + np.array([0.0, 0.0, motion.approach_distance])
+
+
+def transfer_segments(
+    start: NDArray[np.float64], end: NDArray[np.float64], motion: MotionConfig, target: int
+) -> list[Segment]:
+    """The transfer between two approach points (or home), direct or arched."""
+    limits = transfer_limits(motion)
+    if motion.transfer == "direct":
+        return [_line("transfer", start, end, limits, target)]
+    apex = max(start[2], end[2]) + motion.arch_clearance
+    lift_to = np.array([start[0], start[1], apex])
+    over = np.array([end[0], end[1], apex])
+    moves = [("lift", start, lift_to), ("traverse", lift_to, over), ("descend", over, end)]
+    return [_line(kind, a, b, limits, target) for kind, a, b in moves if np.linalg.norm(b - a) > 1e-12]
+
+
+def pick_segments(head: NDArray[np.float64], motion: MotionConfig, target: int) -> list[Segment]:
+    above = approach_point(head, motion)
+    limits = approach_limits(motion)
+    return [
+        _line("approach", above, head, limits, target),
+        Segment("dwell", np.asarray(head, float), np.asarray(head, float), motion.dwell_time, None, target),
+        _line("retreat", head, above, limits, target),
+    ]
+
+
+@dataclass(frozen=True)
+class MotionPlan:
+    """The whole sequence as segments, from home through every pick and back."""
+
+    segments: list[Segment]
+    home: NDArray[np.float64]
+    order: NDArray[np.int64]
+    heads: NDArray[np.float64]
+    """(N, 3) the instance's head positions, arm frame (m)."""
+
+    @property
+    def duration(self) -> float:
+        return float(sum(s.duration for s in self.segments))
+
+    def pick_time_per_head(self) -> dict[int, float]:
+        """Planned time spent on each head: its transfer, approach, dwell and retreat."""
+        times: dict[int, float] = {}
+        for s in self.segments:
+            if s.target >= 0:
+                times[s.target] = times.get(s.target, 0.0) + s.duration
+        return times
+
+
+def plan_motion(
+    heads: NDArray[np.float64], order: NDArray[np.int64], home: NDArray[np.float64], motion: MotionConfig
+) -> MotionPlan:
+    """Segments for picking ``heads[order]`` from ``home`` and returning there."""
+    heads = np.asarray(heads, dtype=np.float64).reshape(-1, 3)
+    home = np.asarray(home, dtype=np.float64)
+    segments: list[Segment] = []
+    here = home
+    for target in np.asarray(order, dtype=np.int64):
+        head = heads[target]
+        segments += transfer_segments(here, approach_point(head, motion), motion, int(target))
+        segments += pick_segments(head, motion, int(target))
+        here = approach_point(head, motion)
+    segments += [
+        Segment(s.kind if s.kind != "transfer" else "home", s.start, s.end, s.duration, s.limits, -1)
+        for s in transfer_segments(here, home, motion, -1)
+    ]
+    return MotionPlan(segments=segments, home=home, order=np.asarray(order), heads=heads)
+
+
+def time_cost_matrix(
+    heads: NDArray[np.float64], home: NDArray[np.float64], motion: MotionConfig
+) -> NDArray[np.float64]:
+    """Predicted motion time (s) between picks, home as node 0: shape (N + 1, N + 1).
+
+    ``T[i, j]`` (i, j >= 1) is the transfer from head i's approach point to head
+    j's plus head j's approach, dwell and retreat; ``T[0, j]`` starts at home;
+    ``T[i, 0]`` is the transfer from head i back home. A closed tour's cost over
+    ``T`` is then exactly the planned duration of the whole sequence
+    (:attr:`MotionPlan.duration`). Computed for all pairs at once.
+    """
+    heads = np.asarray(heads, dtype=np.float64).reshape(-1, 3)
+    points = np.vstack([home, heads + np.array([0.0, 0.0, motion.approach_distance])])
+    tl = transfer_limits(motion)
+    if motion.transfer == "direct":
+        transfer = rest_to_rest_duration(np.linalg.norm(points[:, None] - points[None], axis=-1), tl)
+    else:
+        z = points[:, 2]
+        apex = np.maximum(z[:, None], z[None, :]) + motion.arch_clearance
+        lift = rest_to_rest_duration(apex - z[:, None], tl)
+        descend = rest_to_rest_duration(apex - z[None, :], tl)
+        flat = np.linalg.norm(points[:, None, :2] - points[None, :, :2], axis=-1)
+        traverse = rest_to_rest_duration(flat, tl)
+        transfer = lift + traverse + descend
+    pick = 2.0 * float(rest_to_rest_duration(motion.approach_distance, approach_limits(motion)))
+    pick += motion.dwell_time
+    matrix = transfer + pick
+    matrix[:, 0] = transfer[:, 0]  # returning home picks nothing
+    np.fill_diagonal(matrix, 0.0)
+    return matrix
+
+
+@dataclass
+class JointReference:
+    """A sampled reference for the shoulder servos, with the TCP path it came from."""
+
+    dt: float
+    q: NDArray[np.float64]
+    """(T, 3) shoulder angles (rad)."""
+    qdot: NDArray[np.float64]
+    """(T, 3) shoulder rates (rad/s)."""
+    tcp: NDArray[np.float64]
+    """(T, 3) reference TCP positions, arm frame (m)."""
+    segment_index: NDArray[np.int64]
+    """(T,) which segment each sample belongs to."""
+    segment_bounds: list[tuple[int, int]] = field(default_factory=list)
+    """[start, stop) sample range of each segment."""
+
+
+def sample_segment(segment: Segment, dt: float) -> tuple[NDArray, NDArray]:
+    """TCP positions and velocities every ``dt`` along a segment, from ruckig's trajectory.
+
+    Samples are taken at ``dt, 2 dt, ...`` up to and including the end (the
+    reference is held between samples), so chained segments do not repeat a
+    sample. A hold (dwell) repeats its position.
+    """
+    steps = max(1, int(np.ceil(segment.duration / dt - 1e-9)))
+    if segment.limits is None or segment.length <= 1e-12:
+        return np.repeat(segment.end[None], steps, axis=0), np.zeros((steps, 3))
+    otg = Ruckig(1)
+    inp = InputParameter(1)
+    inp.current_position = [0.0]
+    inp.current_velocity = [0.0]
+    inp.current_acceleration = [0.0]
+    inp.target_position = [segment.length]
+    inp.target_velocity = [0.0]
+    inp.target_acceleration = [0.0]
+    inp.max_velocity = [segment.limits.speed]
+    inp.max_acceleration = [segment.limits.acceleration]
+    inp.max_jerk = [segment.limits.jerk]
+    trajectory = Trajectory(1)
+    result = otg.calculate(inp, trajectory)
+    if result not in (Result.Working, Result.Finished):
+        raise RuntimeError(f"ruckig failed on a {segment.kind} segment: {result}")
+    direction = (segment.end - segment.start) / segment.length
+    times = np.minimum(np.arange(1, steps + 1) * dt, trajectory.duration)
+    s = np.empty(steps)
+    ds = np.empty(steps)
+    for k, t in enumerate(times):
+        pos, vel, _ = trajectory.at_time(float(t))
+        s[k], ds[k] = pos[0], vel[0]
+    return segment.start + s[:, None] * direction, ds[:, None] * direction
+
+
+def joint_reference(plan: MotionPlan, geometry: DeltaGeometry, dt: float) -> JointReference:
+    """Sample every segment at ``dt`` and map the TCP path to shoulder angles and rates."""
+    tcp_parts, vel_parts, index_parts, bounds = [], [], [], []
+    count = 0
+    for k, segment in enumerate(plan.segments):
+        pos, vel = sample_segment(segment, dt)
+        tcp_parts.append(pos)
+        vel_parts.append(vel)
+        index_parts.append(np.full(len(pos), k))
+        bounds.append((count, count + len(pos)))
+        count += len(pos)
+    tcp = np.vstack(tcp_parts)
+    vel = np.vstack(vel_parts)
+    q, ok = ik(geometry, tcp)
+    if not np.all(ok):
+        bad = int(np.flatnonzero(~ok)[0])
+        raise ValueError(f"the motion passes an unreachable point {tcp[bad].round(4).tolist()}")
+    qdot = np.linalg.solve(jacobian(geometry, q), vel[..., None])[..., 0]
+    return JointReference(
+        dt=dt, q=q, qdot=qdot, tcp=tcp, segment_index=np.concatenate(index_parts), segment_bounds=bounds
+    )
