@@ -103,6 +103,10 @@ def main() -> int:
         window = stop_window(sc, stop)
         configs = [
             ("stop cell (worked row)", build_cell(sc, field, crop_window=window, context=False)),
+            (
+                "stop cell + touch sensors",
+                build_cell(sc, field, crop_window=window, context=False, touch_sensors=True),
+            ),
             ("stop cell + context rows", build_cell(sc, field, crop_window=window, context=True)),
             ("whole 3 m row + context", build_cell(sc, field)),
             ("robot only, no crop", build_cell(sc, field, crop_window=(-9.0, -9.0), context=False)),

@@ -465,6 +465,20 @@ def _add_sensors(spec: mujoco.MjSpec) -> None:
             objname=names.shoulder_joint(arm),
         )
     for arm in names.ARMS:
+        spec.add_sensor(
+            name=names.shoulder_vel_sensor(arm),
+            type=mujoco.mjtSensor.mjSENS_JOINTVEL,
+            objtype=joint,
+            objname=names.shoulder_joint(arm),
+        )
+        for actuator in (names.position_actuator(arm), names.velocity_actuator(arm)):
+            spec.add_sensor(
+                name=names.actuator_force_sensor(actuator),
+                type=mujoco.mjtSensor.mjSENS_ACTUATORFRC,
+                objtype=mujoco.mjtObj.mjOBJ_ACTUATOR,
+                objname=actuator,
+            )
+    for arm in names.ARMS:
         for rod in names.RODS:
             spec.add_sensor(
                 name=names.loop_gap_sensor(arm, rod),

@@ -95,6 +95,14 @@ class CellHandles:
     """(3,) sensordata indices of the shoulder angles."""
     loop_gap_sensor: NDArray[np.int64]
     """(6, 3) sensordata indices of the six loop-closure gap vectors."""
+    shoulder_vel_sensor: NDArray[np.int64]
+    """(3,) sensordata indices of the shoulder rates."""
+    shoulder_force_sensor: NDArray[np.int64]
+    """(3, 2) sensordata indices of each shoulder's position and velocity actuator forces."""
+    touch_geoms: NDArray[np.int64]
+    """(K,) crop geoms that carry a contact sensor, in sensor order."""
+    touch_sensor: NDArray[np.int64]
+    """(K,) sensordata index of each touch sensor (number of arm contacts on that geom)."""
 
     @classmethod
     def resolve(cls, model: mujoco.MjModel, field_: Field) -> CellHandles:
@@ -118,6 +126,13 @@ class CellHandles:
             return np.arange(adr, adr + dim, dtype=np.int64)
 
         shoulders = [ident(joint, names.shoulder_joint(a)) for a in names.ARMS]
+        touch_ids = [
+            i
+            for i in range(model.nsensor)
+            if model.sensor_type[i] == mujoco.mjtSensor.mjSENS_CONTACT
+        ]
+        touch_geoms = np.array([model.sensor_objid[i] for i in touch_ids], dtype=np.int64)
+        touch_adr = np.array([model.sensor_adr[i] for i in touch_ids], dtype=np.int64)
         loops = [(a, r) for a in names.ARMS for r in names.RODS]
         heads = np.array(
             [mujoco.mj_name2id(model, geom, names.head_geom(i)) for i in range(field_.n_heads)],
@@ -145,6 +160,19 @@ class CellHandles:
             platform_quat_sensor=sensor(names.PLATFORM_QUAT_SENSOR),
             shoulder_sensor=np.concatenate([sensor(names.shoulder_pos_sensor(a)) for a in names.ARMS]),
             loop_gap_sensor=np.stack([sensor(names.loop_gap_sensor(a, r)) for a, r in loops]),
+            shoulder_vel_sensor=np.concatenate([sensor(names.shoulder_vel_sensor(a)) for a in names.ARMS]),
+            shoulder_force_sensor=np.array(
+                [
+                    [
+                        sensor(names.actuator_force_sensor(names.position_actuator(a)))[0],
+                        sensor(names.actuator_force_sensor(names.velocity_actuator(a)))[0],
+                    ]
+                    for a in names.ARMS
+                ],
+                dtype=np.int64,
+            ),
+            touch_geoms=touch_geoms,
+            touch_sensor=touch_adr,
         )
 
 
@@ -244,6 +272,22 @@ def _crop_in_window(
     return plants, np.flatnonzero(in_window)
 
 
+def _add_touch_sensors(spec: mujoco.MjSpec) -> None:
+    """A contact sensor on every crop collision geom: arm contacts counted in C, every step."""
+    found = 1 << int(mujoco.mjtConDataField.mjCONDATA_FOUND)
+    for geom in spec.geoms:
+        if geom.contype & CROP_BIT:
+            sensor = spec.add_sensor(
+                name=names.touch_sensor(geom.name),
+                type=mujoco.mjtSensor.mjSENS_CONTACT,
+                objtype=mujoco.mjtObj.mjOBJ_GEOM,
+                objname=geom.name,
+            )
+            sensor.intprm[0] = found  # data: the number of matching contacts
+            sensor.intprm[1] = 0  # no reduction
+            sensor.intprm[2] = 1  # one slot
+
+
 def _add_crop(spec: mujoco.MjSpec, field_: Field, window: tuple[float, float] | None, context: bool) -> None:
     world = spec.worldbody
     collide = np.zeros(field_.n_heads, dtype=bool)
@@ -296,6 +340,7 @@ def build_cell(
     field_: Field | None = None,
     crop_window: tuple[float, float] | None = None,
     context: bool = True,
+    touch_sensors: bool = False,
 ) -> Cell:
     """Assemble and compile the cell for ``scenario`` (field sampled from its seed unless given).
 
@@ -305,6 +350,9 @@ def build_cell(
     (benchmarks/bench_cell.py); head geoms keep their field-wide names either way.
     ``context = False`` leaves out the neighbouring rows, which are out of reach and
     only drawn: physics-only runs (trials, benchmarks) need not pay for them.
+    ``touch_sensors = True`` adds a contact sensor per crop collision geom, so that
+    executions can tell which plant parts the arm touched at every step; each
+    costs a scan of the contact list per step (about 20% of a stop cell's rate).
     """
     field_ = field_ if field_ is not None else make_field(scenario)
     spec = build_arm_spec(scenario.robot, scenario.dynamics, scenario.chassis)
@@ -316,6 +364,8 @@ def build_cell(
     spec.option.ls_iterations = scenario.sim.ls_iterations
     _add_environment(spec)
     _add_crop(spec, field_, crop_window, context)
+    if touch_sensors:
+        _add_touch_sensors(spec)
     model = spec.compile()
     add_home_key(spec, model)
     model = spec.compile()

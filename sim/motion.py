@@ -15,11 +15,12 @@ motion along the line (time-optimal and jerk-limited in path length):
   joint-space moves bow the TCP path of a delta in ways that depend on where in
   the workspace they happen;
 * bounding the TCP's speed, acceleration and jerk (the Euclidean norm, not per
-  axis) is what matters near plants; the defaults (0.8 m/s, 6 m/s^2,
-  150 m/s^3 for transfers; 0.25 m/s, 3 m/s^2, 60 m/s^3 for approach and
-  retreat) keep the shoulders below their 5 rad/s limit everywhere in the
-  workspace, since the Jacobian's smallest singular value there is 0.173 m/rad
-  (assets/delta_arm/README.md): 0.8 / 0.173 = 4.6 rad/s;
+  axis) is what matters near plants; the defaults (0.55 m/s, 4.5 m/s^2,
+  120 m/s^3 for transfers; 0.25 m/s, 3 m/s^2, 60 m/s^3 for approach and
+  retreat) keep the shoulders below their 5 rad/s limit everywhere the TCP
+  goes: the Jacobian's smallest singular value over the workspace and the
+  0.07 m of headroom above it is 0.1195 m/rad, and 0.55 / 0.1195 = 4.6 rad/s
+  (tests/test_motion.py checks speed and acceleration on sampled paths);
 * a 1-DoF rest-to-rest profile has a closed-form duration, so the time-cost
   matrix over all pairs of picks is one vectorised expression; a test checks it
   against ruckig to 1e-9 s.

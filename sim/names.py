@@ -82,3 +82,16 @@ def shoulder_pos_sensor(arm: int) -> str:
 def loop_gap_sensor(arm: int, rod: int) -> str:
     """Rod tip position in its platform site's frame: the loop-closure gap vector (m)."""
     return f"loop_gap_{arm}_{rod}"
+
+
+def shoulder_vel_sensor(arm: int) -> str:
+    return f"shoulder_{arm}_vel"
+
+
+def actuator_force_sensor(actuator: str) -> str:
+    return f"{actuator}_force"
+
+
+def touch_sensor(geom: str) -> str:
+    """Number of arm contacts on crop geom ``geom`` (a MuJoCo contact sensor)."""
+    return f"touch_{geom}"

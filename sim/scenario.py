@@ -88,11 +88,11 @@ class MotionConfig:
     """Suction dwell at the capitulum (s)."""
     pick_tolerance: float = 0.003
     """TCP distance to the capitulum that counts as on target during the dwell (m)."""
-    tcp_max_speed: float = 0.8
+    tcp_max_speed: float = 0.55
     """Transfer speed limit of the TCP (m/s); keeps the shoulders under 5 rad/s (sim/motion.py)."""
-    tcp_max_acceleration: float = 6.0
+    tcp_max_acceleration: float = 4.5
     """Transfer acceleration limit (m/s^2)."""
-    tcp_max_jerk: float = 150.0
+    tcp_max_jerk: float = 120.0
     """Transfer jerk limit (m/s^3)."""
     approach_speed: float = 0.25
     """Speed limit of the approach and retreat along the nozzle axis (m/s): gentle near the flower."""

@@ -127,6 +127,21 @@
     <jointpos joint="shoulder_0" name="shoulder_0_pos"/>
     <jointpos joint="shoulder_1" name="shoulder_1_pos"/>
     <jointpos joint="shoulder_2" name="shoulder_2_pos"/>
+    <jointvel joint="shoulder_0" name="shoulder_0_vel"/>
+
+    <actuatorfrc actuator="shoulder_0_position" name="shoulder_0_position_force"/>
+
+    <actuatorfrc actuator="shoulder_0_velocity" name="shoulder_0_velocity_force"/>
+    <jointvel joint="shoulder_1" name="shoulder_1_vel"/>
+
+    <actuatorfrc actuator="shoulder_1_position" name="shoulder_1_position_force"/>
+
+    <actuatorfrc actuator="shoulder_1_velocity" name="shoulder_1_velocity_force"/>
+    <jointvel joint="shoulder_2" name="shoulder_2_vel"/>
+
+    <actuatorfrc actuator="shoulder_2_position" name="shoulder_2_position_force"/>
+
+    <actuatorfrc actuator="shoulder_2_velocity" name="shoulder_2_velocity_force"/>
     <framepos objtype="site" objname="rod_0_0_tip" reftype="site" refname="platform_0_0" name="loop_gap_0_0"/>
     <framepos objtype="site" objname="rod_0_1_tip" reftype="site" refname="platform_0_1" name="loop_gap_0_1"/>
     <framepos objtype="site" objname="rod_1_0_tip" reftype="site" refname="platform_1_0" name="loop_gap_1_0"/>
