@@ -127,9 +127,7 @@ class CellHandles:
 
         shoulders = [ident(joint, names.shoulder_joint(a)) for a in names.ARMS]
         touch_ids = [
-            i
-            for i in range(model.nsensor)
-            if model.sensor_type[i] == mujoco.mjtSensor.mjSENS_CONTACT
+            i for i in range(model.nsensor) if model.sensor_type[i] == mujoco.mjtSensor.mjSENS_CONTACT
         ]
         touch_geoms = np.array([model.sensor_objid[i] for i in touch_ids], dtype=np.int64)
         touch_adr = np.array([model.sensor_adr[i] for i in touch_ids], dtype=np.int64)

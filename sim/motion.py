@@ -33,6 +33,7 @@ Jacobian, for the split-PD servos' feedforward.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -111,6 +112,20 @@ def _line(kind: str, start, end, limits: Limits, target: int) -> Segment:
     end = np.asarray(end, dtype=np.float64)
     duration = float(rest_to_rest_duration(np.linalg.norm(end - start), limits))
     return Segment(kind, start, end, duration, limits, target)
+
+
+def motion_envelope(geometry: DeltaGeometry, motion: MotionConfig) -> DeltaGeometry:
+    """The workspace cylinder extended up by the room picks move through above the heads.
+
+    Approach points sit ``approach_distance`` above a head, and arches rise
+    ``arch_clearance`` above those; the arm must reach all of it.
+    """
+    headroom = motion.approach_distance + (motion.arch_clearance if motion.transfer == "arch" else 0.0)
+    return dataclasses.replace(
+        geometry,
+        workspace_top=geometry.workspace_top + headroom,
+        workspace_height=geometry.workspace_height + headroom,
+    )
 
 
 def approach_point(head: NDArray[np.float64], motion: MotionConfig) -> NDArray[np.float64]:

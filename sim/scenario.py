@@ -315,12 +315,10 @@ def _check_workspace(robot: DeltaGeometry, motion: MotionConfig, source: str) ->
     ``arch_clearance`` above those, so the checked cylinder is taller than the
     workspace by both.
     """
-    headroom = motion.approach_distance + (motion.arch_clearance if motion.transfer == "arch" else 0.0)
-    envelope = dataclasses.replace(
-        robot,
-        workspace_top=robot.workspace_top + headroom,
-        workspace_height=robot.workspace_height + headroom,
-    )
+    from sim.motion import motion_envelope  # sim.motion imports this module's MotionConfig
+
+    envelope = motion_envelope(robot, motion)
+    headroom = envelope.workspace_top - robot.workspace_top
     grid = workspace_grid(envelope, spacing=0.03)
     reasons = check_reach(envelope, grid)
     bad = np.flatnonzero(reasons != Reach.OK)

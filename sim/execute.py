@@ -1,0 +1,419 @@
+"""Run a picking sequence in MuJoCo, headless, and measure what the physics did.
+
+The motion model (:mod:`sim.motion`) turns the sequence into straight TCP
+segments; their joint reference drives the split-PD shoulder servos through
+``mujoco.rollout`` one segment at a time, so no Python runs per physics step.
+The executor reacts where a real controller would:
+
+* after each approach it holds the reference until the TCP (measured) is
+  within ``pick_tolerance`` of the capitulum, for at most ``settle_timeout``;
+* it then dwells; the pick succeeds if the TCP stays within tolerance for the
+  whole dwell, and the head is marked picked (recoloured, its collisions off);
+* after the last segment it waits likewise for the TCP to be back home.
+
+So executed time is the planned time plus every wait the physics forced.
+Everything measured comes from sensors computed in C each step: TCP path,
+tracking error against the reference, loop-closure gaps, shoulder torques and
+rates (effort and energy), and per-geom touch counts for collateral contacts
+(arm against any crop geom other than the capitulum being picked, counted as
+contact onsets). MuJoCo warnings and non-finite states stop the run and are
+reported with the simulation time.
+"""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+from mujoco import rollout
+from numpy.typing import NDArray
+
+from sim.cell import Cell
+from sim.motion import MotionPlan, approach_point, joint_reference, motion_envelope, plan_motion
+from sim.robot import Reach, check_reach
+
+PICKED_RGBA = (0.55, 0.55, 0.55, 0.35)
+SETTLE_CHUNK_S = 0.01
+"""Waits are simulated in chunks of this length while the TCP is checked."""
+
+
+@dataclass(frozen=True)
+class PickRecord:
+    """One head of the sequence and what happened to it."""
+
+    point: int
+    """Index into the sequenced points."""
+    head: int
+    """Field head index (-1 if the caller gave bare points)."""
+    picked: bool
+    reason: str
+    """'picked', 'did not settle within tolerance', 'left tolerance during dwell'."""
+    arrive_time_s: float
+    """When the approach ended and the TCP was within tolerance (or the wait gave up)."""
+    done_time_s: float
+    """When the retreat ended."""
+    max_dwell_error_mm: float
+
+
+@dataclass(frozen=True)
+class ExecutionResult:
+    planner: str
+    executed_time_s: float
+    predicted_time_s: float
+    path_length_m: float
+    """TCP path length in the physics (m)."""
+    planned_path_length_m: float
+    picks: list[PickRecord]
+    unreachable: list[dict[str, object]]
+    """Heads skipped before execution, with the reason."""
+    collateral_contacts: int
+    """Onsets of arm contact with crop geoms other than the capitulum being picked."""
+    collateral_geoms: list[str]
+    max_tracking_error_mm: float
+    rms_tracking_error_mm: float
+    max_loop_violation_mm: float
+    effort_rms_nm: float
+    """RMS total shoulder torque over the run (N m)."""
+    energy_j: float
+    """Mechanical work done by the shoulder actuators, sum of |torque x rate| dt (J)."""
+    diverged: str | None = None
+    """Why and when the simulation stopped early, or None."""
+    planning_time_s: float = 0.0
+    trace: dict[str, NDArray] = field(default_factory=dict, repr=False)
+    """Sampled time series for replays: time, qpos, tcp, reference tcp, tracking error, loop gap."""
+
+    @property
+    def picked(self) -> int:
+        return sum(p.picked for p in self.picks)
+
+    @property
+    def missed(self) -> int:
+        return sum(not p.picked for p in self.picks)
+
+    @property
+    def prediction_error(self) -> float:
+        """(executed - predicted) / predicted."""
+        return self.executed_time_s / self.predicted_time_s - 1.0 if self.predicted_time_s else 0.0
+
+    def summary(self) -> dict[str, object]:
+        return {
+            "planner": self.planner,
+            "executed_time_s": self.executed_time_s,
+            "predicted_time_s": self.predicted_time_s,
+            "prediction_error": self.prediction_error,
+            "path_length_m": self.path_length_m,
+            "planned_path_length_m": self.planned_path_length_m,
+            "picked": self.picked,
+            "missed": self.missed,
+            "missed_heads": [{"head": p.head, "reason": p.reason} for p in self.picks if not p.picked],
+            "unreachable": len(self.unreachable),
+            "unreachable_heads": self.unreachable,
+            "collateral_contacts": self.collateral_contacts,
+            "collateral_geoms": self.collateral_geoms,
+            "max_tracking_error_mm": self.max_tracking_error_mm,
+            "rms_tracking_error_mm": self.rms_tracking_error_mm,
+            "max_loop_violation_mm": self.max_loop_violation_mm,
+            "effort_rms_nm": self.effort_rms_nm,
+            "energy_j": self.energy_j,
+            "planning_time_s": self.planning_time_s,
+            "diverged": self.diverged,
+            "pick_times_s": [p.done_time_s for p in self.picks],
+        }
+
+
+class _Recorder:
+    """Accumulates sensor traces of consecutive rollouts."""
+
+    def __init__(self, cell: Cell, keep_every: int) -> None:
+        self.cell = cell
+        self.keep_every = keep_every
+        self.time: list[NDArray] = []
+        self.qpos: list[NDArray] = []
+        self.tcp: list[NDArray] = []
+        self.ref_tcp: list[NDArray] = []
+        self.track: list[NDArray] = []
+        self.loop: list[NDArray] = []
+        self.path = 0.0
+        self.last_tcp: NDArray | None = None
+        self.track_sq = 0.0
+        self.track_max = 0.0
+        self.samples = 0
+        self.loop_max = 0.0
+        self.torque_sq = 0.0
+        self.energy = 0.0
+        self.touch_prev: NDArray | None = None
+        self.touch_onsets: NDArray | None = None
+
+    def add(self, t0: float, dt: float, states: NDArray, sensors: NDArray, ref_tcp: NDArray) -> None:
+        h = self.cell.handles
+        tcp = sensors[:, h.tcp_sensor]
+        # Sensors see the state at the start of each step, i.e. after the previous control.
+        path_points = tcp if self.last_tcp is None else np.vstack([self.last_tcp, tcp])
+        self.path += float(np.sum(np.linalg.norm(np.diff(path_points, axis=0), axis=1)))
+        self.last_tcp = tcp[-1]
+        error = np.linalg.norm(tcp - ref_tcp, axis=1)
+        self.track_sq += float(np.sum(error**2))
+        self.track_max = max(self.track_max, float(error.max()))
+        self.samples += len(error)
+        gaps = np.linalg.norm(sensors[:, h.loop_gap_sensor], axis=-1).max(axis=1)
+        self.loop_max = max(self.loop_max, float(gaps.max()))
+        torque = sensors[:, h.shoulder_force_sensor].sum(axis=2)  # (T, 3) position + velocity parts
+        rate = sensors[:, h.shoulder_vel_sensor]
+        self.torque_sq += float(np.sum(torque**2))
+        self.energy += float(np.sum(np.abs(torque * rate)) * dt)
+        keep = slice(None, None, self.keep_every)
+        times = t0 + dt * np.arange(1, len(states) + 1)
+        self.time.append(times[keep])
+        qpos_slice = slice(1, 1 + self.cell.model.nq)  # FULLPHYSICS state: time, qpos, qvel, ...
+        self.qpos.append(states[keep, qpos_slice])
+        self.tcp.append(tcp[keep])
+        self.ref_tcp.append(ref_tcp[keep])
+        self.track.append(error[keep])
+        self.loop.append(gaps[keep])
+
+    def trace(self) -> dict[str, NDArray]:
+        if not self.time:
+            return {}
+        return {
+            "time": np.concatenate(self.time),
+            "qpos": np.vstack(self.qpos),
+            "tcp": np.vstack(self.tcp),
+            "reference_tcp": np.vstack(self.ref_tcp),
+            "tracking_error": np.concatenate(self.track),
+            "loop_gap": np.concatenate(self.loop),
+        }
+
+
+class Executor:
+    """Plays one motion plan on a cell; see the module docstring."""
+
+    def __init__(
+        self,
+        cell: Cell,
+        chassis_x: float = 0.0,
+        record_every: float | None = 1 / 50,
+        head_ids: NDArray[np.int64] | None = None,
+    ) -> None:
+        self.cell = cell
+        # Picking recolours heads and switches their collisions off: work on a copy.
+        self.model = copy.copy(cell.model)
+        self.data = cell.make_data(chassis_x)
+        self.motion = cell.scenario.motion
+        self.geometry = cell.scenario.robot
+        self.dt = self.model.opt.timestep
+        self.n_sub = cell.scenario.sim.n_substeps
+        self.control_dt = cell.scenario.sim.control_dt
+        keep = 1 if record_every is None else max(1, round(record_every / self.dt))
+        self.recorder = _Recorder(cell, keep) if record_every is not None else _Recorder(cell, 10**9)
+        self.state_spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+        self.state = np.empty(mujoco.mj_stateSize(self.model, self.state_spec))
+        self.head_ids = head_ids
+        self.diverged: str | None = None
+        h = cell.handles
+        self.touch_geoms = h.touch_geoms
+        self.touch_prev = np.zeros(len(h.touch_geoms), dtype=bool)
+        self.collateral = 0
+        self.collateral_names: set[str] = set()
+        self.target_geom = -1
+
+    # -- low level --------------------------------------------------------------------------
+
+    def _run(self, q: NDArray, qdot: NDArray, ref_tcp: NDArray) -> NDArray | None:
+        """Roll out control samples (each held for n_substeps steps); returns TCP per step."""
+        if self.diverged:
+            return None
+        h = self.cell.handles
+        control = np.repeat(np.tile(self.data.ctrl, (len(q), 1)), self.n_sub, axis=0)
+        control[:, h.position_actuators] = np.repeat(q, self.n_sub, axis=0)
+        control[:, h.velocity_actuators] = np.repeat(qdot, self.n_sub, axis=0)
+        ref_steps = np.repeat(ref_tcp, self.n_sub, axis=0)
+        # The reference a step's sensors should match is the one before that step.
+        lagged = np.vstack([ref_steps[:1], ref_steps[:-1]])
+        mujoco.mj_getState(self.model, self.data, self.state, self.state_spec)
+        t0 = float(self.data.time)
+        states, sensors = rollout.rollout(self.model, self.data, self.state, control[None])
+        states, sensors = states[0], sensors[0]
+        warned = [mujoco.mjtWarning(i).name for i, w in enumerate(self.data.warning) if w.number]
+        if not np.all(np.isfinite(states)) or warned:
+            finite = np.all(np.isfinite(states), axis=1)
+            bad = int(np.argmin(finite)) if not finite.all() else len(states) - 1
+            why = ", ".join(warned) if warned else "non-finite state"
+            self.diverged = f"{why} at t = {t0 + (bad + 1) * self.dt:.3f} s"
+            return None
+        mujoco.mj_setState(self.model, self.data, states[-1], self.state_spec)
+        self.data.ctrl[:] = control[-1]
+        self.recorder.add(t0, self.dt, states, sensors, lagged)
+        self._count_touches(sensors)
+        return sensors[:, h.tcp_sensor]
+
+    def _count_touches(self, sensors: NDArray) -> None:
+        if len(self.touch_geoms) == 0:
+            return
+        touching = sensors[:, self.cell.handles.touch_sensor] > 0
+        before = np.vstack([self.touch_prev[None], touching[:-1]])
+        onsets = touching & ~before
+        onsets[:, self.touch_geoms == self.target_geom] = False
+        if onsets.any():
+            self.collateral += int(onsets.sum())
+            for g in self.touch_geoms[onsets.any(axis=0)]:
+                self.collateral_names.add(self.model.geom(int(g)).name)
+        self.touch_prev = touching[-1]
+
+    def _hold(self, q: NDArray, tcp: NDArray, seconds: float) -> NDArray | None:
+        n = max(1, round(seconds / self.control_dt))
+        return self._run(np.repeat(q[None], n, 0), np.zeros((n, 3)), np.repeat(tcp[None], n, 0))
+
+    def _wait_until_within(self, q: NDArray, target: NDArray, timeout: float) -> bool:
+        """Hold ``q`` until the measured TCP is within tolerance of ``target``."""
+        tol = self.motion.pick_tolerance
+        if np.linalg.norm(self.cell.tcp_in_arm_frame(self.data) - target) <= tol:
+            return True
+        waited = 0.0
+        while waited < timeout - 1e-12:
+            tcp = self._hold(q, target, SETTLE_CHUNK_S)
+            if tcp is None:
+                return False
+            waited += SETTLE_CHUNK_S
+            if np.linalg.norm(tcp[-1] - target) <= tol:
+                return True
+        return False
+
+    def _mark_picked(self, point: int) -> None:
+        geom = self._head_geom(point)
+        if geom >= 0:
+            self.model.geom_rgba[geom] = PICKED_RGBA
+            self.model.geom_contype[geom] = 0
+
+    def _head_geom(self, point: int) -> int:
+        if self.head_ids is None:
+            return -1
+        head = int(self.head_ids[point])
+        return int(self.cell.handles.head_geoms[head]) if head >= 0 else -1
+
+    # -- the run ----------------------------------------------------------------------------
+
+    def run(self, plan: MotionPlan) -> tuple[list[PickRecord], float]:
+        reference = joint_reference(plan, self.geometry, self.control_dt)
+        records: list[PickRecord] = []
+        pending: dict[str, object] = {}
+        for k, segment in enumerate(plan.segments):
+            start, stop = reference.segment_bounds[k]
+            q, qdot, tcp = reference.q[start:stop], reference.qdot[start:stop], reference.tcp[start:stop]
+            point = segment.target
+            if segment.kind == "approach":
+                self.target_geom = self._head_geom(point)
+            if segment.kind == "dwell":
+                # Settle on the capitulum before the suction starts.
+                settled = self._wait_until_within(q[0], segment.end, self.motion.settle_timeout)
+                pending = {"arrive": float(self.data.time), "settled": settled}
+                if not settled:
+                    pending["reason"] = "did not settle within tolerance"
+                    pending["error"] = float("nan")
+                    continue  # skip the dwell: nothing to pick
+            measured = self._run(q, qdot, tcp)
+            if measured is None:
+                break
+            if segment.kind == "dwell":
+                error = float(np.max(np.linalg.norm(measured - segment.end, axis=1)))
+                pending["error"] = error
+                pending["reason"] = (
+                    "picked" if error <= self.motion.pick_tolerance else "left tolerance during dwell"
+                )
+                if pending["reason"] == "picked":
+                    self._mark_picked(point)
+            if segment.kind == "retreat":
+                records.append(
+                    PickRecord(
+                        point=point,
+                        head=int(self.head_ids[point]) if self.head_ids is not None else -1,
+                        picked=pending.get("reason") == "picked",
+                        reason=str(pending.get("reason", "not reached")),
+                        arrive_time_s=float(pending.get("arrive", float("nan"))),
+                        done_time_s=float(self.data.time),
+                        max_dwell_error_mm=1e3 * float(pending.get("error", float("nan"))),
+                    )
+                )
+                self.target_geom = -1
+        if not self.diverged:
+            self._wait_until_within(reference.q[-1], plan.home, self.motion.settle_timeout)
+        return records, float(self.data.time)
+
+
+def check_sequence(points: NDArray[np.float64], order: NDArray[np.int64]) -> None:
+    """Refuse a sequence that is not a finite set of points visited in a valid order."""
+    points = np.asarray(points, dtype=np.float64)
+    if points.ndim != 2 or points.shape[1] != 3:
+        raise ValueError(f"points must have shape (N, 3), got {points.shape}")
+    bad = np.flatnonzero(~np.all(np.isfinite(points), axis=1))
+    if len(bad):
+        raise ValueError(f"the sequence holds NaN or inf coordinates at points {bad.tolist()}")
+    order = np.asarray(order)
+    if not np.issubdtype(order.dtype, np.integer):
+        raise ValueError(f"the order must be integer indices, got dtype {order.dtype}")
+    if sorted(order.tolist()) != list(range(len(points))):
+        raise ValueError(f"the order must visit each of the {len(points)} points once, got {order.tolist()}")
+
+
+def execute_sequence(
+    cell: Cell,
+    points: NDArray[np.float64],
+    order: NDArray[np.int64],
+    *,
+    chassis_x: float = 0.0,
+    head_ids: NDArray[np.int64] | None = None,
+    planner: str = "",
+    planning_time_s: float = 0.0,
+    record_every: float | None = 1 / 50,
+) -> ExecutionResult:
+    """Pick ``points[order]`` (arm frame, m) on ``cell`` with the chassis at ``chassis_x``.
+
+    Points that fail the reach test (for the head or its approach point) are
+    skipped and reported in ``unreachable``; the rest keep their order.
+    """
+    check_sequence(points, order)
+    points = np.asarray(points, dtype=np.float64)
+    geometry = cell.scenario.robot
+    motion = cell.scenario.motion
+    home = np.array([0.0, 0.0, geometry.workspace_top])
+    head_reason = check_reach(geometry, points)
+    approach = np.array([approach_point(p, motion) for p in points]).reshape(-1, 3)
+    # The approach point lies above the workspace by design: judge it on the arm alone.
+    approach_reason = check_reach(motion_envelope(geometry, motion), approach)
+    reason = np.where(head_reason != Reach.OK, head_reason, approach_reason)
+    keep = [int(i) for i in order if reason[i] == Reach.OK]
+    unreachable = [
+        {
+            "point": int(i),
+            "head": int(head_ids[i]) if head_ids is not None else -1,
+            "reason": Reach(int(reason[i])).description,
+        }
+        for i in order
+        if reason[i] != Reach.OK
+    ]
+    plan = plan_motion(points, np.array(keep, dtype=np.int64), home, motion)
+    executor = Executor(cell, chassis_x, record_every, head_ids)
+    records, end_time = executor.run(plan)
+    rec = executor.recorder
+    samples = max(rec.samples, 1)
+    planned_path = float(sum(s.length for s in plan.segments))
+    return ExecutionResult(
+        planner=planner,
+        executed_time_s=end_time,
+        predicted_time_s=plan.duration,
+        path_length_m=rec.path,
+        planned_path_length_m=planned_path,
+        picks=records,
+        unreachable=unreachable,
+        collateral_contacts=executor.collateral,
+        collateral_geoms=sorted(executor.collateral_names),
+        max_tracking_error_mm=1e3 * rec.track_max,
+        rms_tracking_error_mm=1e3 * float(np.sqrt(rec.track_sq / samples)),
+        max_loop_violation_mm=1e3 * rec.loop_max,
+        effort_rms_nm=float(np.sqrt(rec.torque_sq / (3 * samples))),
+        energy_j=rec.energy,
+        diverged=executor.diverged,
+        planning_time_s=planning_time_s,
+        trace=rec.trace(),
+    )
