@@ -379,6 +379,94 @@ def cmd_plan(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_run(args: argparse.Namespace) -> int:
+    from sim.trial import run_stop
+
+    for out in (args.json, args.rerun):
+        if out and Path(out).is_dir():
+            raise UserError(f"{out}: is a directory; give a file name")
+    if args.rerun and Path(args.rerun).suffix != ".rrd":
+        raise UserError(f"--rerun {args.rerun}: a replay file must end in .rrd")
+    sc = _load_scenario(args.scenario, args.seed)
+    params = _parse_params(args.param or [])
+    seed = sc.seed if args.seed is None else args.seed
+    replay_tmp = None
+    if args.rerun:
+        target = Path(args.rerun)
+        target.parent.mkdir(parents=True, exist_ok=True)
+        replay_tmp = target.with_name(f".{target.name}.tmp")
+    try:
+        import planner
+
+        planner.get(args.planner, **params)  # fail on a bad planner or parameter before any work
+        bar = _ProgressBar(None, f"plan {args.planner}")
+        try:
+            result = run_stop(
+                sc,
+                args.stop,
+                args.planner,
+                params,
+                seed=seed,
+                objective=args.objective,
+                replay=replay_tmp,
+                callback=bar,
+            )
+        finally:
+            bar.close()
+    except (TypeError, ValueError) as exc:
+        if replay_tmp is not None:
+            replay_tmp.unlink(missing_ok=True)
+        raise UserError(str(exc)) from None
+    if replay_tmp is not None:
+        os.replace(replay_tmp, args.rerun)
+    ex = result.execution
+    n = result.instance.n
+    print(
+        f"scenario  {sc.name}, stop {result.stop.index} (chassis at x = {result.stop.chassis_x:.3f} m): "
+        f"{n} heads, planner {args.planner} on {args.objective}, seed {seed}"
+    )
+    print(
+        f"time      executed {ex.executed_time_s:.3f} s, predicted {ex.predicted_time_s:.3f} s "
+        f"({100 * ex.prediction_error:+.2f}%), planning {1e3 * ex.planning_time_s:.1f} ms"
+    )
+    print(f"path      {ex.path_length_m:.3f} m executed TCP path ({ex.planned_path_length_m:.3f} m planned)")
+    print(
+        f"picks     {ex.picked} picked, {ex.missed} missed, {len(ex.unreachable)} unreachable"
+        + (f"; {ex.picked / ex.executed_time_s * 3600:.0f} heads/h" if ex.executed_time_s else "")
+    )
+    for p in ex.picks:
+        if not p.picked:
+            print(f"          missed head {p.head}: {p.reason}")
+    for u in ex.unreachable:
+        print(f"          unreachable head {u['head']}: {u['reason']}")
+    print(
+        f"contacts  {ex.collateral_contacts} collateral contact onsets on {len(ex.collateral_geoms)} "
+        "plant parts other than the head being picked"
+    )
+    print(
+        f"tracking  max {ex.max_tracking_error_mm:.2f} mm, RMS {ex.rms_tracking_error_mm:.2f} mm; "
+        f"loop gap max {ex.max_loop_violation_mm:.3f} mm"
+    )
+    print(f"effort    RMS shoulder torque {ex.effort_rms_nm:.2f} N m, energy {ex.energy_j:.1f} J")
+    print(f"speed     {result.wall_time_s:.2f} s wall, {result.real_time_factor:.1f}x real time")
+    if ex.diverged:
+        print(f"diverged  {ex.diverged}")
+    if args.rerun:
+        print(f"wrote     {args.rerun} (open with: rerun {args.rerun})")
+    if args.json:
+        payload = {"scenario": sc.name, "stop": result.stop.index, "objective": args.objective, "seed": seed}
+        payload.update(ex.summary())
+        payload["tour"] = [int(h) for h in result.heads[result.plan.tour.order]]
+        payload["wall_time_s"] = result.wall_time_s
+        payload["real_time_factor"] = result.real_time_factor
+        _write_atomically(Path(args.json), json.dumps(payload, indent=2) + "\n")
+        print(f"wrote     {args.json}")
+    if ex.diverged:
+        print(f"safpick: error: the simulation diverged: {ex.diverged}", file=sys.stderr)
+        return 1
+    return 0
+
+
 def cmd_planners(args: argparse.Namespace) -> int:
     import planner
 
@@ -461,6 +549,30 @@ def build_parser() -> argparse.ArgumentParser:
     )
     plan.add_argument("--json", metavar="OUT", help="write the result as JSON")
     plan.set_defaults(func=cmd_plan)
+
+    run = sub.add_parser(
+        "run",
+        help="plan one chassis stop and execute it in the physics",
+        description=(
+            "Plan the heads of one stop of SCENARIO with a planner, execute the sequence on the "
+            "simulated arm (headless) and print executed and predicted time, TCP path, picks, "
+            "collateral contacts and tracking error; optionally write a Rerun replay."
+        ),
+    )
+    run.add_argument("scenario", nargs="?", default=DEFAULT_SCENARIO, help=f"default: {DEFAULT_SCENARIO}")
+    run.add_argument("--planner", required=True, help="a name from 'safpick planners'")
+    run.add_argument(
+        "--objective",
+        choices=["euclidean", "squared", "time"],
+        default="euclidean",
+        help="what the planner minimises; 'time' is the motion model's predicted time",
+    )
+    run.add_argument("--stop", type=int, default=0, help="chassis stop index (default 0)")
+    run.add_argument("--seed", type=int, help="field and planner seed (default: the scenario's)")
+    run.add_argument("--param", action="append", metavar="KEY=VALUE", help="planner parameter, repeatable")
+    run.add_argument("--rerun", metavar="OUT.rrd", help="write a Rerun replay")
+    run.add_argument("--json", metavar="OUT", help="write the metrics as JSON")
+    run.set_defaults(func=cmd_run)
 
     planners = sub.add_parser("planners", help="list the registered planners")
     planners.set_defaults(func=cmd_planners)

@@ -1,0 +1,246 @@
+"""Rerun replays of executed picking runs (the only module that imports rerun).
+
+A replay holds, on the ``sim_time`` timeline:
+
+* the cell's geometry as meshes made from the MJCF geoms with trimesh, one
+  entity per body, and the bodies' poses at the recording rate (50 Hz);
+* the capitula as points coloured by state (waiting, picked, missed,
+  unreachable), with stems and branches as static line strips;
+* the planned sequence (through the approach points) and the executed TCP trace;
+* plots of shoulder angles, tracking error and loop-closure gap, and a text
+  event per pick;
+* a blueprint with the 3D view beside the plots.
+
+It is written headless with ``RecordingStream.save`` and opened with
+``rerun FILE.rrd``. Poses go through ``send_columns`` (one call per body, not
+one ``log`` per sample). MuJoCo quaternions are wxyz, Rerun's xyzw.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import rerun as rr
+import rerun.blueprint as rrb
+import trimesh
+from numpy.typing import NDArray
+
+from sim.cell import Cell
+from sim.execute import ExecutionResult
+
+# Entity paths, stated once.
+WORLD = "world"
+ROBOT = "world/robot"
+FLOWERS = "world/flowers"
+CROP = "world/crop"
+PLAN = "world/plan"
+TCP_TRACE = "world/tcp_trace"
+TCP_NOW = "world/tcp"
+PLOTS = "plots"
+JOINTS = "plots/joints"
+TRACKING = "plots/tracking_error_mm"
+LOOP = "plots/loop_gap_mm"
+EVENTS = "events"
+TIMELINE = "sim_time"
+
+ENTITY_PATHS = (ROBOT, FLOWERS, CROP, PLAN, TCP_TRACE, TCP_NOW, JOINTS, TRACKING, LOOP, EVENTS)
+
+STATE_COLOURS = {
+    "waiting": (240, 110, 20),
+    "picked": (150, 150, 150),
+    "missed": (220, 30, 30),
+    "unreachable": (60, 60, 200),
+}
+
+
+def _geom_mesh(model: mujoco.MjModel, g: int) -> trimesh.Trimesh | None:
+    """A trimesh of geom ``g`` in its body's frame, or None for planes and the like."""
+    kind = model.geom_type[g]
+    size = model.geom_size[g]
+    if kind == mujoco.mjtGeom.mjGEOM_SPHERE:
+        mesh = trimesh.creation.icosphere(subdivisions=2, radius=size[0])
+    elif kind == mujoco.mjtGeom.mjGEOM_CAPSULE:
+        mesh = trimesh.creation.capsule(height=2 * size[1], radius=size[0], count=[12, 12])
+    elif kind == mujoco.mjtGeom.mjGEOM_CYLINDER:
+        mesh = trimesh.creation.cylinder(radius=size[0], height=2 * size[1], sections=20)
+    elif kind == mujoco.mjtGeom.mjGEOM_BOX:
+        mesh = trimesh.creation.box(extents=2 * size[:3])
+    elif kind == mujoco.mjtGeom.mjGEOM_MESH:
+        m = model.geom_dataid[g]
+        start, count = model.mesh_vertadr[m], model.mesh_vertnum[m]
+        fstart, fcount = model.mesh_faceadr[m], model.mesh_facenum[m]
+        vertices = model.mesh_vert[start : start + count]
+        faces = model.mesh_face[fstart : fstart + fcount]
+        mesh = trimesh.Trimesh(vertices=vertices.copy(), faces=faces.copy(), process=False)
+    else:
+        return None
+    transform = np.eye(4)
+    rot = np.zeros(9)
+    mujoco.mju_quat2Mat(rot, model.geom_quat[g])
+    transform[:3, :3] = rot.reshape(3, 3)
+    transform[:3, 3] = model.geom_pos[g]
+    mesh.apply_transform(transform)
+    return mesh
+
+
+def _rgba(model: mujoco.MjModel, g: int) -> NDArray[np.uint8]:
+    mat = model.geom_matid[g]
+    rgba = model.mat_rgba[mat] if mat >= 0 else model.geom_rgba[g]
+    return (np.clip(rgba, 0, 1) * 255).astype(np.uint8)
+
+
+def _log_robot_geometry(rec: rr.RecordingStream, cell: Cell) -> list[int]:
+    """Static meshes per moving body (everything but the world body); returns those bodies."""
+    model = cell.model
+    bodies = []
+    for b in range(1, model.nbody):
+        geoms = [g for g in range(model.ngeom) if model.geom_bodyid[g] == b and model.geom_group[g] < 3]
+        meshes = [(g, _geom_mesh(model, g)) for g in geoms]
+        meshes = [(g, m) for g, m in meshes if m is not None]
+        if not meshes:
+            continue
+        bodies.append(b)
+        for g, mesh in meshes:
+            rec.log(
+                f"{ROBOT}/{model.body(b).name}/geom_{g}",
+                rr.Mesh3D(
+                    vertex_positions=mesh.vertices,
+                    triangle_indices=mesh.faces,
+                    vertex_normals=mesh.vertex_normals,
+                    albedo_factor=_rgba(model, g),
+                ),
+                static=True,
+            )
+    return bodies
+
+
+def _body_poses(cell: Cell, qpos: NDArray[np.float64], bodies: list[int]) -> tuple[NDArray, NDArray]:
+    """World positions (T, B, 3) and xyzw quaternions (T, B, 4) of ``bodies`` for each qpos row."""
+    model = cell.model
+    data = mujoco.MjData(model)
+    pos = np.empty((len(qpos), len(bodies), 3))
+    quat = np.empty((len(qpos), len(bodies), 4))
+    for k, q in enumerate(qpos):
+        data.qpos[:] = q
+        mujoco.mj_kinematics(model, data)
+        pos[k] = data.xpos[bodies]
+        quat[k] = data.xquat[bodies][:, [1, 2, 3, 0]]  # wxyz -> xyzw
+    return pos, quat
+
+
+def _blueprint() -> rrb.Blueprint:
+    return rrb.Blueprint(
+        rrb.Horizontal(
+            rrb.Spatial3DView(origin=WORLD, name="cell"),
+            rrb.Vertical(
+                rrb.TimeSeriesView(origin=JOINTS, name="shoulder angles (rad)"),
+                rrb.TimeSeriesView(origin=TRACKING, name="tracking error (mm)"),
+                rrb.TimeSeriesView(origin=LOOP, name="loop-closure gap (mm)"),
+                rrb.TextLogView(origin=EVENTS, name="picks"),
+            ),
+            column_shares=[3, 2],
+        ),
+        collapse_panels=True,
+    )
+
+
+def record_run(
+    path: Path | str,
+    cell: Cell,
+    result: ExecutionResult,
+    points_world: NDArray[np.float64],
+    order: NDArray[np.int64],
+    chassis_x: float,
+    recording_id: str = "safpick",
+) -> Path:
+    """Write a replay of ``result`` to ``path`` (.rrd) and return the path.
+
+    ``points_world`` are the sequenced heads in world coordinates, ``order``
+    the planned order (indices into them).
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    trace = result.trace
+    if not trace:
+        raise ValueError("the execution kept no trace; run it with record_every set")
+    rec = rr.RecordingStream(application_id="safpick", recording_id=recording_id)
+    rec.save(str(path), default_blueprint=_blueprint())
+    rec.log(WORLD, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+
+    # Geometry and body motion.
+    bodies = _log_robot_geometry(rec, cell)
+    pos, quat = _body_poses(cell, trace["qpos"], bodies)
+    times = rr.TimeColumn(TIMELINE, duration=trace["time"])
+    for k, b in enumerate(bodies):
+        rec.send_columns(
+            f"{ROBOT}/{cell.model.body(b).name}",
+            indexes=[times],
+            columns=rr.Transform3D.columns(translation=pos[:, k], quaternion=quat[:, k]),
+        )
+
+    # The crop: stems and branches static, heads coloured by state over time.
+    field_ = cell.field
+    strips = []
+    for p in range(field_.n_plants):
+        if field_.plant_row[p] == 0:
+            base = field_.plant_positions[p]
+            strips.append([base, base + np.array([0.0, 0.0, field_.plant_heights[p]])])
+    for h in field_.worked_row_heads():
+        root = field_.branch_roots[h]
+        if np.all(np.isfinite(root)):
+            strips.append([root, field_.head_positions[h]])
+    if strips:
+        rec.log(f"{CROP}/stems", rr.LineStrips3D(strips, colors=(70, 140, 50), radii=0.003), static=True)
+    heads = np.asarray(points_world, dtype=np.float64)
+    state = np.array(["waiting"] * len(heads), dtype=object)
+    for u in result.unreachable:
+        state[u["point"]] = "unreachable"
+
+    def log_heads(t: float) -> None:
+        rec.set_time(TIMELINE, duration=t)
+        rec.log(
+            FLOWERS,
+            rr.Points3D(heads, colors=[STATE_COLOURS[s] for s in state], radii=0.014),
+        )
+
+    log_heads(0.0)
+    for pick in result.picks:
+        state[pick.point] = "picked" if pick.picked else "missed"
+        log_heads(pick.done_time_s)
+        rec.set_time(TIMELINE, duration=pick.done_time_s)
+        level = rr.TextLogLevel.INFO if pick.picked else rr.TextLogLevel.WARN
+        rec.log(
+            EVENTS,
+            rr.TextLog(
+                f"head {pick.head}: {pick.reason} (dwell error {pick.max_dwell_error_mm:.2f} mm)",
+                level=level,
+            ),
+        )
+
+    # Plan and executed trace (world frame).
+    base = np.array([chassis_x, 0.0, cell.scenario.chassis.mount_height])
+    approach = cell.scenario.motion.approach_distance
+    home = base + np.array([0.0, 0.0, cell.scenario.robot.workspace_top])
+    picked_order = [i for i in order if all(u["point"] != i for u in result.unreachable)]
+    route = [home, *[heads[i] + [0.0, 0.0, approach] for i in picked_order], home]
+    name = result.planner or "plan"
+    rec.log(f"{PLAN}/{name}", rr.LineStrips3D([route], colors=(40, 120, 230), radii=0.002), static=True)
+    tcp_world = trace["tcp"] + base
+    rec.log(TCP_TRACE, rr.LineStrips3D([tcp_world], colors=(230, 40, 40), radii=0.0015), static=True)
+    rec.send_columns(TCP_NOW, indexes=[times], columns=rr.Points3D.columns(positions=tcp_world))
+
+    # Plots.
+    shoulders = trace["qpos"][:, cell.handles.shoulder_qpos]
+    for arm in range(3):
+        rec.send_columns(
+            f"{JOINTS}/shoulder_{arm}", indexes=[times], columns=rr.Scalars.columns(scalars=shoulders[:, arm])
+        )
+    rec.send_columns(
+        TRACKING, indexes=[times], columns=rr.Scalars.columns(scalars=1e3 * trace["tracking_error"])
+    )
+    rec.send_columns(LOOP, indexes=[times], columns=rr.Scalars.columns(scalars=1e3 * trace["loop_gap"]))
+    rec.flush()
+    rec.disconnect()
+    return path
