@@ -1,0 +1,180 @@
+"""Sequences executed in the physics: picks, times, paths, skips, refusals, replays, determinism."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sim import scenario as scenario_mod
+from sim.cell import build_cell
+from sim.cli import main
+from sim.execute import execute_sequence
+from sim.record import ENTITY_PATHS
+from sim.trial import run_stop
+
+THREE_HEADS = ((0.05, 0.02, -0.70), (-0.10, 0.12, -0.78), (0.15, -0.14, -0.85))
+
+
+def explicit_cell(tmp_path: Path, points=THREE_HEADS, extra: str = ""):
+    path = tmp_path / "three.toml"
+    rows = ", ".join(f"[{x}, {y}, {z}]" for x, y, z in points)
+    path.write_text(f"[field]\nkind = 'explicit'\npoints = [{rows}]\n{extra}")
+    sc = scenario_mod.load(path)
+    return sc, build_cell(sc, touch_sensors=True)
+
+
+def test_three_heads_are_picked_within_tolerance(tmp_path):
+    sc, cell = explicit_cell(tmp_path)
+    points = np.array(THREE_HEADS)
+    result = execute_sequence(cell, points, np.array([0, 1, 2]), head_ids=np.arange(3))
+    assert result.diverged is None
+    assert result.picked == 3 and result.missed == 0
+    for pick in result.picks:
+        assert pick.picked and pick.max_dwell_error_mm < 1e3 * sc.motion.pick_tolerance
+    # Picked heads are switched off in the executor's model copy, not in the cell's.
+    assert np.all(cell.model.geom_contype[cell.handles.head_geoms] != 0)
+
+
+def test_executed_time_and_path_bound_the_plan(tmp_path):
+    sc, cell = explicit_cell(tmp_path)
+    points = np.array(THREE_HEADS)
+    result = execute_sequence(cell, points, np.array([2, 0, 1]), head_ids=np.arange(3))
+    assert result.executed_time_s >= result.predicted_time_s
+    assert result.executed_time_s <= 1.05 * result.predicted_time_s
+    home = np.array([0.0, 0.0, sc.robot.workspace_top])
+    polyline = np.vstack([home, points[[2, 0, 1]], home])
+    straight = np.sum(np.linalg.norm(np.diff(polyline, axis=0), axis=1))
+    assert result.path_length_m >= straight
+    assert result.path_length_m >= result.planned_path_length_m * 0.999
+
+
+def test_unreachable_head_is_skipped_and_reported(tmp_path):
+    points = (*THREE_HEADS, (0.0, 0.0, -1.0))  # below the workspace cylinder
+    sc, cell = explicit_cell(tmp_path, points)
+    result = execute_sequence(cell, np.array(points), np.array([3, 0, 1, 2]), head_ids=np.arange(4))
+    assert result.picked == 3
+    assert result.unreachable == [{"point": 3, "head": 3, "reason": "outside the workspace cylinder"}]
+    assert [p.point for p in result.picks] == [0, 1, 2]
+
+
+@pytest.mark.parametrize(
+    ("points", "order", "message"),
+    [
+        ([[0.0, 0.0, -0.7], [np.nan, 0.0, -0.7]], [0, 1], "NaN or inf coordinates at points \\[1\\]"),
+        ([[0.0, 0.0, -0.7], [0.1, 0.0, -0.7]], [0, 0], "visit each of the 2 points once"),
+        ([[0.0, 0.0, -0.7], [0.1, 0.0, -0.7]], [0.0, 1.0], "integer indices"),
+    ],
+)
+def test_bad_sequences_are_refused(tmp_path, points, order, message):
+    _, cell = explicit_cell(tmp_path)
+    with pytest.raises(ValueError, match=message):
+        execute_sequence(cell, np.array(points), np.array(order))
+
+
+def test_divergence_is_reported_with_the_time(tmp_path):
+    # A servo far too stiff for a 10 ms step blows up; the run stops and says when.
+    _, cell = explicit_cell(
+        tmp_path,
+        extra="[sim]\ntimestep = 0.01\ncontrol_dt = 0.01\nintegrator = 'euler'\n"
+        "[robot.dynamics]\nkp = 1e9\nmax_torque = 1e12\n",
+    )
+    result = execute_sequence(cell, np.array(THREE_HEADS), np.array([0, 1, 2]))
+    assert result.diverged is not None and "at t = " in result.diverged
+
+
+def test_same_seed_same_metrics():
+    sc = scenario_mod.load("field-yuhong1")
+    a = run_stop(sc, 1, "local-search", seed=0).execution.summary()
+    b = run_stop(sc, 1, "local-search", seed=0).execution.summary()
+    a.pop("planning_time_s"), b.pop("planning_time_s")
+    assert a == b
+
+
+def test_a_field_stop_runs_cleanly_with_light_crop_contact():
+    sc = scenario_mod.load("field-yuhong1")
+    run = run_stop(sc, 0, "lkh", seed=0)
+    ex = run.execution
+    assert ex.diverged is None
+    assert ex.picked == run.instance.n and not ex.unreachable
+    assert abs(ex.prediction_error) < 0.02
+    assert ex.max_tracking_error_mm < 5.0 and ex.max_loop_violation_mm < 1.0
+    assert ex.collateral_contacts >= len(ex.collateral_geoms) > 0
+    assert ex.energy_j > 0 and ex.effort_rms_nm > 0
+
+
+def test_time_objective_is_never_slower_than_length_on_the_prediction():
+    sc = scenario_mod.load("paper-25")
+    by_time = run_stop(sc, 0, "exact", objective="time")
+    by_length = run_stop(sc, 0, "exact", objective="euclidean")
+    assert by_time.execution.predicted_time_s <= by_length.execution.predicted_time_s + 1e-9
+
+
+def _entities(rrd: Path) -> set[str]:
+    out = subprocess.run(
+        ["rerun", "rrd", "stats", str(rrd)], capture_output=True, text=True, check=True, timeout=120
+    ).stdout
+    block = out.split("Num chunks per entity", 1)[1]
+    return {line.split(":")[0].strip() for line in block.splitlines() if line.startswith("/")}
+
+
+def test_replay_is_written_and_reads_back(tmp_path, monkeypatch):
+    monkeypatch.setenv(
+        "PATH", str(Path(__import__("sys").executable).parent) + ":" + __import__("os").environ["PATH"]
+    )
+    out = tmp_path / "r" / "run.rrd"
+    summary = tmp_path / "run.json"
+    args = [
+        "run",
+        "field-yuhong1",
+        "--stop",
+        "1",
+        "--planner",
+        "lkh",
+        "--rerun",
+        str(out),
+        "--json",
+        str(summary),
+    ]
+    assert main(args) == 0
+    verify = subprocess.run(["rerun", "rrd", "verify", str(out)], capture_output=True, text=True, timeout=120)
+    assert verify.returncode == 0, verify.stderr
+    entities = _entities(out)
+    for path in ENTITY_PATHS:
+        assert any(e == "/" + path or e.startswith("/" + path + "/") for e in entities), path
+    payload = json.loads(summary.read_text())
+    for key in (
+        "planner",
+        "executed_time_s",
+        "predicted_time_s",
+        "path_length_m",
+        "picked",
+        "missed",
+        "unreachable",
+        "collateral_contacts",
+        "max_tracking_error_mm",
+        "max_loop_violation_mm",
+        "planning_time_s",
+    ):
+        assert key in payload
+    assert payload["picked"] == len(payload["tour"]) > 0
+    assert not list(out.parent.glob(".*tmp"))
+
+
+@pytest.mark.parametrize(
+    ("args", "fragment"),
+    [
+        (["run", "paper-25", "--planner", "nope"], "unknown planner 'nope'"),
+        (["run", "paper-25", "--planner", "lkh", "--stop", "4"], "stops 0..0"),
+        (["run", "paper-25", "--planner", "lkh", "--rerun", "x.txt"], "must end in .rrd"),
+    ],
+)
+def test_run_errors_are_one_line(args, fragment, capsys):
+    assert main(args) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("safpick: error:") and fragment in err and "\n" not in err
