@@ -87,7 +87,8 @@ def _prediction() -> list[dict]:
             )
             r = rows[-1]
             print(
-                f"{name:<16} stop {stop.index}: {r['heads']:>2} heads, predicted {r['predicted_time_s']:.2f} s, "
+                f"{name:<16} stop {stop.index}: {r['heads']:>2} heads, "
+                f"predicted {r['predicted_time_s']:.2f} s, "
                 f"executed {r['executed_time_s']:.2f} s ({r['error_pct']:+.2f}%)",
                 flush=True,
             )

@@ -3,9 +3,7 @@
 from __future__ import annotations
 
 import json
-import os
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -56,7 +54,7 @@ def test_executed_time_and_path_bound_the_plan(tmp_path):
 
 def test_unreachable_head_is_skipped_and_reported(tmp_path):
     points = (*THREE_HEADS, (0.0, 0.0, -1.0))  # below the workspace cylinder
-    sc, cell = explicit_cell(tmp_path, points)
+    _, cell = explicit_cell(tmp_path, points)
     result = execute_sequence(cell, np.array(points), np.array([3, 0, 1, 2]), head_ids=np.arange(4))
     assert result.picked == 3
     assert result.unreachable == [{"point": 3, "head": 3, "reason": "outside the workspace cylinder"}]
