@@ -17,14 +17,19 @@ they start at ``tau_max``. On stagnation (no improvement for
 
 Parameters are those of Stuetzle & Hoos for the TSP without local search:
 alpha = 1, beta = 2, rho = 0.02, m = number of nodes ants, p_best = 0.05.
-For symmetric costs deposits go both ways.
+For symmetric costs deposits go both ways. Two simplifications of their
+scheme, stated: the best-so-far ant deposits on a fixed period rather than an
+increasing schedule, and the restart fires on stagnation of the best cost
+alone, without their branching-factor test.
 
-Budget: ``evaluations`` complete tours (ants x iterations). ``polish``
-applies 2-opt to the best tour at the end (off by default).
+Budget: ``evaluations`` complete tours (ants x iterations), never exceeded
+except that one iteration always runs. ``polish`` applies 2-opt to the best
+tour at the end (off by default).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -50,6 +55,13 @@ class ACOParams:
     polish: bool = False
 
     def __post_init__(self) -> None:
+        for key in ("alpha", "beta"):
+            value = getattr(self, key)
+            if not (math.isfinite(value) and value >= 0):
+                raise ValueError(f"aco: {key} must be a finite number >= 0, got {value!r}")
+        for key in ("global_best_every", "restart_after"):
+            if getattr(self, key) < 1:
+                raise ValueError(f"aco: {key} must be >= 1, got {getattr(self, key)!r}")
         if self.ants is not None and self.ants < 1:
             raise ValueError(f"aco: ants must be >= 1, got {self.ants!r}")
         if not 0 < self.rho < 1:

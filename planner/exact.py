@@ -78,6 +78,27 @@ def solve_exact(
     max_rounds: int = 500,
     callback: ProgressCallback | None = None,
 ) -> CycleAnswer:
+    # HiGHS stops within an absolute gap of 1e-6 that scipy cannot change, so the
+    # costs are normalised to a mean of 1 before solving and the bound scaled back.
+    positive = matrix[matrix > 0]
+    unit = float(positive.mean()) if positive.size else 1.0
+    answer = _solve_normalised(matrix / unit, symmetric, time_limit, max_rounds, callback, unit)
+    if answer.lower_bound is not None:
+        answer.lower_bound *= unit
+        cost = cycle_cost(matrix, answer.cycle)
+        # Claim optimality only when the bound proves it to a relative 1e-9.
+        answer.optimal = answer.optimal and cost - answer.lower_bound <= 1e-9 * max(cost, 1e-300)
+    return answer
+
+
+def _solve_normalised(
+    matrix: NDArray[np.float64],
+    symmetric: bool,
+    time_limit: float | None,
+    max_rounds: int,
+    callback: ProgressCallback | None,
+    unit: float,
+) -> CycleAnswer:
     m = len(matrix)
     start = time.perf_counter()
     if symmetric:
@@ -131,7 +152,7 @@ def solve_exact(
         chosen = np.flatnonzero(result.x > 0.5)
         parts = _components(m, ei[chosen], ej[chosen])
         if callback is not None:
-            callback.on_progress(rounds, rounds, incumbent_cost)
+            callback.on_progress(rounds, rounds, incumbent_cost * unit)
         if len(parts) == 1:
             cycle = _cycle_from_edges(m, ei[chosen], ej[chosen], directed=not symmetric)
             return CycleAnswer(

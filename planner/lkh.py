@@ -2,7 +2,8 @@
 
 LKH works on integer costs: the matrix is scaled by a power of ten so that its
 largest entry is about 1e7, then rounded (micrometres for metre-sized tours,
-sub-microsecond for motion times). The tour is then costed in floats by
+sub-microsecond for motion times); outlying entries are capped first
+(:func:`integer_costs`) so one big-M cost cannot coarsen all the others. The tour is then costed in floats by
 :class:`~planner.base.CyclePlanner`, so rounding only affects which tour LKH
 prefers among ones within ~1e-7 relative of each other. Asymmetric matrices are
 given to LKH as ATSP, which it solves through its own symmetric transformation.
@@ -48,12 +49,23 @@ class LKHParams:
             raise ValueError(f"lkh: max_trials must be >= 1, got {self.max_trials!r}")
 
 
-def integer_scale(matrix: NDArray[np.float64]) -> float:
-    """Power of ten that maps the largest entry to at most ``INTEGER_RANGE``."""
-    largest = float(np.max(matrix))
-    if largest <= 0:
-        return 1.0
-    return 10.0 ** math.floor(math.log10(INTEGER_RANGE / largest))
+def integer_costs(matrix: NDArray[np.float64]) -> NDArray[np.int64]:
+    """The matrix as integers for LKH and OR-Tools, resolution set by the typical cost.
+
+    A single huge entry (a forbidden move priced at a big M) would otherwise set
+    the scale and round every ordinary cost away. Entries are capped at
+    ``M x`` the 99th percentile of the off-diagonal costs, where ``M`` is the
+    number of nodes: more than any tour of typical edges, so a capped edge stays
+    one to avoid. Then a power of ten maps the cap to at most ``INTEGER_RANGE``.
+    """
+    m = len(matrix)
+    off = matrix[~np.eye(m, dtype=bool)]
+    typical = float(np.percentile(off, 99)) if off.size else 0.0
+    cap = max(typical * m, float(np.max(matrix)) if typical <= 0 else 0.0)
+    capped = np.minimum(matrix, cap) if cap > 0 else matrix
+    largest = float(np.max(capped))
+    scale = 1.0 if largest <= 0 else 10.0 ** math.floor(math.log10(INTEGER_RANGE / largest))
+    return np.rint(capped * scale).astype(np.int64)
 
 
 def solve_lkh(
@@ -65,7 +77,7 @@ def solve_lkh(
     max_candidates: int = 8,
 ) -> NDArray[np.int64]:
     m = len(matrix)
-    scaled = np.rint(matrix * integer_scale(matrix)).astype(np.int64)
+    scaled = integer_costs(matrix)
     if symmetric:
         scaled = np.minimum(scaled, scaled.T)  # exact symmetry after rounding
     params = f"RUNS = {runs}\nSEED = {seed + 1}\nMAX_CANDIDATES = {max_candidates}\nPROBLEM_FILE = :stdin:\n"

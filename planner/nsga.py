@@ -12,15 +12,16 @@ Encoding and operators: a permutation of the nodes after the depot
 ``OrderCrossover``) and inversion mutation (``InversionMutation``, which reverses
 a random slice: a random 2-opt move), binary tournament on rank and crowding,
 duplicates eliminated. Population 100, the NSGA-II paper's setting for its test
-problems; crossover probability 0.9 and mutation probability 1/n-ish are
-pymoo's defaults for these operators.
+problems; pymoo's defaults for these operators apply every crossover and
+every mutation (probability 1 each).
 
 The result is the length-best member of the final non-dominated front; the
 whole front (cost, longest move, tour) is returned in ``extra["front"]``.
 
-Budget: ``evaluations`` tours (pymoo's ``n_eval`` termination). ``polish``
-applies 2-opt to the chosen tour (off by default). pymoo draws from numpy's
-global generator, which ``minimize(seed=...)`` seeds, so a seed gives one result.
+Budget: ``evaluations`` tours (pymoo's ``n_eval`` termination, checked after
+each generation, so it can run over by up to one generation of offspring).
+``polish`` applies 2-opt to the chosen tour (off by default). pymoo's
+``minimize(seed=...)`` seeds its own generator, so a seed gives one result.
 """
 
 from __future__ import annotations

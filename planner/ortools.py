@@ -1,11 +1,11 @@
 """Google OR-Tools routing: one vehicle, guided local search, a solution limit.
 
-OR-Tools needs integer arc costs; they are scaled like LKH's (a power of ten
-bringing the largest to about 1e7). The search stops after ``solution_limit``
-solutions rather than after a wall-clock time, so for a given seed and limit
-the result does not depend on machine load. OR-Tools' routing search is itself
-deterministic; the seed only breaks ties in the first solution by permuting
-node indices before the model is built (seed 0 keeps them as they are).
+OR-Tools needs integer arc costs; they are made like LKH's
+(:func:`planner.lkh.integer_costs`: outliers capped, a power of ten bringing
+the rest to about 1e7). The search stops after ``solution_limit`` solutions
+rather than after a wall-clock time, so for a given limit the result does not
+depend on machine load. OR-Tools' routing search is deterministic: the seed is
+accepted for the common planner API and has no effect.
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from planner.base import CycleAnswer, CyclePlanner
-from planner.lkh import integer_scale
+from planner.lkh import integer_costs
 from planner.types import PickInstance, ProgressCallback
 
 
@@ -30,16 +30,20 @@ class ORToolsParams:
     def __post_init__(self) -> None:
         if self.solution_limit < 1:
             raise ValueError(f"ortools: solution_limit must be >= 1, got {self.solution_limit!r}")
+        from ortools.constraint_solver import routing_enums_pb2
+
+        known = [k for k in routing_enums_pb2.FirstSolutionStrategy.Value.keys() if k != "UNSET"]
+        if self.first_solution not in known:
+            raise ValueError(
+                f"ortools: unknown first_solution {self.first_solution!r} (known: {', '.join(known)})"
+            )
 
 
-def solve_ortools(
-    matrix: NDArray[np.float64], solution_limit: int, first_solution: str, permutation: NDArray[np.int64]
-) -> NDArray[np.int64]:
+def solve_ortools(matrix: NDArray[np.float64], solution_limit: int, first_solution: str) -> NDArray[np.int64]:
     from ortools.constraint_solver import pywrapcp, routing_enums_pb2
 
     m = len(matrix)
-    # Node k of the model is original node permutation[k]; node 0 stays the depot.
-    scaled = np.rint(matrix * integer_scale(matrix)).astype(np.int64)[np.ix_(permutation, permutation)]
+    scaled = integer_costs(matrix)
     costs = scaled.tolist()
     manager = pywrapcp.RoutingIndexManager(m, 1, 0)
     routing = pywrapcp.RoutingModel(manager)
@@ -48,10 +52,7 @@ def solve_ortools(
     transit = routing.RegisterTransitMatrix(costs)
     routing.SetArcCostEvaluatorOfAllVehicles(transit)
     search = pywrapcp.DefaultRoutingSearchParameters()
-    try:
-        search.first_solution_strategy = getattr(routing_enums_pb2.FirstSolutionStrategy, first_solution)
-    except AttributeError:
-        raise ValueError(f"ortools: unknown first_solution strategy {first_solution!r}") from None
+    search.first_solution_strategy = getattr(routing_enums_pb2.FirstSolutionStrategy, first_solution)
     search.local_search_metaheuristic = routing_enums_pb2.LocalSearchMetaheuristic.GUIDED_LOCAL_SEARCH
     search.solution_limit = solution_limit
     solution = routing.SolveWithParameters(search)
@@ -61,7 +62,7 @@ def solve_ortools(
     while not routing.IsEnd(index):
         order.append(manager.IndexToNode(index))
         index = solution.Value(routing.NextVar(index))
-    return permutation[np.array(order, dtype=np.int64)]
+    return np.array(order, dtype=np.int64)
 
 
 class ORToolsPlanner(CyclePlanner):
@@ -73,12 +74,5 @@ class ORToolsPlanner(CyclePlanner):
     def solve_cycle(
         self, instance: PickInstance, rng: np.random.Generator, callback: ProgressCallback | None
     ) -> CycleAnswer:
-        m = len(instance.cycle_matrix)
-        permutation = np.arange(m)
-        if rng is not None:
-            seed_perm = rng.permutation(m - 1) + 1
-            permutation = np.concatenate([[0], seed_perm])
-        cycle = solve_ortools(
-            instance.cycle_matrix, self.params.solution_limit, self.params.first_solution, permutation
-        )
+        cycle = solve_ortools(instance.cycle_matrix, self.params.solution_limit, self.params.first_solution)
         return CycleAnswer(cycle=cycle, evaluations=self.params.solution_limit)

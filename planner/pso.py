@@ -13,18 +13,21 @@ Standard PSO 2007/2011)::
     v <- w v + c1 r1 (p_best - x) + c2 r2 (g_best - x)
     x <- x + v
 
-with r1, r2 uniform per dimension, global-best topology, positions kept in
-[0, 1] and speeds clamped to +-``max_speed`` (a common guard against swarm
-explosion). Swarm size 40 (Standard PSO 2011's default for moderate
-dimensions).
+with r1, r2 uniform per dimension, global-best topology and speeds clamped to
++-``max_speed`` (a common guard against swarm explosion). Keys are left
+unbounded: any real vector decodes to a tour, and clipping them to [0, 1]
+piled a sixth of them onto the bounds, where ties are broken by node index
+rather than by the search. Initial keys are uniform in [0, 1). Swarm size 40
+(Standard PSO 2011's default for moderate dimensions).
 
 Budget: ``evaluations`` complete tours (swarm size x iterations, the initial
-swarm included). ``polish`` applies 2-opt to the best tour at the end (off by
+swarm included), never exceeded. ``polish`` applies 2-opt to the best tour at the end (off by
 default, so the baseline is judged on its own).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -49,6 +52,10 @@ class PSOParams:
     polish: bool = False
 
     def __post_init__(self) -> None:
+        for key in ("inertia", "cognitive", "social", "max_speed"):
+            value = getattr(self, key)
+            if not math.isfinite(value):
+                raise ValueError(f"pso: {key} must be finite, got {value!r}")
         if self.swarm_size < 2:
             raise ValueError(f"pso: swarm_size must be >= 2, got {self.swarm_size!r}")
         if self.evaluations < self.swarm_size:
@@ -95,7 +102,7 @@ class PSOPlanner(CyclePlanner):
             r2 = rng.random(x.shape)
             v = p.inertia * v + p.cognitive * r1 * (best_x - x) + p.social * r2 * (best_x[g] - x)
             np.clip(v, -p.max_speed, p.max_speed, out=v)
-            x = np.clip(x + v, 0.0, 1.0)
+            x = x + v
             cost = batch_costs(matrix, decode(x))
             evaluations += p.swarm_size
             improved = cost < best_cost

@@ -39,6 +39,10 @@ def _write_atomically(path: Path, text: str | bytes) -> None:
     try:
         with os.fdopen(fd, "wb") as handle:
             handle.write(text.encode("utf-8") if isinstance(text, str) else text)
+        # mkstemp makes the file private; give it the mode a plain open() would.
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
         os.replace(tmp, path)
     except OSError as exc:
         Path(tmp).unlink(missing_ok=True)
@@ -46,6 +50,20 @@ def _write_atomically(path: Path, text: str | bytes) -> None:
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+def _check_output(path: str | None) -> None:
+    """Refuse an output path that cannot be written, before any work is done."""
+    if not path:
+        return
+    target = Path(path)
+    if target.is_dir():
+        raise UserError(f"{path}: is a directory; give a file name")
+    parent = target.parent
+    while not parent.exists() and parent != parent.parent:
+        parent = parent.parent
+    if not os.access(parent, os.W_OK):
+        raise UserError(f"{path}: cannot write there (no permission in {parent})")
 
 
 def _write_mjcf(cell, path: Path) -> None:
@@ -65,6 +83,8 @@ def _load_scenario(name: str, seed: int | None):
     return loaded.with_seed(seed) if seed is not None else loaded
 
 
+MAX_OPTIMUM_N = 80
+"""``plan`` tries to prove the optimum for the gap only up to this many heads."""
 MAX_LOOP_GAP = 1.0e-3
 """A step check fails above this loop-closure gap (m): the physics is then too coarse to trust."""
 MAX_TILT_DEG = 1.0
@@ -186,8 +206,7 @@ def cmd_scene(args: argparse.Namespace) -> int:
     if args.step is not None and not (math.isfinite(args.step) and 0 < args.step <= 3600):
         raise UserError(f"--step must be a number of seconds in (0, 3600], got {args.step}")
     for out in (args.xml, args.json):
-        if out and Path(out).is_dir():
-            raise UserError(f"{out}: is a directory; give a file name")
+        _check_output(out)
     sc = _load_scenario(args.scenario, args.seed)
     cell = cell_mod.build_cell(sc)
     if not 0 <= args.stop < len(cell.stops):
@@ -284,13 +303,20 @@ class _ProgressBar:
         self.bar.close()
 
 
+def _planner_seed(args: argparse.Namespace, sc) -> int:
+    if args.planner_seed is not None:
+        return args.planner_seed
+    return sc.seed if args.seed is None else args.seed
+
+
 def cmd_plan(args: argparse.Namespace) -> int:
     import planner
     from sim import cell as cell_mod
     from sim.instance import stop_problem
 
-    if args.json and Path(args.json).is_dir():
-        raise UserError(f"{args.json}: is a directory; give a file name")
+    _check_output(args.json)
+    if not (math.isfinite(args.optimum_time) and args.optimum_time >= 0):
+        raise UserError(f"--optimum-time must be a number of seconds >= 0, got {args.optimum_time}")
     sc = _load_scenario(args.scenario, args.seed)
     params = _parse_params(args.param or [])
     try:
@@ -309,12 +335,15 @@ def cmd_plan(args: argparse.Namespace) -> int:
     instance = problem.instance
     budget = getattr(solver.params, "evaluations", None)
     bar = _ProgressBar(budget, args.planner)
+    planner_seed = _planner_seed(args, sc)
     try:
-        result = solver.solve(instance, seed=sc.seed if args.seed is None else args.seed, callback=bar)
+        result = solver.solve(instance, seed=planner_seed, callback=bar)
+    except (ValueError, RuntimeError) as exc:
+        raise UserError(f"planner '{args.planner}' failed: {exc}") from None
     finally:
         bar.close()
     optimum = None
-    if args.optimum_time > 0 and instance.n <= 80:
+    if args.optimum_time > 0 and instance.n <= MAX_OPTIMUM_N:
         proof = planner.get("exact", time_limit=args.optimum_time).solve(instance)
         optimum = proof.cost if proof.optimal else None
     mapping = sc.paper_mapping
@@ -328,7 +357,12 @@ def cmd_plan(args: argparse.Namespace) -> int:
         return mapping.length_to_paper(value)
 
     heads = problem.heads[result.tour.order]
-    gap = (result.cost / optimum - 1.0) if optimum else None
+    if optimum is None:
+        gap = None
+    elif optimum > 0:
+        gap = result.cost / optimum - 1.0
+    else:
+        gap = 0.0 if result.cost == 0 else float("inf")
     setting = (
         "closed tour from home and back" if instance.has_home else "closed tour without home (the paper's)"
     )
@@ -349,6 +383,8 @@ def cmd_plan(args: argparse.Namespace) -> int:
         print(opt_line + f"; gap {100 * gap:.3f}%")
     elif args.optimum_time <= 0:
         print("optimum   not computed (--optimum-time 0)")
+    elif instance.n > MAX_OPTIMUM_N:
+        print(f"optimum   not computed: {instance.n} heads is more than the {MAX_OPTIMUM_N} it is tried for")
     else:
         print(f"optimum   not proven within {args.optimum_time:g} s (--optimum-time)")
     print(f"time      {result.planning_time_s * 1e3:.1f} ms planning, {result.evaluations} evaluations")
@@ -362,6 +398,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
             "params": result.params,
             "seed": result.seed,
             "tour": [int(h) for h in heads],
+            "tour_labels": [int(h) + 1 for h in heads] if mapping is not None else None,
             "cost": result.cost,
             "cost_unit": unit,
             "cost_paper_units": to_paper(result.cost),
@@ -383,13 +420,12 @@ def cmd_run(args: argparse.Namespace) -> int:
     from sim.trial import run_stop
 
     for out in (args.json, args.rerun):
-        if out and Path(out).is_dir():
-            raise UserError(f"{out}: is a directory; give a file name")
+        _check_output(out)
     if args.rerun and Path(args.rerun).suffix != ".rrd":
         raise UserError(f"--rerun {args.rerun}: a replay file must end in .rrd")
     sc = _load_scenario(args.scenario, args.seed)
     params = _parse_params(args.param or [])
-    seed = sc.seed if args.seed is None else args.seed
+    seed = _planner_seed(args, sc)
     replay_tmp = None
     if args.rerun:
         target = Path(args.rerun)
@@ -413,7 +449,7 @@ def cmd_run(args: argparse.Namespace) -> int:
             )
         finally:
             bar.close()
-    except (TypeError, ValueError) as exc:
+    except (TypeError, ValueError, RuntimeError) as exc:
         if replay_tmp is not None:
             replay_tmp.unlink(missing_ok=True)
         raise UserError(str(exc)) from None
@@ -476,8 +512,15 @@ def cmd_planners(args: argparse.Namespace) -> int:
     return 0
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse, but a usage mistake is one line, like every other error here."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.exit(2, f"safpick: error: {message} (see '{self.prog} --help')\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="safpick",
         description=(
             "Virtual field-trial bench for robotic safflower picking: a MuJoCo delta arm on a "
@@ -486,7 +529,7 @@ def build_parser() -> argparse.ArgumentParser:
         epilog=f"Shipped scenarios: {', '.join(shipped_names())}. A SCENARIO is one of these or a TOML file.",
     )
     parser.add_argument("--version", action="version", version=f"safpick {__version__}")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
 
     scene = sub.add_parser(
         "scene",
@@ -541,6 +584,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     plan.add_argument("--param", action="append", metavar="KEY=VALUE", help="planner parameter, repeatable")
     plan.add_argument(
+        "--planner-seed", type=int, help="planner seed alone, keeping the field (default: --seed)"
+    )
+    plan.add_argument(
         "--optimum-time",
         type=float,
         default=10.0,
@@ -570,6 +616,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--stop", type=int, default=0, help="chassis stop index (default 0)")
     run.add_argument("--seed", type=int, help="field and planner seed (default: the scenario's)")
     run.add_argument("--param", action="append", metavar="KEY=VALUE", help="planner parameter, repeatable")
+    run.add_argument(
+        "--planner-seed", type=int, help="planner seed alone, keeping the field (default: --seed)"
+    )
     run.add_argument("--rerun", metavar="OUT.rrd", help="write a Rerun replay")
     run.add_argument("--json", metavar="OUT", help="write the metrics as JSON")
     run.set_defaults(func=cmd_run)
@@ -585,9 +634,11 @@ def main(argv: list[str] | None = None) -> int:
     if args.command is None:
         parser.print_help()
         return 2
-    if getattr(args, "seed", None) is not None and args.seed < 0:
-        print(f"safpick: error: --seed must be >= 0, got {args.seed}", file=sys.stderr)
-        return 2
+    for option in ("seed", "planner_seed"):
+        value = getattr(args, option, None)
+        if value is not None and value < 0:
+            print(f"safpick: error: --{option.replace('_', '-')} must be >= 0, got {value}", file=sys.stderr)
+            return 2
     try:
         return args.func(args)
     except (ScenarioError, UserError) as exc:

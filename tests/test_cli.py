@@ -141,6 +141,10 @@ def test_planners_lists_every_registered_planner(capsys):
         (["plan", "paper-25", "--planner", "pso", "--param", "oops"], "key=value"),
         (["plan", "paper-25", "--planner", "lkh", "--stop", "3"], "stops 0..0"),
         (["plan", "missing.toml", "--planner", "lkh"], "file not found"),
+        (["plan", "paper-25", "--planner", "lkh", "--optimum-time", "-1"], "--optimum-time must be"),
+        (["plan", "paper-25", "--planner", "lkh", "--optimum-time", "nan"], "--optimum-time must be"),
+        (["plan", "paper-25", "--planner", "aco", "--param", "alpha=nan"], "alpha must be a finite"),
+        (["plan", "paper-25", "--planner", "ortools", "--param", "first_solution=FOO"], "first_solution"),
     ],
 )
 def test_plan_errors_are_one_line(args, fragment, capsys):
@@ -165,3 +169,21 @@ def test_exported_mjcf_loads_from_anywhere(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     assert mujoco.MjModel.from_xml_path(str(out)).nv == 28
     assert 'meshdir="cell_meshes"' in out.read_text()
+
+
+def test_usage_mistakes_are_one_line_too(capsys):
+    with pytest.raises(SystemExit) as info:
+        main(["plan", "paper-25", "--planner", "lkh", "--objective", "bad"])
+    assert info.value.code == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("safpick: error: argument --objective") and "\n" not in err
+
+
+def test_planner_seed_keeps_the_field(tmp_path):
+    a, b = tmp_path / "a.json", tmp_path / "b.json"
+    base = ["plan", "field-yuhong1", "--planner", "pso", "--optimum-time", "0"]
+    assert main([*base, "--planner-seed", "1", "--json", str(a)]) == 0
+    assert main([*base, "--planner-seed", "2", "--json", str(b)]) == 0
+    ta, tb = json.loads(a.read_text())["tour"], json.loads(b.read_text())["tour"]
+    assert sorted(ta) == sorted(tb)  # the same heads: the field did not change
+    assert ta != tb

@@ -101,12 +101,56 @@ def test_exact_equals_brute_force(kind, n, seed):
     assert result.lower_bound <= result.cost * (1 + 1e-9)
 
 
+@pytest.mark.parametrize("scale", [1e-9, 1e-5, 1.0, 1e6])
+def test_exact_is_right_at_any_cost_scale(scale):
+    # HiGHS's absolute gap would stop early on tiny costs without normalisation.
+    for seed in range(3):
+        points = np.random.default_rng(seed).random((8, 3)) * scale
+        for instance in (PickInstance(points), PickInstance(points, closed=False)):
+            result = planner.get("exact").solve(instance)
+            truth = brute_force(instance)
+            assert result.optimal
+            assert result.cost == pytest.approx(truth, rel=1e-9)
+            assert result.lower_bound <= truth * (1 + 1e-9)
+
+
+@pytest.mark.parametrize("name", ["lkh", "ortools"])
+def test_integer_solvers_survive_one_huge_cost(name):
+    # A single big-M entry must not round every ordinary cost away.
+    worse = []
+    for seed in range(5):
+        rng = np.random.default_rng(seed)
+        points = rng.random((15, 3))
+        matrix = np.linalg.norm(points[:, None] - points[None], axis=-1)
+        matrix[3, 7] = matrix[7, 3] = 1e6
+        instance = PickInstance(points, objective="matrix", cost_matrix=matrix)
+        best = planner.get("exact").solve(instance).cost
+        worse.append(planner.get(name).solve(instance, seed=0).cost / best - 1)
+    assert max(worse) < 1e-6
+
+
+@pytest.mark.parametrize(
+    ("name", "params", "message"),
+    [
+        ("aco", {"global_best_every": 0}, "global_best_every must be >= 1"),
+        ("aco", {"alpha": float("nan")}, "alpha must be a finite number"),
+        ("pso", {"inertia": float("nan")}, "inertia must be finite"),
+        ("pso", {"max_speed": float("inf")}, "max_speed must be finite"),
+        ("ortools", {"first_solution": "FOO"}, "unknown first_solution 'FOO'"),
+        ("exact", {"time_limit": -1.0}, "time_limit must be positive"),
+    ],
+)
+def test_bad_planner_parameters_are_refused_when_built(name, params, message):
+    with pytest.raises(ValueError, match=message):
+        planner.get(name, **params)
+
+
 @pytest.mark.parametrize("n", ["25", "31", "43"])
 def test_exact_agrees_with_lkh_on_the_paper_instances(n):
     points = np.array(json.loads((DATA / "paper_instances.json").read_text())["instances"][n])
     instance = PickInstance(points)
     exact = planner.get("exact").solve(instance)
-    lkh = planner.get("lkh", runs=5).solve(instance, seed=0)
+    lkh = planner.get("lkh").solve(instance, seed=0)
     assert exact.optimal
     assert lkh.cost == pytest.approx(exact.cost, rel=1e-9)
     # The optimum is below what the paper reports for its own model (Table 7/8).
