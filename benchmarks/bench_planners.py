@@ -69,6 +69,37 @@ def _run(job: tuple[str, str, np.ndarray]) -> dict:
     return {"group": group, "label": label, "n": len(points), "optimum": exact.cost, "planners": rows}
 
 
+BASELINES = ("pso", "aco", "nsga2")
+
+
+def _run_seed(job: tuple[str, str, int]) -> dict:
+    n, name, seed = job
+    instance = PickInstance(np.array(PAPER["instances"][n]))
+    result = planner.get(name).solve(instance, seed=seed)
+    return {"n": n, "planner": name, "seed": seed, "cost": result.cost, "time_s": result.planning_time_s}
+
+
+def _print_seeds(rows: list[dict], seeds: int) -> dict:
+    print(f"\nPaper instances, the paper's baselines over {seeds} seeds: mean +- sd (best) length")
+    print("| n | " + " | ".join(BASELINES) + " | PSO (paper) | ACO (paper) | NSGA (paper) |")
+    print("|---" * (4 + len(BASELINES)) + "|")
+    table = {}
+    for n in ("25", "31", "43"):
+        cells, table[n] = [], {}
+        for name in BASELINES:
+            costs = np.array([r["cost"] for r in rows if r["n"] == n and r["planner"] == name])
+            table[n][name] = {
+                "mean": float(costs.mean()),
+                "sd": float(costs.std(ddof=1)),
+                "best": float(costs.min()),
+            }
+            cells.append(f"{costs.mean():.3f} +- {costs.std(ddof=1):.3f} ({costs.min():.3f})")
+        paper = [PAPER_REPORTED[k].get(n) for k in ("PSO (paper)", "ACO (paper)", "NSGA (paper)")]
+        cells += [f"{v:.3f}" if v else "-" for v in paper]
+        print(f"| {n} | " + " | ".join(cells) + " |")
+    return table
+
+
 def _summarise(records: list[dict], group: str) -> dict[str, dict]:
     subset = [r for r in records if r["group"] == group]
     out = {}
@@ -151,6 +182,9 @@ def main() -> int:
     parser.add_argument("--instances", type=int, default=100, help="random instances per size")
     parser.add_argument("--sizes", type=int, nargs="+", default=[25, 40, 50])
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument(
+        "--seeds", type=int, default=10, help="seeds for the baselines on the paper instances"
+    )
     parser.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "bench_planners.json"))
     args = parser.parse_args()
 
@@ -166,11 +200,17 @@ def main() -> int:
                     flush=True,
                 )
 
+        seed_jobs = [
+            (n, name, seed) for n in ("25", "31", "43") for name in BASELINES for seed in range(args.seeds)
+        ]
+        seed_rows = list(pool.imap(_run_seed, seed_jobs))
+
     groups = ["paper"] + [f"random-{n}" for n in args.sizes]
     summaries = {g: _summarise(records, g) for g in groups}
     for g in groups[1:]:
         _print_group(f"Random uniform instances, {g} ({args.instances} instances)", summaries[g])
     paper_table = _print_paper(records)
+    seed_table = _print_seeds(seed_rows, args.seeds)
 
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -185,6 +225,7 @@ def main() -> int:
         "budget": "pso, aco, nsga2: 20000 tour evaluations each, no polish; others: defaults",
         "summaries": summaries,
         "paper_instances": paper_table,
+        "paper_baselines_over_seeds": {"seeds": args.seeds, "table": seed_table, "runs": seed_rows},
         "records": records,
         "wall_time_s": time.perf_counter() - start,
     }
