@@ -10,7 +10,9 @@ the whole node set; it stops when the solution is one tour.
 That tour is optimal: it is optimal for a relaxation of the TSP (only some
 subtour cuts) and feasible for the TSP itself. The MILP's dual bound is
 reported as ``lower_bound``; with ``mip_rel_gap = 0`` it equals the cost up to
-HiGHS's feasibility tolerance. A time limit, if set, ends the search with the
+HiGHS's feasibility tolerance, and ``optimal`` is claimed only if the two agree
+to a relative 1e-6. Costs are normalised to a mean of 1 before the solve,
+because HiGHS also stops at an absolute gap of 1e-6 that scipy cannot change. A time limit, if set, ends the search with the
 best tour found so far and no optimality claim.
 """
 
@@ -86,8 +88,9 @@ def solve_exact(
     if answer.lower_bound is not None:
         answer.lower_bound *= unit
         cost = cycle_cost(matrix, answer.cycle)
-        # Claim optimality only when the bound proves it to a relative 1e-9.
-        answer.optimal = answer.optimal and cost - answer.lower_bound <= 1e-9 * max(cost, 1e-300)
+        # Claim optimality only when the bound proves it to a relative 1e-6, about
+        # the accuracy of HiGHS's dual bound (its feasibility tolerances).
+        answer.optimal = answer.optimal and cost - answer.lower_bound <= 1e-6 * max(cost, 1e-300)
     return answer
 
 
