@@ -5,7 +5,8 @@
 1. Real-time factor of a whole ``safpick run`` on the default scenario's stop
    whose workspace holds closest to 40 heads, all phases counted (field and cell
    build, planning with LKH, trajectory generation, physics), with the replay
-   off and on (writing the .rrd counted). Median of ``--repeats`` runs.
+   off and on (writing the .rrd counted). Median of ``--repeats`` runs after one
+   untimed warm-up run that pays the imports (rerun's costs about 0.4 s once).
 2. Predicted (motion model) against executed (physics) picking time on every
    stop of every shipped scenario, sequenced by LKH on Euclidean length.
 
@@ -40,6 +41,7 @@ def _rtf(repeats: int) -> list[dict]:
     stop = min(stops, key=lambda s: abs(len(s.in_workspace) - 40))
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
+        run_stop(sc, stop.index, "lkh", seed=0, replay=Path(tmp) / "warmup.rrd")  # imports, untimed
         for recording in (False, True):
             walls, sim_times = [], []
             for k in range(repeats):
@@ -83,6 +85,8 @@ def _prediction() -> list[dict]:
                     "error_pct": 100 * ex.prediction_error,
                     "collateral_contacts": ex.collateral_contacts,
                     "max_tracking_error_mm": ex.max_tracking_error_mm,
+                    "max_dwell_error_mm": max(p.max_dwell_error_mm for p in ex.picks),
+                    "path_excess_pct": 100 * (ex.path_length_m / ex.planned_path_length_m - 1),
                 }
             )
             r = rows[-1]
@@ -111,19 +115,22 @@ def main() -> int:
             f"{r['wall_time_s']:.2f} s | {r['real_time_factor']:.1f}x |"
         )
     errors = np.array([r["error_pct"] for r in prediction])
-    print("\n| scenario | stops | heads | mean prediction error | max prediction error |")
-    print("|---|---|---|---|---|")
-    for name in scenario_mod.shipped_names():
-        sub = [r for r in prediction if r["scenario"] == name]
+    print(
+        "\n| scenario | stops | heads | picked | mean prediction error | max prediction error | "
+        "max tracking error | max dwell error | executed path over planned |"
+    )
+    print("|---|---|---|---|---|---|---|---|---|")
+    names = scenario_mod.shipped_names()
+    groups = [(name, [r for r in prediction if r["scenario"] == name]) for name in names]
+    for name, sub in [*groups, ("all", prediction)]:
         e = np.array([r["error_pct"] for r in sub])
         print(
-            f"| {name} | {len(sub)} | {sum(r['heads'] for r in sub)} | {e.mean():+.2f}% | "
-            f"{e[np.argmax(np.abs(e))]:+.2f}% |"
+            f"| {name} | {len(sub)} | {sum(r['heads'] for r in sub)} | {sum(r['picked'] for r in sub)} | "
+            f"{e.mean():+.2f}% | {e[np.argmax(np.abs(e))]:+.2f}% | "
+            f"{max(r['max_tracking_error_mm'] for r in sub):.2f} mm | "
+            f"{max(r['max_dwell_error_mm'] for r in sub):.3f} mm | "
+            f"{max(r['path_excess_pct'] for r in sub):+.2f}% |"
         )
-    print(
-        f"| all | {len(prediction)} | {sum(r['heads'] for r in prediction)} | {errors.mean():+.2f}% | "
-        f"{errors[np.argmax(np.abs(errors))]:+.2f}% |"
-    )
     result = {
         "benchmark": "bench_run",
         "machine": {

@@ -12,8 +12,9 @@ subtour cuts) and feasible for the TSP itself. The MILP's dual bound is
 reported as ``lower_bound``; with ``mip_rel_gap = 0`` it equals the cost up to
 HiGHS's feasibility tolerance, and ``optimal`` is claimed only if the two agree
 to a relative 1e-6. Costs are normalised to a mean of 1 before the solve,
-because HiGHS also stops at an absolute gap of 1e-6 that scipy cannot change. A time limit, if set, ends the search with the
-best tour found so far and no optimality claim.
+because HiGHS also stops at an absolute gap of 1e-6 that scipy cannot change.
+A time limit, if set, ends the search with the best tour found so far and no
+optimality claim.
 """
 
 from __future__ import annotations

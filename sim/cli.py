@@ -39,10 +39,7 @@ def _write_atomically(path: Path, text: str | bytes) -> None:
     try:
         with os.fdopen(fd, "wb") as handle:
             handle.write(text.encode("utf-8") if isinstance(text, str) else text)
-        # mkstemp makes the file private; give it the mode a plain open() would.
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
+        _usual_mode(Path(tmp))
         os.replace(tmp, path)
     except OSError as exc:
         Path(tmp).unlink(missing_ok=True)
@@ -50,6 +47,13 @@ def _write_atomically(path: Path, text: str | bytes) -> None:
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+def _usual_mode(path: Path) -> None:
+    """mkstemp makes files private; give ``path`` the mode a plain open() would."""
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(path, 0o666 & ~umask)
 
 
 def _check_output(path: str | None) -> None:
@@ -62,6 +66,8 @@ def _check_output(path: str | None) -> None:
     parent = target.parent
     while not parent.exists() and parent != parent.parent:
         parent = parent.parent
+    if not parent.is_dir():
+        raise UserError(f"{path}: {parent} is a file, not a folder")
     if not os.access(parent, os.W_OK):
         raise UserError(f"{path}: cannot write there (no permission in {parent})")
 
@@ -417,24 +423,33 @@ def cmd_plan(args: argparse.Namespace) -> int:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
+    import planner
     from sim.trial import run_stop
 
     for out in (args.json, args.rerun):
         _check_output(out)
     if args.rerun and Path(args.rerun).suffix != ".rrd":
         raise UserError(f"--rerun {args.rerun}: a replay file must end in .rrd")
+    if args.rerun and args.json and Path(args.rerun).resolve() == Path(args.json).resolve():
+        raise UserError("--rerun and --json name the same file")
     sc = _load_scenario(args.scenario, args.seed)
     params = _parse_params(args.param or [])
     seed = _planner_seed(args, sc)
-    replay_tmp = None
-    if args.rerun:
-        target = Path(args.rerun)
-        target.parent.mkdir(parents=True, exist_ok=True)
-        replay_tmp = target.with_name(f".{target.name}.tmp")
     try:
-        import planner
-
-        planner.get(args.planner, **params)  # fail on a bad planner or parameter before any work
+        planner.get(args.planner, **params)  # a bad planner or parameter fails before any work
+    except (TypeError, ValueError) as exc:
+        raise UserError(str(exc)) from None
+    replay_tmp = None
+    try:
+        if args.rerun:
+            target = Path(args.rerun)
+            try:
+                target.parent.mkdir(parents=True, exist_ok=True)
+                fd, name = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
+            except OSError as exc:
+                raise UserError(f"{args.rerun}: cannot write ({exc.strerror})") from None
+            os.close(fd)
+            replay_tmp = Path(name)
         bar = _ProgressBar(None, f"plan {args.planner}")
         try:
             result = run_stop(
@@ -447,14 +462,19 @@ def cmd_run(args: argparse.Namespace) -> int:
                 replay=replay_tmp,
                 callback=bar,
             )
+        except (TypeError, ValueError, RuntimeError) as exc:
+            raise UserError(str(exc)) from None
+        except OSError as exc:
+            raise UserError(f"{args.rerun or 'output'}: cannot write ({exc.strerror})") from None
         finally:
             bar.close()
-    except (TypeError, ValueError, RuntimeError) as exc:
+        if replay_tmp is not None and result.replay is not None:
+            _usual_mode(replay_tmp)
+            os.replace(replay_tmp, args.rerun)
+            replay_tmp = None
+    finally:
         if replay_tmp is not None:
             replay_tmp.unlink(missing_ok=True)
-        raise UserError(str(exc)) from None
-    if replay_tmp is not None:
-        os.replace(replay_tmp, args.rerun)
     ex = result.execution
     n = result.instance.n
     print(
@@ -484,11 +504,17 @@ def cmd_run(args: argparse.Namespace) -> int:
         f"loop gap max {ex.max_loop_violation_mm:.3f} mm"
     )
     print(f"effort    RMS shoulder torque {ex.effort_rms_nm:.2f} N m, energy {ex.energy_j:.1f} J")
-    print(f"speed     {result.wall_time_s:.2f} s wall, {result.real_time_factor:.1f}x real time")
+    speed = f"speed     {result.wall_time_s:.2f} s wall, {result.real_time_factor:.1f}x real time"
+    if result.replay is not None:
+        total = result.wall_time_s + result.replay_time_s
+        speed += f"; with the replay {total:.2f} s, {ex.executed_time_s / total:.1f}x"
+    print(speed)
     if ex.diverged:
         print(f"diverged  {ex.diverged}")
-    if args.rerun:
+    if args.rerun and result.replay is not None:
         print(f"wrote     {args.rerun} (open with: rerun {args.rerun})")
+    elif args.rerun:
+        print("replay    not written: the run kept no trace")
     if args.json:
         payload = {"scenario": sc.name, "stop": result.stop.index, "objective": args.objective, "seed": seed}
         payload.update(ex.summary())

@@ -32,7 +32,7 @@ from numpy.typing import NDArray
 
 from sim.cell import Cell
 from sim.motion import MotionPlan, approach_point, joint_reference, motion_envelope, plan_motion
-from sim.robot import Reach, check_reach
+from sim.robot import Reach, check_reach, ik
 
 PICKED_RGBA = (0.55, 0.55, 0.55, 0.35)
 SETTLE_CHUNK_S = 0.01
@@ -65,6 +65,8 @@ class ExecutionResult:
     path_length_m: float
     """TCP path length in the physics (m)."""
     planned_path_length_m: float
+    planned_route: NDArray[np.float64]
+    """(K, 3) the planned TCP polyline (arm frame, m), arches included."""
     picks: list[PickRecord]
     unreachable: list[dict[str, object]]
     """Heads skipped before execution, with the reason."""
@@ -75,9 +77,11 @@ class ExecutionResult:
     rms_tracking_error_mm: float
     max_loop_violation_mm: float
     effort_rms_nm: float
-    """RMS total shoulder torque over the run (N m)."""
+    """RMS of each shoulder's actuator torque over the run (N m). The arm's weight is
+    carried by MuJoCo's gravity compensation, outside the actuators, so it is not
+    included (assets/delta_arm/README.md)."""
     energy_j: float
-    """Mechanical work done by the shoulder actuators, sum of |torque x rate| dt (J)."""
+    """Mechanical work of the shoulder actuators, sum of |torque x rate| dt (J); weight excluded."""
     diverged: str | None = None
     """Why and when the simulation stopped early, or None."""
     planning_time_s: float = 0.0
@@ -130,6 +134,7 @@ class _Recorder:
         self.cell = cell
         self.keep_every = keep_every
         self.time: list[NDArray] = []
+        self.qpos_time: list[NDArray] = []
         self.qpos: list[NDArray] = []
         self.tcp: list[NDArray] = []
         self.ref_tcp: list[NDArray] = []
@@ -147,9 +152,9 @@ class _Recorder:
         self.touch_onsets: NDArray | None = None
 
     def add(self, t0: float, dt: float, states: NDArray, sensors: NDArray, ref_tcp: NDArray) -> None:
+        """Sensors of step k read the state at its start, t0 + k dt; states[k] is after it."""
         h = self.cell.handles
         tcp = sensors[:, h.tcp_sensor]
-        # Sensors see the state at the start of each step, i.e. after the previous control.
         path_points = tcp if self.last_tcp is None else np.vstack([self.last_tcp, tcp])
         self.path += float(np.sum(np.linalg.norm(np.diff(path_points, axis=0), axis=1)))
         self.last_tcp = tcp[-1]
@@ -164,9 +169,9 @@ class _Recorder:
         self.torque_sq += float(np.sum(torque**2))
         self.energy += float(np.sum(np.abs(torque * rate)) * dt)
         keep = slice(None, None, self.keep_every)
-        times = t0 + dt * np.arange(1, len(states) + 1)
-        self.time.append(times[keep])
+        self.time.append((t0 + dt * np.arange(len(states)))[keep])
         qpos_slice = slice(1, 1 + self.cell.model.nq)  # FULLPHYSICS state: time, qpos, qvel, ...
+        self.qpos_time.append(states[keep, 0])
         self.qpos.append(states[keep, qpos_slice])
         self.tcp.append(tcp[keep])
         self.ref_tcp.append(ref_tcp[keep])
@@ -178,6 +183,7 @@ class _Recorder:
             return {}
         return {
             "time": np.concatenate(self.time),
+            "qpos_time": np.concatenate(self.qpos_time),
             "qpos": np.vstack(self.qpos),
             "tcp": np.vstack(self.tcp),
             "reference_tcp": np.vstack(self.ref_tcp),
@@ -211,6 +217,8 @@ class Executor:
         self.state = np.empty(mujoco.mj_stateSize(self.model, self.state_spec))
         self.head_ids = head_ids
         self.diverged: str | None = None
+        self.steps = 0
+        """Physics steps run; times are counted in steps so they do not drift with float sums."""
         h = cell.handles
         self.touch_geoms = h.touch_geoms
         self.touch_prev = np.zeros(len(h.touch_geoms), dtype=bool)
@@ -228,23 +236,29 @@ class Executor:
         control = np.repeat(np.tile(self.data.ctrl, (len(q), 1)), self.n_sub, axis=0)
         control[:, h.position_actuators] = np.repeat(q, self.n_sub, axis=0)
         control[:, h.velocity_actuators] = np.repeat(qdot, self.n_sub, axis=0)
+        # Sample k is the reference at the start of its control step, when that step's
+        # sensors read the state: compare them directly.
         ref_steps = np.repeat(ref_tcp, self.n_sub, axis=0)
-        # The reference a step's sensors should match is the one before that step.
-        lagged = np.vstack([ref_steps[:1], ref_steps[:-1]])
         mujoco.mj_getState(self.model, self.data, self.state, self.state_spec)
         t0 = float(self.data.time)
         states, sensors = rollout.rollout(self.model, self.data, self.state, control[None])
         states, sensors = states[0], sensors[0]
         warned = [mujoco.mjtWarning(i).name for i, w in enumerate(self.data.warning) if w.number]
         if not np.all(np.isfinite(states)) or warned:
-            finite = np.all(np.isfinite(states), axis=1)
-            bad = int(np.argmin(finite)) if not finite.all() else len(states) - 1
+            # MuJoCo resets the data when it detects divergence, so the time column
+            # stops rising (or turns non-finite) at the step that failed.
+            times = states[:, 0]
+            ok = np.isfinite(times) & (
+                np.abs(times - (t0 + self.dt * np.arange(1, len(times) + 1))) < 0.5 * self.dt
+            )
+            bad = int(np.argmin(ok)) if not ok.all() else len(states) - 1
             why = ", ".join(warned) if warned else "non-finite state"
-            self.diverged = f"{why} at t = {t0 + (bad + 1) * self.dt:.3f} s"
+            self.diverged = f"{why} at t = {t0 + bad * self.dt:.3f} s"
             return None
         mujoco.mj_setState(self.model, self.data, states[-1], self.state_spec)
+        self.steps += len(control)
         self.data.ctrl[:] = control[-1]
-        self.recorder.add(t0, self.dt, states, sensors, lagged)
+        self.recorder.add(t0, self.dt, states, sensors, ref_steps)
         self._count_touches(sensors)
         return sensors[:, h.tcp_sensor]
 
@@ -305,24 +319,23 @@ class Executor:
             if segment.kind == "approach":
                 self.target_geom = self._head_geom(point)
             if segment.kind == "dwell":
-                # Settle on the capitulum before the suction starts.
+                # Settle on the capitulum before the suction starts; the dwell runs
+                # either way, as the controller cannot know the pick will fail.
                 settled = self._wait_until_within(q[0], segment.end, self.motion.settle_timeout)
                 pending = {"arrive": float(self.data.time), "settled": settled}
-                if not settled:
-                    pending["reason"] = "did not settle within tolerance"
-                    pending["error"] = float("nan")
-                    continue  # skip the dwell: nothing to pick
             measured = self._run(q, qdot, tcp)
             if measured is None:
                 break
             if segment.kind == "dwell":
                 error = float(np.max(np.linalg.norm(measured - segment.end, axis=1)))
                 pending["error"] = error
-                pending["reason"] = (
-                    "picked" if error <= self.motion.pick_tolerance else "left tolerance during dwell"
-                )
-                if pending["reason"] == "picked":
+                if not pending["settled"]:
+                    pending["reason"] = "did not settle within tolerance"
+                elif error <= self.motion.pick_tolerance:
+                    pending["reason"] = "picked"
                     self._mark_picked(point)
+                else:
+                    pending["reason"] = "left tolerance during dwell"
             if segment.kind == "retreat":
                 records.append(
                     PickRecord(
@@ -336,9 +349,24 @@ class Executor:
                     )
                 )
                 self.target_geom = -1
+        done = {r.point for r in records}
+        for target in plan.order:
+            if int(target) not in done:  # the run stopped early
+                records.append(
+                    PickRecord(
+                        point=int(target),
+                        head=int(self.head_ids[target]) if self.head_ids is not None else -1,
+                        picked=False,
+                        reason="not reached: the simulation diverged",
+                        arrive_time_s=float("nan"),
+                        done_time_s=float(self.data.time),
+                        max_dwell_error_mm=float("nan"),
+                    )
+                )
         if not self.diverged:
-            self._wait_until_within(reference.q[-1], plan.home, self.motion.settle_timeout)
-        return records, float(self.data.time)
+            q_home, _ = ik(self.geometry, plan.home[None])
+            self._wait_until_within(q_home[0], plan.home, self.motion.settle_timeout)
+        return records, self.steps * self.dt
 
 
 def check_sequence(points: NDArray[np.float64], order: NDArray[np.int64]) -> None:
@@ -374,6 +402,13 @@ def execute_sequence(
     """
     check_sequence(points, order)
     points = np.asarray(points, dtype=np.float64)
+    if head_ids is not None:
+        head_ids = np.asarray(head_ids, dtype=np.int64)
+        if head_ids.shape != (len(points),) or np.any(head_ids >= cell.field.n_heads):
+            raise ValueError(
+                f"head_ids must give a field head index (< {cell.field.n_heads}) or -1 for each of the "
+                f"{len(points)} points"
+            )
     geometry = cell.scenario.robot
     motion = cell.scenario.motion
     home = np.array([0.0, 0.0, geometry.workspace_top])
@@ -392,7 +427,7 @@ def execute_sequence(
         for i in order
         if reason[i] != Reach.OK
     ]
-    plan = plan_motion(points, np.array(keep, dtype=np.int64), home, motion)
+    plan = plan_motion(points, np.array(keep, dtype=np.int64), home, motion, cell.scenario.sim.control_dt)
     executor = Executor(cell, chassis_x, record_every, head_ids)
     records, end_time = executor.run(plan)
     rec = executor.recorder
@@ -404,6 +439,7 @@ def execute_sequence(
         predicted_time_s=plan.duration,
         path_length_m=rec.path,
         planned_path_length_m=planned_path,
+        planned_route=plan.route(),
         picks=records,
         unreachable=unreachable,
         collateral_contacts=executor.collateral,

@@ -308,6 +308,8 @@ class Stop:
     """Subset of ``in_workspace`` that passes every reach test."""
     unreachable: dict[str, int]
     """Count per :class:`Reach` reason name for heads in the cylinder's footprint that fail."""
+    unreachable_heads: list[dict[str, object]] = field(default_factory=list)
+    """The same heads one by one: ``{"point": -1, "head": index, "reason": text}``."""
 
 
 def stop_positions(row_length: float, workspace_radius: float, overlap: float) -> NDArray:
@@ -357,6 +359,11 @@ def plan_stops(
         reason = check_reach(geometry, pts) if len(pts) else np.zeros(0, dtype=np.int8)
         inside = in_workspace(geometry, pts) if len(pts) else np.zeros(0, dtype=bool)
         counts = {Reach(code).name: int(np.sum(reason == code)) for code in np.unique(reason) if code != 0}
+        failing = [
+            {"point": -1, "head": int(h), "reason": Reach(int(r)).description}
+            for h, r in zip(idx, reason, strict=True)
+            if r != Reach.OK
+        ]
         stops.append(
             Stop(
                 index=k,
@@ -364,6 +371,7 @@ def plan_stops(
                 in_workspace=idx[inside],
                 reachable=idx[reason == Reach.OK],
                 unreachable=counts,
+                unreachable_heads=failing,
             )
         )
     return stops

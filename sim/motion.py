@@ -89,6 +89,18 @@ def rest_to_rest_duration(distance: NDArray[np.float64] | float, limits: Limits)
     return np.where(d <= 0, 0.0, np.where(cruise, long, short))
 
 
+def on_control_grid(duration: NDArray[np.float64] | float, control_dt: float | None) -> NDArray[np.float64]:
+    """Durations rounded up to whole control steps, as the controller plays them (s).
+
+    A segment starts on a control tick and ends on one, so a 2 ms controller
+    stretches each move by up to 2 ms; the prediction includes that.
+    """
+    d = np.asarray(duration, dtype=np.float64)
+    if control_dt is None:
+        return d
+    return np.where(d > 0, np.ceil(d / control_dt - 1e-9) * control_dt, 0.0)
+
+
 @dataclass(frozen=True)
 class Segment:
     """A straight, rest-to-rest TCP move (or a hold when ``start == end``)."""
@@ -166,10 +178,26 @@ class MotionPlan:
     order: NDArray[np.int64]
     heads: NDArray[np.float64]
     """(N, 3) the instance's head positions, arm frame (m)."""
+    control_dt: float | None = None
+    """Control step the plan is played at; None for continuous time."""
 
     @property
     def duration(self) -> float:
-        return float(sum(s.duration for s in self.segments))
+        """Predicted time of the whole sequence (s), on the control grid if one is set."""
+        if self.control_dt is None:
+            return float(sum(s.duration for s in self.segments))
+        steps = sum(
+            round(float(on_control_grid(s.duration, self.control_dt)) / self.control_dt)
+            for s in self.segments
+        )
+        return steps * self.control_dt
+
+    def route(self) -> NDArray[np.float64]:
+        """The planned TCP polyline: every segment's start, then the final end, (K, 3)."""
+        moves = [s for s in self.segments if s.length > 0]
+        if not moves:
+            return self.home[None]
+        return np.vstack([*(s.start for s in moves), moves[-1].end])
 
     def pick_time_per_head(self) -> dict[int, float]:
         """Planned time spent on each head: its transfer, approach, dwell and retreat."""
@@ -181,7 +209,11 @@ class MotionPlan:
 
 
 def plan_motion(
-    heads: NDArray[np.float64], order: NDArray[np.int64], home: NDArray[np.float64], motion: MotionConfig
+    heads: NDArray[np.float64],
+    order: NDArray[np.int64],
+    home: NDArray[np.float64],
+    motion: MotionConfig,
+    control_dt: float | None = None,
 ) -> MotionPlan:
     """Segments for picking ``heads[order]`` from ``home`` and returning there."""
     heads = np.asarray(heads, dtype=np.float64).reshape(-1, 3)
@@ -197,11 +229,16 @@ def plan_motion(
         Segment(s.kind if s.kind != "transfer" else "home", s.start, s.end, s.duration, s.limits, -1)
         for s in transfer_segments(here, home, motion, -1)
     ]
-    return MotionPlan(segments=segments, home=home, order=np.asarray(order), heads=heads)
+    return MotionPlan(
+        segments=segments, home=home, order=np.asarray(order), heads=heads, control_dt=control_dt
+    )
 
 
 def time_cost_matrix(
-    heads: NDArray[np.float64], home: NDArray[np.float64], motion: MotionConfig
+    heads: NDArray[np.float64],
+    home: NDArray[np.float64],
+    motion: MotionConfig,
+    control_dt: float | None = None,
 ) -> NDArray[np.float64]:
     """Predicted motion time (s) between picks, home as node 0: shape (N + 1, N + 1).
 
@@ -209,23 +246,27 @@ def time_cost_matrix(
     j's plus head j's approach, dwell and retreat; ``T[0, j]`` starts at home;
     ``T[i, 0]`` is the transfer from head i back home. A closed tour's cost over
     ``T`` is then exactly the planned duration of the whole sequence
-    (:attr:`MotionPlan.duration`). Computed for all pairs at once.
+    (:attr:`MotionPlan.duration`), on the same control grid if ``control_dt`` is
+    given. Computed for all pairs at once.
     """
     heads = np.asarray(heads, dtype=np.float64).reshape(-1, 3)
     points = np.vstack([home, heads + np.array([0.0, 0.0, motion.approach_distance])])
     tl = transfer_limits(motion)
+
+    def timed(distance: NDArray[np.float64]) -> NDArray[np.float64]:
+        return on_control_grid(rest_to_rest_duration(distance, tl), control_dt)
+
     if motion.transfer == "direct":
-        transfer = rest_to_rest_duration(np.linalg.norm(points[:, None] - points[None], axis=-1), tl)
+        transfer = timed(np.linalg.norm(points[:, None] - points[None], axis=-1))
     else:
         z = points[:, 2]
         apex = np.maximum(z[:, None], z[None, :]) + motion.arch_clearance
-        lift = rest_to_rest_duration(apex - z[:, None], tl)
-        descend = rest_to_rest_duration(apex - z[None, :], tl)
         flat = np.linalg.norm(points[:, None, :2] - points[None, :, :2], axis=-1)
-        traverse = rest_to_rest_duration(flat, tl)
-        transfer = lift + traverse + descend
-    pick = 2.0 * float(rest_to_rest_duration(motion.approach_distance, approach_limits(motion)))
-    pick += motion.dwell_time
+        transfer = timed(apex - z[:, None]) + timed(flat) + timed(apex - z[None, :])
+    approach = on_control_grid(
+        rest_to_rest_duration(motion.approach_distance, approach_limits(motion)), control_dt
+    )
+    pick = 2.0 * float(approach) + float(on_control_grid(motion.dwell_time, control_dt))
     matrix = transfer + pick
     matrix[:, 0] = transfer[:, 0]  # returning home picks nothing
     np.fill_diagonal(matrix, 0.0)
@@ -252,9 +293,10 @@ class JointReference:
 def sample_segment(segment: Segment, dt: float) -> tuple[NDArray, NDArray]:
     """TCP positions and velocities every ``dt`` along a segment, from ruckig's trajectory.
 
-    Samples are taken at ``dt, 2 dt, ...`` up to and including the end (the
-    reference is held between samples), so chained segments do not repeat a
-    sample. A hold (dwell) repeats its position.
+    Samples are taken at ``0, dt, 2 dt, ...`` for the segment's whole steps on
+    the control grid; each is commanded for the step that starts there, and the
+    next segment's first sample is this one's end. A hold (dwell) repeats its
+    position.
     """
     steps = max(1, int(np.ceil(segment.duration / dt - 1e-9)))
     if segment.limits is None or segment.length <= 1e-12:
@@ -275,13 +317,31 @@ def sample_segment(segment: Segment, dt: float) -> tuple[NDArray, NDArray]:
     if result not in (Result.Working, Result.Finished):
         raise RuntimeError(f"ruckig failed on a {segment.kind} segment: {result}")
     direction = (segment.end - segment.start) / segment.length
-    times = np.minimum(np.arange(1, steps + 1) * dt, trajectory.duration)
+    times = np.minimum(np.arange(steps) * dt, trajectory.duration)
     s = np.empty(steps)
     ds = np.empty(steps)
     for k, t in enumerate(times):
         pos, vel, _ = trajectory.at_time(float(t))
         s[k], ds[k] = pos[0], vel[0]
     return segment.start + s[:, None] * direction, ds[:, None] * direction
+
+
+def _check_joint_limits(qdot: NDArray[np.float64], dt: float, geometry: DeltaGeometry) -> None:
+    """Refuse a reference the shoulders cannot follow (the TCP limits are the scenario's to set)."""
+    speed = float(np.abs(qdot).max()) if len(qdot) else 0.0
+    if speed > geometry.max_joint_velocity * (1 + 1e-6):
+        raise ValueError(
+            f"the motion needs {speed:.2f} rad/s at a shoulder, above robot.max_joint_velocity = "
+            f"{geometry.max_joint_velocity}; lower motion.tcp_max_speed or motion.approach_speed"
+        )
+    if len(qdot) > 1:
+        accel = float(np.abs(np.diff(qdot, axis=0)).max() / dt)
+        if accel > geometry.max_joint_acceleration * (1 + 1e-6):
+            raise ValueError(
+                f"the motion needs {accel:.1f} rad/s^2 at a shoulder, above "
+                f"robot.max_joint_acceleration = {geometry.max_joint_acceleration}; lower "
+                "motion.tcp_max_acceleration or motion.tcp_max_jerk"
+            )
 
 
 def joint_reference(plan: MotionPlan, geometry: DeltaGeometry, dt: float) -> JointReference:
@@ -302,6 +362,7 @@ def joint_reference(plan: MotionPlan, geometry: DeltaGeometry, dt: float) -> Joi
         bad = int(np.flatnonzero(~ok)[0])
         raise ValueError(f"the motion passes an unreachable point {tcp[bad].round(4).tolist()}")
     qdot = np.linalg.solve(jacobian(geometry, q), vel[..., None])[..., 0]
+    _check_joint_limits(qdot, dt, geometry)
     return JointReference(
         dt=dt, q=q, qdot=qdot, tcp=tcp, segment_index=np.concatenate(index_parts), segment_bounds=bounds
     )

@@ -157,8 +157,8 @@ def record_run(
 ) -> Path:
     """Write a replay of ``result`` to ``path`` (.rrd) and return the path.
 
-    ``points_world`` are the sequenced heads in world coordinates, ``order``
-    the planned order (indices into them).
+    ``points_world`` are the sequenced heads in world coordinates; ``order``,
+    the planned order, is kept for callers that draw it differently.
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -173,10 +173,11 @@ def record_run(
     bodies = _log_robot_geometry(rec, cell)
     pos, quat = _body_poses(cell, trace["qpos"], bodies)
     times = rr.TimeColumn(TIMELINE, duration=trace["time"])
+    pose_times = rr.TimeColumn(TIMELINE, duration=trace["qpos_time"])
     for k, b in enumerate(bodies):
         rec.send_columns(
             f"{ROBOT}/{cell.model.body(b).name}",
-            indexes=[times],
+            indexes=[pose_times],
             columns=rr.Transform3D.columns(translation=pos[:, k], quaternion=quat[:, k]),
         )
 
@@ -191,12 +192,13 @@ def record_run(
         root = field_.branch_roots[h]
         if np.all(np.isfinite(root)):
             strips.append([root, field_.head_positions[h]])
-    if strips:
-        rec.log(f"{CROP}/stems", rr.LineStrips3D(strips, colors=(70, 140, 50), radii=0.003), static=True)
+    # An explicit head list has no plants: the entity is still there, empty.
+    rec.log(f"{CROP}/stems", rr.LineStrips3D(strips, colors=(70, 140, 50), radii=0.003), static=True)
     heads = np.asarray(points_world, dtype=np.float64)
     state = np.array(["waiting"] * len(heads), dtype=object)
     for u in result.unreachable:
-        state[u["point"]] = "unreachable"
+        if u["point"] >= 0:  # heads ruled out at the stop never entered the sequence
+            state[u["point"]] = "unreachable"
 
     def log_heads(t: float) -> None:
         rec.set_time(TIMELINE, duration=t)
@@ -221,11 +223,8 @@ def record_run(
 
     # Plan and executed trace (world frame).
     base = np.array([chassis_x, 0.0, cell.scenario.chassis.mount_height])
-    approach = cell.scenario.motion.approach_distance
-    home = base + np.array([0.0, 0.0, cell.scenario.robot.workspace_top])
-    picked_order = [i for i in order if all(u["point"] != i for u in result.unreachable)]
-    route = [home, *[heads[i] + [0.0, 0.0, approach] for i in picked_order], home]
     name = result.planner or "plan"
+    route = result.planned_route + base  # arches, approaches and retreats included
     rec.log(f"{PLAN}/{name}", rr.LineStrips3D([route], colors=(40, 120, 230), radii=0.002), static=True)
     tcp_world = trace["tcp"] + base
     rec.log(TCP_TRACE, rr.LineStrips3D([tcp_world], colors=(230, 40, 40), radii=0.0015), static=True)

@@ -8,6 +8,7 @@ execute in MuJoCo and optionally write a Rerun replay.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -40,6 +41,8 @@ class StopRun:
     wall_time_s: float
     """Everything: cell build, planning, trajectory, physics (not the replay)."""
     replay: Path | None = None
+    replay_time_s: float = 0.0
+    """Writing the replay, if one was asked for."""
 
     @property
     def real_time_factor(self) -> float:
@@ -103,9 +106,15 @@ def run_stop(
         planning_time_s=plan.planning_time_s,
         record_every=1 / 50 if replay is not None else None,
     )
+    if stop.unreachable_heads:
+        # Heads over the footprint that the stop's reach check already ruled out.
+        execution = dataclasses.replace(
+            execution, unreachable=[*stop.unreachable_heads, *execution.unreachable]
+        )
     wall = time.perf_counter() - start
     written = None
-    if replay is not None:
+    replay_start = time.perf_counter()
+    if replay is not None and execution.trace:
         from sim.record import record_run
 
         base = np.array([stop.chassis_x, 0.0, scenario.chassis.mount_height])
@@ -129,4 +138,5 @@ def run_stop(
         heads=heads,
         wall_time_s=wall,
         replay=written,
+        replay_time_s=time.perf_counter() - replay_start if written else 0.0,
     )

@@ -52,6 +52,32 @@ def test_executed_time_and_path_bound_the_plan(tmp_path):
     assert result.path_length_m >= result.planned_path_length_m * 0.999
 
 
+def test_waits_for_the_tolerance_count_in_the_executed_time(tmp_path):
+    # A tolerance of a micrometre is tighter than the servo settles: the executor waits
+    # at every dwell, gives up after settle_timeout, and says so.
+    _, cell = explicit_cell(tmp_path, extra="[motion]\npick_tolerance = 0.000001\nsettle_timeout = 0.05\n")
+    result = execute_sequence(cell, np.array(THREE_HEADS), np.array([0, 1, 2]), head_ids=np.arange(3))
+    assert result.executed_time_s > result.predicted_time_s
+    waits = result.executed_time_s - result.predicted_time_s
+    assert waits <= 4 * 0.05 + 1e-9  # three dwells and home, at most
+    assert result.missed >= 1
+    assert {p.reason for p in result.picks} <= {
+        "picked",
+        "did not settle within tolerance",
+        "left tolerance during dwell",
+    }
+
+
+def test_direct_transfers_run_too(tmp_path):
+    _, cell = explicit_cell(tmp_path, extra="[motion]\ntransfer = 'direct'\n")
+    result = execute_sequence(cell, np.array(THREE_HEADS), np.array([0, 1, 2]), head_ids=np.arange(3))
+    assert result.picked == 3
+    # Direct moves are shorter than arches over the same heads.
+    _, arched = explicit_cell(tmp_path)
+    arch = execute_sequence(arched, np.array(THREE_HEADS), np.array([0, 1, 2]), head_ids=np.arange(3))
+    assert result.planned_path_length_m < arch.planned_path_length_m
+
+
 def test_unreachable_head_is_skipped_and_reported(tmp_path):
     points = (*THREE_HEADS, (0.0, 0.0, -1.0))  # below the workspace cylinder
     _, cell = explicit_cell(tmp_path, points)
@@ -82,8 +108,11 @@ def test_divergence_is_reported_with_the_time(tmp_path):
         extra="[sim]\ntimestep = 0.01\ncontrol_dt = 0.01\nintegrator = 'euler'\n"
         "[robot.dynamics]\nkp = 1e9\nmax_torque = 1e12\n",
     )
-    result = execute_sequence(cell, np.array(THREE_HEADS), np.array([0, 1, 2]))
+    result = execute_sequence(cell, np.array(THREE_HEADS), np.array([0, 1, 2]), head_ids=np.arange(3))
     assert result.diverged is not None and "at t = " in result.diverged
+    # Every head is accounted for: the ones never reached say so.
+    assert len(result.picks) == 3
+    assert any(p.reason.startswith("not reached") for p in result.picks)
 
 
 def test_same_seed_same_metrics():
@@ -176,3 +205,20 @@ def test_run_errors_are_one_line(args, fragment, capsys):
     assert main(args) == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith("safpick: error:") and fragment in err and "\n" not in err
+
+
+def test_stop_heads_out_of_reach_are_reported_by_the_run():
+    sc = scenario_mod.load("field-yuhong1")
+    run = run_stop(sc, 1, "nearest-neighbour")
+    not_pickable = sum(run.stop.unreachable.values())
+    assert not_pickable > 0
+    assert len(run.execution.unreachable) == not_pickable
+    assert all(u["reason"] == "outside the workspace cylinder" for u in run.execution.unreachable)
+
+
+def test_limits_the_shoulders_cannot_follow_are_refused(tmp_path):
+    far = ((0.25, 0.1, -0.64), (-0.25, -0.1, -0.9), (0.0, 0.28, -0.64))
+    extra = "[motion]\ntcp_max_speed = 2.0\ntcp_max_acceleration = 30.0\ntcp_max_jerk = 1000.0\n"
+    _, cell = explicit_cell(tmp_path, far, extra=extra)
+    with pytest.raises(ValueError, match=r"at a shoulder, above robot\.max_joint"):
+        execute_sequence(cell, np.array(far), np.array([0, 1, 2]))

@@ -89,7 +89,12 @@ def test_segments_are_straight_and_approach_is_vertical():
             assert np.max(np.linalg.norm(off_line, axis=1)) < 1e-12
         if segment.kind in ("approach", "retreat"):
             assert np.allclose(path[:, :2], segment.end[:2], atol=1e-12)  # straight down the nozzle axis
-        assert np.allclose(path[-1], segment.end, atol=1e-12)
+        # Each sample is commanded for the step it starts: a segment begins at its start,
+        # and the next one begins where this one ends.
+        assert np.allclose(path[0], segment.start, atol=1e-12)
+        if k + 1 < len(plan.segments):
+            nxt = reference.tcp[reference.segment_bounds[k + 1][0]]
+            assert np.allclose(nxt, segment.end, atol=1e-12)
 
 
 @pytest.mark.parametrize("transfer", ["direct", "arch"])
