@@ -350,7 +350,7 @@ def build_cell(
     only drawn: physics-only runs (trials, benchmarks) need not pay for them.
     ``touch_sensors = True`` adds a contact sensor per crop collision geom, so that
     executions can tell which plant parts the arm touched at every step; each
-    costs a scan of the contact list per step (about 20% of a stop cell's rate).
+    costs a scan of the contact list per step (about 15% of a stop cell's rate).
     """
     field_ = field_ if field_ is not None else make_field(scenario)
     spec = build_arm_spec(scenario.robot, scenario.dynamics, scenario.chassis)
