@@ -1,0 +1,100 @@
+"""Sequencing with a trained pointer network: greedy, sampling, optional 2-opt polish.
+
+Points are mapped into the unit cube the way the model was trained (shifted to
+the origin and scaled by the largest side, one scale for all axes so the
+shape is kept), whatever the scenario's units. With a home, the home is one
+more node of the tour; for an open path without home the closed tour is cut at
+its costliest edge. ``sample`` draws ``samples`` tours in one batch and keeps
+the cheapest under the instance's own objective; ``polish`` then runs 2-opt
+(and Or-opt) over the instance's cost matrix, so a time objective is honoured.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from planner.base import CycleAnswer, CyclePlanner
+from planner.local_search import local_search
+from planner.ptrnet.model import ActorConfig, PointerActor
+from planner.ptrnet.train import load_checkpoint
+from planner.types import PickInstance, ProgressCallback, cycle_cost
+
+
+def load_actor(path: str) -> PointerActor:
+    payload = load_checkpoint(path)
+    try:
+        actor = PointerActor(ActorConfig(**payload["actor_config"]))
+        actor.load_state_dict(payload["actor"])
+    except (TypeError, RuntimeError, KeyError) as exc:
+        raise ValueError(f"{path}: checkpoint does not match the model ({type(exc).__name__})") from None
+    actor.eval()
+    return actor
+
+
+def unit_cube(coords: np.ndarray) -> np.ndarray:
+    low = coords.min(axis=0)
+    side = float((coords.max(axis=0) - low).max())
+    return (coords - low) / (side if side > 0 else 1.0)
+
+
+@dataclass(frozen=True)
+class PtrNetParams:
+    checkpoint: str = ""
+    decode: str = "greedy"
+    samples: int = 128
+    polish: bool = False
+
+    def __post_init__(self) -> None:
+        if not self.checkpoint:
+            raise ValueError("ptrnet: checkpoint must name a trained model file")
+        if self.decode not in ("greedy", "sample"):
+            raise ValueError(f"ptrnet: decode must be 'greedy' or 'sample', got {self.decode!r}")
+        if self.samples < 1:
+            raise ValueError(f"ptrnet: samples must be >= 1, got {self.samples!r}")
+
+
+class PtrNetPlanner(CyclePlanner):
+    """The seed paper's pointer network, from a trained checkpoint."""
+
+    name = "ptrnet"
+    Params = PtrNetParams
+
+    def __init__(self, **params) -> None:
+        super().__init__(**params)
+        self.actor = load_actor(self.params.checkpoint)
+
+    def solve_cycle(
+        self, instance: PickInstance, rng: np.random.Generator, callback: ProgressCallback | None
+    ) -> CycleAnswer:
+        matrix = instance.cycle_matrix
+        coords = instance.points if instance.home is None else np.vstack([instance.home, instance.points])
+        x = torch.from_numpy(unit_cube(coords)).float()[None]
+        k = self.params.samples if self.params.decode == "sample" else 1
+        generator = torch.Generator().manual_seed(int(rng.integers(0, 2**62)))
+        with torch.no_grad():
+            tours, _ = self.actor(x.expand(k, -1, -1), decode=self.params.decode, generator=generator)
+        offset = instance.point_offset
+        best, best_cost = None, np.inf
+        for order in tours.numpy():
+            cycle = self._to_cycle(order, instance, matrix, offset)
+            cost = cycle_cost(matrix, cycle)
+            if cost < best_cost:
+                best, best_cost = cycle, cost
+        if self.params.polish:
+            best, _ = local_search(matrix, best)
+        return CycleAnswer(cycle=best, evaluations=k, iterations=len(coords))
+
+    @staticmethod
+    def _to_cycle(order: np.ndarray, instance: PickInstance, matrix: np.ndarray, offset: int) -> np.ndarray:
+        if instance.home is not None or offset == 0:
+            cycle = order.astype(np.int64)  # coordinates are the cycle's nodes already
+            return np.roll(cycle, -int(np.flatnonzero(cycle == 0)[0]))
+        # Open path without home: cut the closed tour at its costliest edge.
+        nodes = order.astype(np.int64) + 1
+        edges = matrix[nodes, np.roll(nodes, -1)]
+        cut = int(np.argmax(edges))
+        path = np.roll(nodes, -(cut + 1))
+        return np.concatenate([[0], path])

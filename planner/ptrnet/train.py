@@ -1,0 +1,342 @@
+"""Actor-critic REINFORCE training of the pointer network (section 1.3.3-1.3.4).
+
+Each step samples a fresh batch of uniform random instances in the unit cube
+(n = 40, batch 256 by default), samples one tour per instance from the actor,
+and takes one Adam step on each network:
+
+* actor: ``L = -mean(A * sum_t log p(a_t))`` with the advantage
+  ``A = R - V(s)`` (Eq. 14, 16), the critic's value detached;
+* critic: ``mean((R - V(s))^2)`` (Eq. 15);
+
+``R`` is the negative tour cost: Euclidean length by default, the paper's
+squared length (Eq. 6) with ``reward = "squared"``. Adam at 1e-3 for both,
+learning rates multiplied by 0.96 every 5000 steps, gradients clipped to norm
+1.0 (Bello et al. 2016's setting; the paper names none). Pruned weights are
+zeroed again after every actor step.
+
+Variants (the paper's Table 7 ablation): ``baseline`` (Bahdanau attention,
+LSTM critic), ``dema``, ``nodist-dema``, ``dema-prune`` (DEMA + Group C
+pruning) and ``full`` (DEMA + pruning + the enhanced critic).
+
+Checkpoints (``latest.pt``, and ``best.pt`` on the best validation length)
+hold the configuration, all weights and optimiser state, the pruning masks
+and the random generator state, so ``--resume`` continues the same run; they
+load with ``torch.load(weights_only=True)``.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from planner.ptrnet.critic import BaselineCritic, EnhancedCritic
+from planner.ptrnet.model import ActorConfig, PointerActor, tour_lengths
+from planner.ptrnet.prune import PruneConfig, Pruner, parameter_report
+
+VARIANTS = ("baseline", "dema", "nodist-dema", "dema-prune", "full")
+FORMAT_VERSION = 1
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    variant: str = "full"
+    n: int = 40
+    batch: int = 256
+    steps: int = 20_000
+    lr: float = 1e-3
+    lr_decay: float = 0.96
+    lr_decay_every: int = 5000
+    grad_clip: float = 1.0
+    reward: str = "euclidean"
+    hidden: int = 128
+    heads: int = 8
+    prune_group: str = "C"
+    validation_size: int = 256
+    validate_every: int = 200
+    checkpoint_every: int = 200
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if self.variant not in VARIANTS:
+            raise ValueError(f"variant must be one of {VARIANTS}, got {self.variant!r}")
+        if self.reward not in ("euclidean", "squared"):
+            raise ValueError(f"reward must be 'euclidean' or 'squared', got {self.reward!r}")
+        for key in ("n", "batch", "steps", "validation_size", "validate_every", "checkpoint_every"):
+            if getattr(self, key) < 1:
+                raise ValueError(f"{key} must be >= 1, got {getattr(self, key)!r}")
+
+    def actor_config(self) -> ActorConfig:
+        if self.variant == "baseline":
+            return ActorConfig(hidden=self.hidden, attention="bahdanau")
+        return ActorConfig(
+            hidden=self.hidden,
+            attention="dema",
+            heads=self.heads,
+            distance_encoding=self.variant != "nodist-dema",
+        )
+
+    @property
+    def pruned(self) -> bool:
+        return self.variant in ("dema-prune", "full")
+
+    @property
+    def enhanced_critic(self) -> bool:
+        return self.variant == "full"
+
+
+def build(config: TrainConfig) -> tuple[PointerActor, torch.nn.Module, Pruner | None]:
+    actor = PointerActor(config.actor_config())
+    critic = EnhancedCritic(config.hidden) if config.enhanced_critic else BaselineCritic(config.hidden)
+    pruner = Pruner(actor, PruneConfig.group(config.prune_group)) if config.pruned else None
+    return actor, critic, pruner
+
+
+@dataclass
+class TrainState:
+    config: TrainConfig
+    actor: PointerActor
+    critic: torch.nn.Module
+    pruner: Pruner | None
+    actor_opt: torch.optim.Optimizer
+    critic_opt: torch.optim.Optimizer
+    actor_sched: torch.optim.lr_scheduler.LRScheduler
+    critic_sched: torch.optim.lr_scheduler.LRScheduler
+    generator: torch.Generator
+    step: int = 0
+    best_validation: float = math.inf
+    history: list[dict] = field(default_factory=list)
+
+
+def new_state(config: TrainConfig) -> TrainState:
+    torch.manual_seed(config.seed)
+    actor, critic, pruner = build(config)
+    actor_opt = torch.optim.Adam(actor.parameters(), lr=config.lr)
+    critic_opt = torch.optim.Adam(critic.parameters(), lr=config.lr)
+
+    def sched(opt: torch.optim.Optimizer) -> torch.optim.lr_scheduler.LRScheduler:
+        return torch.optim.lr_scheduler.StepLR(opt, step_size=config.lr_decay_every, gamma=config.lr_decay)
+
+    generator = torch.Generator().manual_seed(config.seed)
+    return TrainState(
+        config, actor, critic, pruner, actor_opt, critic_opt, sched(actor_opt), sched(critic_opt), generator
+    )
+
+
+def validation_set(size: int, n: int, seed: int = 12345) -> torch.Tensor:
+    """A fixed seeded set of uniform instances (independent of the training seed)."""
+    return torch.from_numpy(np.random.default_rng(seed).random((size, n, 3))).float()
+
+
+def train_step(state: TrainState) -> dict[str, float]:
+    c = state.config
+    state.actor.train()
+    state.critic.train()
+    points = torch.rand(c.batch, c.n, 3, generator=state.generator)
+    tours, logp = state.actor(points, decode="sample", generator=state.generator)
+    cost = tour_lengths(points, tours, squared=c.reward == "squared")
+    value = state.critic(points)
+    advantage = (cost - value).detach()  # cost = -R, so this is -(R - V)
+    actor_loss = (advantage * logp).mean()
+    critic_loss = torch.nn.functional.mse_loss(value, cost)
+    state.actor_opt.zero_grad()
+    actor_loss.backward()
+    torch.nn.utils.clip_grad_norm_(state.actor.parameters(), c.grad_clip)
+    state.actor_opt.step()
+    if state.pruner is not None:
+        state.pruner.apply()
+    state.critic_opt.zero_grad()
+    critic_loss.backward()
+    torch.nn.utils.clip_grad_norm_(state.critic.parameters(), c.grad_clip)
+    state.critic_opt.step()
+    state.actor_sched.step()
+    state.critic_sched.step()
+    state.step += 1
+    euclid = tour_lengths(points, tours) if c.reward == "squared" else cost
+    return {
+        "reward": -float(euclid.detach().mean()),
+        "critic_loss": float(critic_loss.detach()),
+        "actor_loss": float(actor_loss.detach()),
+    }
+
+
+@torch.no_grad()
+def greedy_length(actor: PointerActor, points: torch.Tensor) -> float:
+    actor.eval()
+    tours, _ = actor(points, decode="greedy")
+    return float(tour_lengths(points, tours).mean())
+
+
+def checkpoint_payload(state: TrainState) -> dict:
+    return {
+        "format": FORMAT_VERSION,
+        "train_config": asdict(state.config),
+        "actor_config": state.actor.config.to_dict(),
+        "actor": state.actor.state_dict(),
+        "critic": state.critic.state_dict(),
+        "actor_opt": state.actor_opt.state_dict(),
+        "critic_opt": state.critic_opt.state_dict(),
+        "actor_sched": state.actor_sched.state_dict(),
+        "critic_sched": state.critic_sched.state_dict(),
+        "masks": dict(state.pruner.masks) if state.pruner is not None else {},
+        "generator": state.generator.get_state(),
+        "step": state.step,
+        "best_validation": state.best_validation,
+        "history": state.history,
+    }
+
+
+def save(state: TrainState, path: Path) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".tmp")
+    torch.save(checkpoint_payload(state), tmp)
+    tmp.replace(path)
+
+
+def load_checkpoint(path: Path | str) -> dict:
+    """A checkpoint's contents, refused with a one-line reason if it is not one of ours."""
+    path = Path(path)
+    try:
+        payload = torch.load(path, map_location="cpu", weights_only=True)
+    except FileNotFoundError:
+        raise ValueError(f"{path}: checkpoint not found") from None
+    except Exception as exc:  # torch raises several types for a damaged file
+        raise ValueError(f"{path}: not a readable checkpoint ({type(exc).__name__})") from None
+    if not isinstance(payload, dict) or payload.get("format") != FORMAT_VERSION:
+        raise ValueError(f"{path}: not a safpick pointer-network checkpoint (format {FORMAT_VERSION})")
+    return payload
+
+
+def resume_state(path: Path) -> TrainState:
+    payload = load_checkpoint(path)
+    config = TrainConfig(**payload["train_config"])
+    state = new_state(config)
+    try:
+        state.actor.load_state_dict(payload["actor"])
+        state.critic.load_state_dict(payload["critic"])
+    except RuntimeError as exc:
+        raise ValueError(
+            f"{path}: weights do not match the model configuration ({str(exc).splitlines()[0]})"
+        ) from None
+    state.actor_opt.load_state_dict(payload["actor_opt"])
+    state.critic_opt.load_state_dict(payload["critic_opt"])
+    state.actor_sched.load_state_dict(payload["actor_sched"])
+    state.critic_sched.load_state_dict(payload["critic_sched"])
+    if state.pruner is not None:
+        state.pruner.masks = {k: v.bool() for k, v in payload["masks"].items()}
+        state.pruner.apply()
+    state.generator.set_state(payload["generator"])
+    state.step = int(payload["step"])
+    state.best_validation = float(payload["best_validation"])
+    state.history = list(payload["history"])
+    return state
+
+
+def train(
+    config: TrainConfig,
+    out: Path,
+    resume: bool = False,
+    reference_length: float | None = None,
+    progress: bool = True,
+) -> TrainState:
+    """Train to ``config.steps`` steps, checkpointing into ``out``; returns the final state."""
+    out = Path(out)
+    latest = out / "latest.pt"
+    state = resume_state(latest) if resume and latest.exists() else new_state(config)
+    if resume and state.config.steps != config.steps:
+        state.config = TrainConfig(**{**asdict(state.config), "steps": config.steps})
+    validation = validation_set(state.config.validation_size, state.config.n)
+    from tqdm import tqdm
+
+    bar = tqdm(total=state.config.steps, initial=state.step, disable=not progress, unit="step")
+    log_path = out / "log.csv"
+    out.mkdir(parents=True, exist_ok=True)
+    new_log = not log_path.exists() or not resume
+    with open(log_path, "w" if new_log else "a", newline="") as handle:
+        writer = csv.writer(handle)
+        if new_log:
+            writer.writerow(
+                ["step", "reward", "critic_loss", "validation_length", "validation_gap", "seconds_per_step"]
+            )
+        while state.step < state.config.steps:
+            tic = time.perf_counter()
+            metrics = train_step(state)
+            seconds = time.perf_counter() - tic
+            row = {"step": state.step, **metrics, "seconds_per_step": seconds}
+            if state.step % state.config.validate_every == 0 or state.step == state.config.steps:
+                length = greedy_length(state.actor, validation)
+                row["validation_length"] = length
+                row["validation_gap"] = length / reference_length - 1 if reference_length else float("nan")
+                if length < state.best_validation:
+                    state.best_validation = length
+                    save(state, out / "best.pt")
+            state.history.append(row)
+            writer.writerow(
+                [
+                    row["step"],
+                    row["reward"],
+                    row["critic_loss"],
+                    row.get("validation_length", ""),
+                    row.get("validation_gap", ""),
+                    row["seconds_per_step"],
+                ]
+            )
+            handle.flush()
+            bar.update(1)
+            bar.set_postfix(
+                reward=f"{metrics['reward']:.3f}",
+                critic=f"{metrics['critic_loss']:.3f}",
+                val=f"{state.best_validation:.3f}",
+                refresh=False,
+            )
+            if state.step % state.config.checkpoint_every == 0 or state.step == state.config.steps:
+                save(state, latest)
+    bar.close()
+    return state
+
+
+def report(state: TrainState) -> dict[str, float]:
+    return parameter_report(state.actor, state.critic, state.pruner)
+
+
+def lkh_reference(points: torch.Tensor) -> float:
+    """Mean LKH tour length over a validation set (the gap's denominator)."""
+    import planner
+
+    solver = planner.get("lkh")
+    lengths = [solver.solve(planner.PickInstance(p.numpy().astype(float)), seed=0).cost for p in points]
+    return float(np.mean(lengths))
+
+
+def main(argv: list[str] | None = None) -> int:
+    import argparse
+
+    parser = argparse.ArgumentParser(description="Train the pointer network (actor-critic REINFORCE).")
+    parser.add_argument("--variant", choices=VARIANTS, default="full")
+    parser.add_argument("--steps", type=int, default=20_000)
+    parser.add_argument("--batch", type=int, default=256)
+    parser.add_argument("--n", type=int, default=40)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--threads", type=int, default=None)
+    parser.add_argument("--resume", action="store_true")
+    parser.add_argument("--out", required=True)
+    args = parser.parse_args(argv)
+    if args.threads:
+        torch.set_num_threads(args.threads)
+    config = TrainConfig(variant=args.variant, steps=args.steps, batch=args.batch, n=args.n, seed=args.seed)
+    reference = lkh_reference(validation_set(config.validation_size, config.n))
+    state = train(config, Path(args.out), resume=args.resume, reference_length=reference)
+    print(
+        f"trained {state.step} steps; best greedy validation length {state.best_validation:.4f} "
+        f"(LKH {reference:.4f}, gap {100 * (state.best_validation / reference - 1):.2f}%)"
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,130 @@
+"""The pointer network: training lowers tour length, valid decoding, pruning, DEMA, checkpoints."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+import torch
+
+from planner import PickInstance
+from planner.ptrnet.infer import PtrNetPlanner
+from planner.ptrnet.model import ActorConfig, PointerActor, ema_weights, tour_lengths
+from planner.ptrnet.train import (
+    TrainConfig,
+    greedy_length,
+    load_checkpoint,
+    new_state,
+    resume_state,
+    save,
+    train_step,
+    validation_set,
+)
+
+TINY = {"hidden": 32, "heads": 4, "batch": 64, "n": 10, "validation_size": 64}
+
+
+@pytest.mark.parametrize("variant", ["baseline", "full"])
+def test_short_training_lowers_the_validation_length(variant):
+    torch.manual_seed(0)
+    state = new_state(TrainConfig(variant=variant, seed=3, **TINY))
+    validation = validation_set(64, 10)
+    before = greedy_length(state.actor, validation)
+    for _ in range(40):
+        train_step(state)
+    after = greedy_length(state.actor, validation)
+    assert after < before
+
+
+@pytest.mark.parametrize("attention", ["bahdanau", "dema"])
+def test_decoding_gives_permutations_for_every_size(attention):
+    torch.manual_seed(1)
+    actor = PointerActor(ActorConfig(hidden=16, heads=2, attention=attention)).eval()
+    generator = torch.Generator().manual_seed(0)
+    for n in range(1, 61):
+        points = torch.rand(3, n, 3, generator=generator)
+        for decode in ("greedy", "sample"):
+            with torch.no_grad():
+                tours, logp = actor(points, decode=decode, generator=generator)
+            assert torch.all(torch.sort(tours, dim=1).values == torch.arange(n))
+            assert torch.all(torch.isfinite(logp))
+
+
+def test_pruned_weights_stay_zero_and_sparsity_matches_the_masks():
+    state = new_state(TrainConfig(variant="dema-prune", **TINY))
+    pruner = state.pruner
+    params = dict(state.actor.named_parameters())
+    for _ in range(3):
+        train_step(state)
+    for name, mask in pruner.masks.items():
+        assert torch.all(params[name][~mask] == 0), name
+    hidden = TINY["hidden"]
+    enc = pruner.masks["encoder.weight_hh_l0"]
+    # Only the input and output gate rows are pruned, at the encoder's 35%.
+    assert torch.all(enc[hidden : 3 * hidden])
+    assert (~enc[:hidden]).float().mean().item() == pytest.approx(0.35, abs=0.02)
+    from planner.ptrnet.prune import parameter_report
+
+    report = parameter_report(state.actor, state.critic, pruner)
+    assert report["params_initial"] - report["params_pruned"] == sum(
+        (~m).sum().item() for m in pruner.masks.values()
+    )
+
+
+def test_dema_reduces_to_the_plain_attention():
+    torch.manual_seed(2)
+    plain = PointerActor(ActorConfig(hidden=16, attention="bahdanau"))
+    dema = PointerActor(
+        ActorConfig(hidden=16, attention="dema", heads=1, distance_encoding=False, fixed_beta=1.0)
+    )
+    with torch.no_grad():
+        dema.w_ref.weight.copy_(plain.w_ref.weight)
+        dema.w_query.weight.copy_(plain.w_query.weight)
+        dema.v.copy_(plain.v)
+    ref = torch.randn(4, 9, 16)
+    query = torch.randn(4, 16)
+    visited = torch.zeros(4, 9, dtype=torch.bool)
+    visited[:, :3] = True
+    s_plain = plain.scores(ref, query, None).masked_fill(visited[:, None], float("-inf"))
+    s_dema = dema.scores(ref, query, torch.rand(4, 9)).masked_fill(visited[:, None], float("-inf"))
+    weights = ema_weights(torch.softmax(s_dema, -1), torch.rand(4, 1, 9), visited, torch.ones(4))
+    expected = torch.log_softmax(s_plain[:, 0], dim=-1)
+    got = torch.log(weights.mean(1)).masked_fill(visited, float("-inf"))
+    assert torch.allclose(got[~visited], expected[~visited], atol=1e-6)
+
+
+def test_checkpoints_reload_identically_and_bad_ones_are_refused(tmp_path):
+    state = new_state(TrainConfig(variant="full", **TINY))
+    train_step(state)
+    path = tmp_path / "model.pt"
+    save(state, path)
+    again = resume_state(path)
+    points = torch.rand(5, 12, 3)
+    state.actor.eval(), again.actor.eval()
+    with torch.no_grad():
+        assert torch.equal(state.actor(points, decode="greedy")[0], again.actor(points, decode="greedy")[0])
+    # A planner built on it sequences a scenario-sized instance in metres.
+    planner = PtrNetPlanner(checkpoint=str(path), decode="sample", samples=8, polish=True)
+    instance = PickInstance(np.random.default_rng(0).random((15, 3)) * 0.3, home=[0.15, 0.15, 0.5])
+    result = planner.solve(instance, seed=0)
+    assert sorted(result.tour.tolist()) == list(range(15))
+    # Corrupt and mismatched files get one clear line.
+    corrupt = tmp_path / "corrupt.pt"
+    corrupt.write_bytes(b"not a checkpoint")
+    with pytest.raises(ValueError, match="not a readable checkpoint"):
+        load_checkpoint(corrupt)
+    payload = torch.load(path, weights_only=True)
+    payload["actor_config"] = {**payload["actor_config"], "hidden": 64, "heads": 4}
+    mismatched = tmp_path / "mismatched.pt"
+    torch.save(payload, mismatched)
+    with pytest.raises(ValueError, match="does not match"):
+        PtrNetPlanner(checkpoint=str(mismatched))
+
+
+def test_tour_lengths_are_closed_tours():
+    points = torch.tensor([[[0.0, 0, 0], [1, 0, 0], [1, 1, 0]]])
+    tours = torch.tensor([[0, 1, 2]])
+    assert tour_lengths(points, tours).item() == pytest.approx(2 + 2**0.5)
+    assert tour_lengths(points, tours, squared=True).item() == pytest.approx(4.0)
+    assert dataclasses.asdict(ActorConfig())["hidden"] == 128
