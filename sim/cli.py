@@ -529,6 +529,57 @@ def cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_train(args: argparse.Namespace) -> int:
+    import dataclasses
+    import tomllib
+
+    from planner.ptrnet import train as trainer
+
+    values: dict[str, object] = {}
+    if args.config:
+        try:
+            values = tomllib.loads(Path(args.config).read_text(encoding="utf-8"))
+        except FileNotFoundError:
+            raise UserError(f"{args.config}: file not found") from None
+        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+            raise UserError(f"{args.config}: malformed TOML: {exc}") from None
+        known = {f.name for f in dataclasses.fields(trainer.TrainConfig)}
+        for key in values:
+            if key not in known:
+                raise UserError(f"{args.config}: unknown key '{key}' (known: {', '.join(sorted(known))})")
+    for key in ("variant", "steps", "seed", "batch", "n"):
+        if getattr(args, key) is not None:
+            values[key] = getattr(args, key)
+    try:
+        config = trainer.TrainConfig(**values)
+        trainer.resolve_device(args.device)
+    except (TypeError, ValueError) as exc:
+        raise UserError(str(exc)) from None
+    if args.threads:
+        import torch
+
+        torch.set_num_threads(args.threads)
+    out = Path(args.out)
+    if args.resume and not (out / "latest.pt").exists():
+        raise UserError(f"--resume: {out / 'latest.pt'} does not exist")
+    _check_output(str(out / "latest.pt"))
+    print(f"scoring the validation set ({config.validation_size} instances, n = {config.n}) with LKH ...")
+    reference = trainer.lkh_reference(trainer.validation_set(config.validation_size, config.n))
+    try:
+        state = trainer.train(config, out, resume=args.resume, reference_length=reference, device=args.device)
+    except ValueError as exc:
+        raise UserError(str(exc)) from None
+    rep = trainer.report(state)
+    print(
+        f"trained {state.step} steps ({config.variant}); best greedy validation length "
+        f"{state.best_validation:.4f} against LKH {reference:.4f} "
+        f"(gap {100 * (state.best_validation / reference - 1):.2f}%); parameters "
+        f"{rep['params_initial']:,} -> {rep['params_pruned']:,} (sparsity {rep['sparsity_pct']:.2f}%)"
+    )
+    print(f"wrote     {out}/latest.pt, best.pt, log.csv, curves.png")
+    return 0
+
+
 def cmd_planners(args: argparse.Namespace) -> int:
     import planner
 
@@ -648,6 +699,27 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--rerun", metavar="OUT.rrd", help="write a Rerun replay")
     run.add_argument("--json", metavar="OUT", help="write the metrics as JSON")
     run.set_defaults(func=cmd_run)
+
+    train = sub.add_parser(
+        "train",
+        help="train the seed paper's pointer network",
+        description=(
+            "Train a pointer-network variant with actor-critic REINFORCE on random unit-cube "
+            "instances, with a progress bar, validation against LKH, checkpoints, a CSV log and a "
+            "PNG of the curves in OUT."
+        ),
+    )
+    train.add_argument("--config", metavar="FILE", help="TOML with training settings (TrainConfig keys)")
+    train.add_argument("--variant", choices=["baseline", "dema", "nodist-dema", "dema-prune", "full"])
+    train.add_argument("--steps", type=int, help="total training steps (default 20000)")
+    train.add_argument("--batch", type=int, help="instances per step (default 256)")
+    train.add_argument("--n", type=int, help="points per training instance (default 40)")
+    train.add_argument("--device", choices=["cpu", "cuda"], default="cpu")
+    train.add_argument("--threads", type=int, help="torch CPU threads")
+    train.add_argument("--seed", type=int)
+    train.add_argument("--resume", action="store_true", help="continue from OUT/latest.pt")
+    train.add_argument("--out", required=True, metavar="DIR")
+    train.set_defaults(func=cmd_train)
 
     planners = sub.add_parser("planners", help="list the registered planners")
     planners.set_defaults(func=cmd_planners)

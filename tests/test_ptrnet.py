@@ -128,3 +128,23 @@ def test_tour_lengths_are_closed_tours():
     assert tour_lengths(points, tours).item() == pytest.approx(2 + 2**0.5)
     assert tour_lengths(points, tours, squared=True).item() == pytest.approx(4.0)
     assert dataclasses.asdict(ActorConfig())["hidden"] == 128
+
+
+def test_train_command_writes_checkpoints_log_and_plot(tmp_path, capsys):
+    from sim.cli import main
+
+    out = tmp_path / "run"
+    args = ["train", "--variant", "dema", "--steps", "2", "--batch", "8", "--n", "6", "--out", str(out)]
+    assert main(args) == 0
+    for name in ("latest.pt", "best.pt", "log.csv", "curves.png"):
+        assert (out / name).exists(), name
+    assert main([*args[:-4], "--steps", "4", "--out", str(out), "--resume"]) == 0
+    assert load_checkpoint(out / "latest.pt")["step"] == 4
+    capsys.readouterr()
+    if not torch.cuda.is_available():  # on a GPU machine this would start a real run
+        assert main(["train", "--device", "cuda", "--out", str(tmp_path / "x")]) == 2
+        assert "no CUDA device" in capsys.readouterr().err
+    bad = tmp_path / "bad.toml"
+    bad.write_text("lernrate = 0.1\n")
+    assert main(["train", "--config", str(bad), "--out", str(tmp_path / "y")]) == 2
+    assert "unknown key 'lernrate'" in capsys.readouterr().err

@@ -108,14 +108,33 @@ class TrainState:
     actor_sched: torch.optim.lr_scheduler.LRScheduler
     critic_sched: torch.optim.lr_scheduler.LRScheduler
     generator: torch.Generator
+    """CPU generator for the training instances: the same batches on any device."""
+    sample_generator: torch.Generator
+    """Generator on the model's device for the actor's sampling."""
+    device: torch.device = field(default_factory=lambda: torch.device("cpu"))
     step: int = 0
     best_validation: float = math.inf
     history: list[dict] = field(default_factory=list)
 
 
-def new_state(config: TrainConfig) -> TrainState:
+def resolve_device(name: str) -> torch.device:
+    if name not in ("cpu", "cuda"):
+        raise ValueError(f"device must be 'cpu' or 'cuda', got {name!r}")
+    if name == "cuda" and not torch.cuda.is_available():
+        raise ValueError(
+            "device 'cuda' asked for, but torch sees no CUDA device (is the CUDA build installed?)"
+        )
+    return torch.device(name)
+
+
+def new_state(config: TrainConfig, device: str = "cpu") -> TrainState:
+    dev = resolve_device(device)
     torch.manual_seed(config.seed)
     actor, critic, pruner = build(config)
+    actor.to(dev)
+    critic.to(dev)
+    if pruner is not None:
+        pruner.masks = {k: v.to(dev) for k, v in pruner.masks.items()}
     actor_opt = torch.optim.Adam(actor.parameters(), lr=config.lr)
     critic_opt = torch.optim.Adam(critic.parameters(), lr=config.lr)
 
@@ -123,8 +142,19 @@ def new_state(config: TrainConfig) -> TrainState:
         return torch.optim.lr_scheduler.StepLR(opt, step_size=config.lr_decay_every, gamma=config.lr_decay)
 
     generator = torch.Generator().manual_seed(config.seed)
+    sampler = generator if dev.type == "cpu" else torch.Generator(device=dev).manual_seed(config.seed + 1)
     return TrainState(
-        config, actor, critic, pruner, actor_opt, critic_opt, sched(actor_opt), sched(critic_opt), generator
+        config,
+        actor,
+        critic,
+        pruner,
+        actor_opt,
+        critic_opt,
+        sched(actor_opt),
+        sched(critic_opt),
+        generator,
+        sampler,
+        dev,
     )
 
 
@@ -137,8 +167,8 @@ def train_step(state: TrainState) -> dict[str, float]:
     c = state.config
     state.actor.train()
     state.critic.train()
-    points = torch.rand(c.batch, c.n, 3, generator=state.generator)
-    tours, logp = state.actor(points, decode="sample", generator=state.generator)
+    points = torch.rand(c.batch, c.n, 3, generator=state.generator).to(state.device)
+    tours, logp = state.actor(points, decode="sample", generator=state.sample_generator)
     cost = tour_lengths(points, tours, squared=c.reward == "squared")
     value = state.critic(points)
     advantage = (cost - value).detach()  # cost = -R, so this is -(R - V)
@@ -168,6 +198,7 @@ def train_step(state: TrainState) -> dict[str, float]:
 @torch.no_grad()
 def greedy_length(actor: PointerActor, points: torch.Tensor) -> float:
     actor.eval()
+    points = points.to(next(actor.parameters()).device)
     tours, _ = actor(points, decode="greedy")
     return float(tour_lengths(points, tours).mean())
 
@@ -183,8 +214,9 @@ def checkpoint_payload(state: TrainState) -> dict:
         "critic_opt": state.critic_opt.state_dict(),
         "actor_sched": state.actor_sched.state_dict(),
         "critic_sched": state.critic_sched.state_dict(),
-        "masks": dict(state.pruner.masks) if state.pruner is not None else {},
+        "masks": {k: v.cpu() for k, v in state.pruner.masks.items()} if state.pruner is not None else {},
         "generator": state.generator.get_state(),
+        "sample_generator": state.sample_generator.get_state(),
         "step": state.step,
         "best_validation": state.best_validation,
         "history": state.history,
@@ -212,10 +244,10 @@ def load_checkpoint(path: Path | str) -> dict:
     return payload
 
 
-def resume_state(path: Path) -> TrainState:
+def resume_state(path: Path, device: str = "cpu") -> TrainState:
     payload = load_checkpoint(path)
     config = TrainConfig(**payload["train_config"])
-    state = new_state(config)
+    state = new_state(config, device)
     try:
         state.actor.load_state_dict(payload["actor"])
         state.critic.load_state_dict(payload["critic"])
@@ -228,9 +260,11 @@ def resume_state(path: Path) -> TrainState:
     state.actor_sched.load_state_dict(payload["actor_sched"])
     state.critic_sched.load_state_dict(payload["critic_sched"])
     if state.pruner is not None:
-        state.pruner.masks = {k: v.bool() for k, v in payload["masks"].items()}
+        state.pruner.masks = {k: v.bool().to(state.device) for k, v in payload["masks"].items()}
         state.pruner.apply()
     state.generator.set_state(payload["generator"])
+    if "sample_generator" in payload and state.sample_generator is not state.generator:
+        state.sample_generator.set_state(payload["sample_generator"])
     state.step = int(payload["step"])
     state.best_validation = float(payload["best_validation"])
     state.history = list(payload["history"])
@@ -243,11 +277,12 @@ def train(
     resume: bool = False,
     reference_length: float | None = None,
     progress: bool = True,
+    device: str = "cpu",
 ) -> TrainState:
     """Train to ``config.steps`` steps, checkpointing into ``out``; returns the final state."""
     out = Path(out)
     latest = out / "latest.pt"
-    state = resume_state(latest) if resume and latest.exists() else new_state(config)
+    state = resume_state(latest, device) if resume and latest.exists() else new_state(config, device)
     if resume and state.config.steps != config.steps:
         state.config = TrainConfig(**{**asdict(state.config), "steps": config.steps})
     validation = validation_set(state.config.validation_size, state.config.n)
@@ -296,8 +331,41 @@ def train(
             )
             if state.step % state.config.checkpoint_every == 0 or state.step == state.config.steps:
                 save(state, latest)
+                plot_log(log_path, out / "curves.png")
     bar.close()
     return state
+
+
+def plot_log(log_path: Path, png: Path) -> None:
+    """Training reward and greedy validation gap against step, from the CSV log."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = list(csv.DictReader(open(log_path)))
+    if not rows:
+        return
+    steps = np.array([int(r["step"]) for r in rows])
+    reward = np.array([float(r["reward"]) for r in rows])
+    val = [
+        (int(r["step"]), float(r["validation_gap"])) for r in rows if r["validation_gap"] not in ("", "nan")
+    ]
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    window = max(1, len(reward) // 100)
+    smooth = np.convolve(reward, np.ones(window) / window, mode="valid")
+    top.plot(steps[window - 1 :], -smooth)
+    top.set_ylabel("training tour length (mean)")
+    if val:
+        vs, vg = zip(*val, strict=True)
+        bottom.plot(vs, 100 * np.array(vg), marker="o", markersize=3)
+    bottom.set_ylabel("greedy validation gap to LKH (%)")
+    bottom.set_xlabel("step")
+    for ax in (top, bottom):
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(png, dpi=110)
+    plt.close(fig)
 
 
 def report(state: TrainState) -> dict[str, float]:
