@@ -589,6 +589,18 @@ def cmd_planners(args: argparse.Namespace) -> int:
     return 0
 
 
+def _add_stop_planning_options(parser: argparse.ArgumentParser) -> None:
+    """The options ``plan`` and ``run`` share: which stop, which planner, which seeds."""
+    parser.add_argument("scenario", nargs="?", default=DEFAULT_SCENARIO, help=f"default: {DEFAULT_SCENARIO}")
+    parser.add_argument("--planner", required=True, help="a name from 'safpick planners'")
+    parser.add_argument("--stop", type=int, default=0, help="chassis stop index (default 0)")
+    parser.add_argument("--seed", type=int, help="field and planner seed (default: the scenario's)")
+    parser.add_argument(
+        "--planner-seed", type=int, help="planner seed alone, keeping the field (default: --seed)"
+    )
+    parser.add_argument("--param", action="append", metavar="KEY=VALUE", help="planner parameter, repeatable")
+
+
 class _Parser(argparse.ArgumentParser):
     """argparse, but a usage mistake is one line, like every other error here."""
 
@@ -648,20 +660,13 @@ def build_parser() -> argparse.ArgumentParser:
             "to the proven optimum and the planning time."
         ),
     )
-    plan.add_argument("scenario", nargs="?", default=DEFAULT_SCENARIO, help=f"default: {DEFAULT_SCENARIO}")
-    plan.add_argument("--planner", required=True, help="a name from 'safpick planners'")
+    _add_stop_planning_options(plan)
     plan.add_argument("--objective", choices=["euclidean", "squared"], default="euclidean")
-    plan.add_argument("--seed", type=int, help="planner and field seed (default: the scenario's)")
-    plan.add_argument("--stop", type=int, default=0, help="chassis stop index (default 0)")
     plan.add_argument(
         "--home",
         choices=["auto", "yes", "no"],
         default="auto",
         help="start and end at the arm's home pose (auto: yes for field scenarios, no for the paper's)",
-    )
-    plan.add_argument("--param", action="append", metavar="KEY=VALUE", help="planner parameter, repeatable")
-    plan.add_argument(
-        "--planner-seed", type=int, help="planner seed alone, keeping the field (default: --seed)"
     )
     plan.add_argument(
         "--optimum-time",
@@ -682,19 +687,12 @@ def build_parser() -> argparse.ArgumentParser:
             "collateral contacts and tracking error; optionally write a Rerun replay."
         ),
     )
-    run.add_argument("scenario", nargs="?", default=DEFAULT_SCENARIO, help=f"default: {DEFAULT_SCENARIO}")
-    run.add_argument("--planner", required=True, help="a name from 'safpick planners'")
+    _add_stop_planning_options(run)
     run.add_argument(
         "--objective",
         choices=["euclidean", "squared", "time"],
         default="euclidean",
         help="what the planner minimises; 'time' is the motion model's predicted time",
-    )
-    run.add_argument("--stop", type=int, default=0, help="chassis stop index (default 0)")
-    run.add_argument("--seed", type=int, help="field and planner seed (default: the scenario's)")
-    run.add_argument("--param", action="append", metavar="KEY=VALUE", help="planner parameter, repeatable")
-    run.add_argument(
-        "--planner-seed", type=int, help="planner seed alone, keeping the field (default: --seed)"
     )
     run.add_argument("--rerun", metavar="OUT.rrd", help="write a Rerun replay")
     run.add_argument("--json", metavar="OUT", help="write the metrics as JSON")
