@@ -252,6 +252,21 @@ def _has_display() -> bool:
     return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 
 
+def _check_window_system() -> None:
+    """MuJoCo's viewer exits the process if GLFW cannot start; find out first, politely."""
+    import warnings
+
+    import glfw
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        ok = glfw.init()
+    if not ok:
+        display = os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+        raise UserError(f"cannot open a window on display {display!r}: the window system did not start")
+    glfw.terminate()
+
+
 def cmd_view(args: argparse.Namespace) -> int:
     from sim import cell as cell_mod
 
@@ -261,6 +276,7 @@ def cmd_view(args: argparse.Namespace) -> int:
             "no display: 'safpick view' opens a window and needs DISPLAY or WAYLAND_DISPLAY; "
             "on a headless machine use 'safpick scene SCENARIO --xml cell.xml' and open the file elsewhere"
         )
+    _check_window_system()
     cell = cell_mod.build_cell(sc)
     import mujoco.viewer
 

@@ -187,3 +187,11 @@ def test_planner_seed_keeps_the_field(tmp_path):
     ta, tb = json.loads(a.read_text())["tour"], json.loads(b.read_text())["tour"]
     assert sorted(ta) == sorted(tb)  # the same heads: the field did not change
     assert ta != tb
+
+
+def test_view_with_a_dead_display_says_so(monkeypatch, capsys):
+    monkeypatch.setenv("DISPLAY", ":97")  # nothing listens there
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    monkeypatch.setattr(sys, "platform", "linux")
+    assert main(["view", "paper-25"]) == 2
+    assert "cannot open a window on display ':97'" in capsys.readouterr().err
