@@ -110,9 +110,12 @@ class PointerActor(nn.Module):
     def scores(self, ref: torch.Tensor, query: torch.Tensor, distance: torch.Tensor | None) -> torch.Tensor:
         """Per-head additive scores (B, heads, N) from projected references (B, N, h)."""
         b, n, h = ref.shape
-        inner = ref + query[:, None, :]
         if distance is not None and self.config.attention == "dema" and self.config.distance_encoding:
-            inner = inner + self.psi(distance[..., None])
+            # psi(d) = W_d d + b_d (Eq. 17), folded into the query and one fused multiply-add.
+            inner = ref + (query + self.psi.bias)[:, None, :]
+            inner = torch.addcmul(inner, distance[..., None], self.psi.weight[:, 0])
+        else:
+            inner = ref + query[:, None, :]
         inner = torch.tanh(inner).view(b, n, self.heads, h // self.heads)
         return torch.einsum("bnkd,kd->bkn", inner, self.v)
 
@@ -153,7 +156,8 @@ class PointerActor(nn.Module):
             if dema:
                 beta = self._beta(distance, visited, current)
                 smoothed = ema_weights(torch.softmax(score, dim=-1), smoothed, visited, beta)
-                logp = torch.log(smoothed.mean(dim=1).clamp_min(1e-30)).masked_fill(visited, float("-inf"))
+                probs = smoothed.mean(dim=1)
+                logp = torch.log(probs.clamp_min(1e-30)).masked_fill(visited, float("-inf"))
             else:
                 logp = torch.log_softmax(score[:, 0], dim=-1)
             if decode == "greedy":
@@ -168,7 +172,7 @@ class PointerActor(nn.Module):
             visited[rows, choice] = True
             chosen = emb[rows, choice]
             if dema:
-                context = torch.einsum("bn,bnh->bh", smoothed.mean(dim=1), values)
+                context = torch.einsum("bn,bnh->bh", probs, values)
                 out = self.out2(torch.relu(self.out1(context)))
                 decoder_in = torch.cat([chosen, out], dim=-1)
             else:
