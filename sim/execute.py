@@ -130,7 +130,8 @@ class ExecutionResult:
 class _Recorder:
     """Accumulates sensor traces of consecutive rollouts."""
 
-    def __init__(self, cell: Cell, keep_every: int) -> None:
+    def __init__(self, cell: Cell, keep_every: int | None) -> None:
+        """Keep every ``keep_every``-th sample for the trace; None keeps none (summaries only)."""
         self.cell = cell
         self.keep_every = keep_every
         self.time: list[NDArray] = []
@@ -168,6 +169,8 @@ class _Recorder:
         rate = sensors[:, h.shoulder_vel_sensor]
         self.torque_sq += float(np.sum(torque**2))
         self.energy += float(np.sum(np.abs(torque * rate)) * dt)
+        if self.keep_every is None:
+            return
         keep = slice(None, None, self.keep_every)
         self.time.append((t0 + dt * np.arange(len(states)))[keep])
         qpos_slice = slice(1, 1 + self.cell.model.nq)  # FULLPHYSICS state: time, qpos, qvel, ...
@@ -211,8 +214,8 @@ class Executor:
         self.dt = self.model.opt.timestep
         self.n_sub = cell.scenario.sim.n_substeps
         self.control_dt = cell.scenario.sim.control_dt
-        keep = 1 if record_every is None else max(1, round(record_every / self.dt))
-        self.recorder = _Recorder(cell, keep) if record_every is not None else _Recorder(cell, 10**9)
+        keep = None if record_every is None else max(1, round(record_every / self.dt))
+        self.recorder = _Recorder(cell, keep)
         self.state_spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
         self.state = np.empty(mujoco.mj_stateSize(self.model, self.state_spec))
         self.head_ids = head_ids

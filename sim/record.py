@@ -151,14 +151,13 @@ def record_run(
     cell: Cell,
     result: ExecutionResult,
     points_world: NDArray[np.float64],
-    order: NDArray[np.int64],
     chassis_x: float,
     recording_id: str = "safpick",
 ) -> Path:
     """Write a replay of ``result`` to ``path`` (.rrd) and return the path.
 
-    ``points_world`` are the sequenced heads in world coordinates; ``order``,
-    the planned order, is kept for callers that draw it differently.
+    ``points_world`` are the sequenced heads in world coordinates; the planned
+    route comes from ``result.planned_route``.
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -123,7 +123,6 @@ def run_stop(
             cell,
             execution,
             instance.points + base,
-            plan.tour.order,
             stop.chassis_x,
             recording_id=f"{scenario.name}-stop{stop.index}-{planner}-seed{seed}",
         )
