@@ -1,17 +1,19 @@
 """The pointer network against the proven optimum: the paper's Table 7 and Table 6 analogues.
 
-    python benchmarks/bench_ptrnet.py \
-        --models planner/ptrnet/checkpoints/baseline planner/ptrnet/checkpoints/full \
-        [--instances 1000] [--samples 128]
+    python benchmarks/bench_ptrnet.py [--models CHECKPOINT ...] [--instances 1000] [--samples 128]
 
-For each model folder (a ``safpick train`` output; ``best.pt`` is used): on the
-seed paper's three instances and on ``--instances`` seeded uniform random
-instances with n = 40, the mean tour length, the mean gap to the exact
-solver's proven optimum, and the inference time per instance, for greedy
-decoding, sampling ``--samples`` tours in one batch, and sampling then 2-opt /
-Or-opt. Then the Table 6 columns: parameters before and after pruning,
-sparsity, mean seconds per training step (from the run's log), steps trained.
-Prints the tables and writes ``benchmarks/results/bench_ptrnet.json``.
+By default the four ablation models (``planner/ptrnet/checkpoints/ablation``,
+baseline / DEMA / DEMA + pruning / full, trained to the same step count) and
+the two shipped models. For each checkpoint: on the seed paper's three
+instances and on ``--instances`` seeded uniform random instances with n = 40,
+the mean tour length, the mean gap to the exact solver's proven optimum, and
+the median inference time per instance, for greedy decoding, sampling
+``--samples`` tours in one batch, and sampling then 2-opt / Or-opt; greedy
+time also at n = 50. Then the Table 6 columns: parameters before and after
+pruning, sparsity, median seconds per training step (from the run's
+``log.csv`` beside the checkpoint), steps trained. The optima are cached in
+``benchmarks/results/optima_n40.json`` (recomputed when the instance set
+changes). Prints the tables and writes ``benchmarks/results/bench_ptrnet.json``.
 """
 
 from __future__ import annotations
@@ -31,8 +33,23 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 import planner  # noqa: E402
-from planner.ptrnet.infer import PtrNetPlanner  # noqa: E402
-from planner.ptrnet.train import load_checkpoint, report, resume_state  # noqa: E402
+from planner.ptrnet.infer import CHECKPOINTS, PtrNetPlanner  # noqa: E402
+from planner.ptrnet.prune import parameter_report  # noqa: E402
+from planner.ptrnet.train import load_model  # noqa: E402
+
+DEFAULT_MODELS = [
+    *(CHECKPOINTS / "ablation" / v / "model.pt" for v in ("baseline", "dema", "dema-prune", "full")),
+    CHECKPOINTS / "baseline" / "best.pt",
+    CHECKPOINTS / "full" / "best.pt",
+]
+COMPONENTS = {  # Table 7's columns: DEMA, pruning, enhanced critic
+    "baseline": ("x", "x", "x"),
+    "dema": ("v", "x", "x"),
+    "nodist-dema": ("v (no dist.)", "x", "x"),
+    "dema-prune": ("v", "v", "x"),
+    "full": ("v", "v", "v"),
+}
+SEED_BASE = 4_000_000
 
 PAPER = json.loads((ROOT / "tests" / "data" / "paper_instances.json").read_text())
 PAPER_MODEL = {"25": 5.826, "31": 6.356, "43": 10.784}
@@ -43,14 +60,45 @@ MODES = {
 }
 
 
-def _instances(count: int) -> list[np.ndarray]:
-    return [np.random.default_rng(4_000_000 + k).random((40, 3)) for k in range(count)]
+def _instances(count: int, n: int = 40) -> list[np.ndarray]:
+    return [np.random.default_rng(SEED_BASE + k).random((n, 3)) for k in range(count)]
+
+
+def _optima(instances: list[np.ndarray], cache: Path) -> list[float]:
+    """Proven optima of the random set, from the cache when it holds this exact set."""
+    key = {"seed_base": SEED_BASE, "count": len(instances), "n": int(instances[0].shape[0])}
+    if cache.exists():
+        stored = json.loads(cache.read_text())
+        if stored.get("key") == key:
+            return stored["optima"]
+    exact = planner.get("exact")
+    optima = []
+    for k, points in enumerate(instances, 1):
+        result = exact.solve(planner.PickInstance(points))
+        if not result.optimal:
+            raise RuntimeError(f"instance {k - 1}: the exact solver did not prove optimality")
+        optima.append(result.cost)
+        if k % 50 == 0 or k == len(instances):
+            print(f"optima: {k}/{len(instances)}", flush=True)
+    cache.parent.mkdir(parents=True, exist_ok=True)
+    cache.write_text(json.dumps({"key": key, "optima": optima}) + "\n")
+    return optima
+
+
+def _greedy_ms_n50(model: Path, count: int = 100) -> float:
+    solver = PtrNetPlanner(checkpoint=str(model), decode="greedy")
+    times = []
+    for points in _instances(count, n=50):
+        start = time.perf_counter()
+        solver.solve(planner.PickInstance(points), seed=0)
+        times.append(time.perf_counter() - start)
+    return 1e3 * float(np.median(times))
 
 
 def _evaluate(model: Path, instances: list[np.ndarray], optima: list[float], samples: int) -> dict:
     out = {}
     for mode, params in MODES.items():
-        solver = PtrNetPlanner(checkpoint=str(model / "best.pt"), samples=samples, **params)
+        solver = PtrNetPlanner(checkpoint=str(model), samples=samples, **params)
         costs, times = [], []
         for points in instances:
             start = time.perf_counter()
@@ -72,22 +120,115 @@ def _paper(model: Path, samples: int) -> dict:
         points = np.array(PAPER["instances"][n])
         row = {}
         for mode, params in MODES.items():
-            solver = PtrNetPlanner(checkpoint=str(model / "best.pt"), samples=samples, **params)
+            solver = PtrNetPlanner(checkpoint=str(model), samples=samples, **params)
             row[mode] = solver.solve(planner.PickInstance(points), seed=0).cost
         out[n] = row
     return out
 
 
 def _table6(model: Path) -> dict:
-    state = resume_state(model / "latest.pt")
-    rows = list(csv.DictReader(open(model / "log.csv")))
+    trained = load_model(model)
+    with open(model.parent / "log.csv") as handle:
+        rows = [r for r in csv.DictReader(handle) if int(r["step"]) <= trained.step]
     seconds = [float(r["seconds_per_step"]) for r in rows]
-    return {**report(state), "steps": state.step, "seconds_per_step": float(np.median(seconds))}
+    return {
+        **parameter_report(trained.actor, trained.critic, trained.pruner),
+        "variant": trained.config.variant,
+        "steps": trained.step,
+        "batch": trained.config.batch,
+        "seconds_per_step": float(np.median(seconds)),
+    }
+
+
+def _cpu_name() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def _print_tables(results: dict, args: argparse.Namespace, paper_optima: dict) -> None:
+    k = args.samples
+    print(f"\nTable 7 analogue, random n = 40 ({args.instances} instances): gap to the proven optimum")
+    print(f"(mean length), median ms per instance; greedy ms also at n = 50; {args.threads} thread(s)")
+    print(
+        f"| model | DEMA | pruning | critic+ | greedy | sampling-{k} | sampling-{k} + 2-opt | greedy n=50 |"
+    )
+    print("|---|---|---|---|---|---|---|---|")
+    for name, r in results.items():
+        cells = [
+            f"{m['mean_gap_pct']:.2f}% ({m['mean_length']:.3f}), {m['ms_per_instance']:.1f} ms"
+            for m in r["random_n40"].values()
+        ]
+        flags = COMPONENTS[r["table6"]["variant"]]
+        print(f"| {name} | {' | '.join(flags)} | " + " | ".join(cells) + f" | {r['greedy_ms_n50']:.1f} ms |")
+    print("\nTable 7 analogue, the paper's instances: length in the paper's units")
+    header = " | ".join(f"n={n} greedy / sampling / +2-opt" for n in paper_optima)
+    print(f"| model | {header} |")
+    print("|---|" + "---|" * len(paper_optima))
+    for name, r in results.items():
+        cells = [
+            f"{row['greedy']:.3f} / {row['sample']:.3f} / {row['sample+2opt']:.3f}"
+            for row in r["paper"].values()
+        ]
+        print(f"| {name} | " + " | ".join(cells) + " |")
+    print("| proven optimum | " + " | ".join(f"{v:.3f}" for v in paper_optima.values()) + " |")
+    print("| paper's AC-RL-PtrNet | " + " | ".join(f"{PAPER_MODEL[n]:.3f}" for n in paper_optima) + " |")
+    print("\nTable 6 analogue")
+    print("| model | params | after pruning | sparsity | s/step (median, training) | steps x batch |")
+    print("|---|---|---|---|---|---|")
+    for name, r in results.items():
+        t = r["table6"]
+        print(
+            f"| {name} | {t['params_initial']:,} | {t['params_pruned']:,} | {t['sparsity_pct']:.2f}% | "
+            f"{t['seconds_per_step']:.2f} | {t['steps']} x {t['batch']} |"
+        )
+
+
+def _plot(results: dict, samples: int, png: Path) -> None:
+    """Gap to the optimum per model and decoding (left); greedy validation curves (right)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (bars, curves) = plt.subplots(1, 2, figsize=(13, 4.8))
+    names = list(results)
+    width = 0.8 / len(MODES)
+    for j, mode in enumerate(MODES):
+        gaps = [results[n]["random_n40"][mode]["mean_gap_pct"] for n in names]
+        bars.bar(
+            np.arange(len(names)) + j * width,
+            gaps,
+            width,
+            label=mode.replace("sample", f"sampling-{samples}"),
+        )
+    bars.set_xticks(np.arange(len(names)) + width, names, rotation=20, ha="right", fontsize=8)
+    bars.set_ylabel("mean gap to the proven optimum, random n = 40 (%)")
+    bars.legend(fontsize=8)
+    bars.grid(axis="y", alpha=0.3)
+    for name in names:
+        log = ROOT / Path(results[name]["checkpoint"]).parent / "log.csv"
+        with open(log) as handle:
+            rows = [r for r in csv.DictReader(handle) if r["validation_gap"]]
+        steps = [int(r["step"]) for r in rows]
+        curves.plot(steps, [100 * float(r["validation_gap"]) for r in rows], label=name, linewidth=1)
+    curves.set_xlabel("training step (batch 256)")
+    curves.set_ylabel("greedy validation gap to LKH (%)")
+    curves.set_ylim(bottom=0)
+    curves.legend(fontsize=8)
+    curves.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(png, dpi=110)
+    plt.close(fig)
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--models", nargs="+", required=True)
+    parser.add_argument("--models", nargs="+", default=[str(m) for m in DEFAULT_MODELS])
     parser.add_argument("--instances", type=int, default=1000)
     parser.add_argument("--samples", type=int, default=128)
     parser.add_argument("--threads", type=int, default=1)
@@ -96,64 +237,38 @@ def main() -> int:
     torch.set_num_threads(args.threads)
 
     instances = _instances(args.instances)
+    optima = _optima(instances, ROOT / "benchmarks" / "results" / "optima_n40.json")
     exact = planner.get("exact")
-    optima = []
-    for k, points in enumerate(instances, 1):
-        optima.append(exact.solve(planner.PickInstance(points)).cost)
-        if k % 100 == 0:
-            print(f"optima: {k}/{len(instances)}", flush=True)
     paper_optima = {
         n: exact.solve(planner.PickInstance(np.array(PAPER["instances"][n]))).cost for n in PAPER_MODEL
     }
 
     results = {}
-    for folder in args.models:
-        model = Path(folder)
-        name = load_checkpoint(model / "best.pt")["train_config"]["variant"]
+    for path in args.models:
+        model = Path(path)
+        table6 = _table6(model)
+        shipped = "ablation" not in model.parts
+        name = f"{table6['variant']} @ {table6['steps']}" + (" (shipped)" if shipped else "")
         print(f"evaluating {name} ({model})", flush=True)
         results[name] = {
-            "folder": str(model),
+            "checkpoint": str(model.relative_to(ROOT) if model.is_relative_to(ROOT) else model),
             "random_n40": _evaluate(model, instances, optima, args.samples),
+            "greedy_ms_n50": _greedy_ms_n50(model),
             "paper": _paper(model, args.samples),
-            "table6": _table6(model),
+            "table6": table6,
         }
 
-    print(
-        f"\nRandom n = 40 ({args.instances} instances): mean length, gap to the proven optimum, ms/instance"
-    )
-    print("| model | greedy | sampling-" + str(args.samples) + " | sampling + 2-opt |")
-    print("|---|---|---|---|")
-    for name, r in results.items():
-        cells = [
-            f"{m['mean_length']:.3f} ({m['mean_gap_pct']:.2f}%, {m['ms_per_instance']:.1f} ms)"
-            for m in r["random_n40"].values()
-        ]
-        print(f"| {name} | " + " | ".join(cells) + " |")
-    print("\nPaper instances, length in the paper's units (optimum; the paper's AC-RL-PtrNet)")
-    print("| model | n | greedy | sampling | sampling + 2-opt | optimum | paper |")
-    print("|---|---|---|---|---|---|---|")
-    for name, r in results.items():
-        for n, row in r["paper"].items():
-            print(
-                f"| {name} | {n} | {row['greedy']:.3f} | {row['sample']:.3f} | {row['sample+2opt']:.3f} | "
-                f"{paper_optima[n]:.3f} | {PAPER_MODEL[n]:.3f} |"
-            )
-    print("\nTable 6 analogue")
-    print("| model | params | after pruning | sparsity | s/step (median) | steps |")
-    print("|---|---|---|---|---|---|")
-    for name, r in results.items():
-        t = r["table6"]
-        print(
-            f"| {name} | {t['params_initial']:,} | {t['params_pruned']:,} | {t['sparsity_pct']:.2f}% | "
-            f"{t['seconds_per_step']:.2f} | {t['steps']} |"
-        )
+    _print_tables(results, args, paper_optima)
+    _plot(results, args.samples, ROOT / "benchmarks" / "results" / "bench_ptrnet.png")
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     payload = {
         "benchmark": "bench_ptrnet",
         "machine": {
             "platform": platform.platform(),
+            "processor": _cpu_name(),
             "python": platform.python_version(),
+            "torch": torch.__version__,
             "threads": args.threads,
         },
         "instances": args.instances,

@@ -13,8 +13,10 @@ from planner.ptrnet.infer import PtrNetPlanner
 from planner.ptrnet.model import ActorConfig, PointerActor, ema_weights, tour_lengths
 from planner.ptrnet.train import (
     TrainConfig,
+    export_weights,
     greedy_length,
     load_checkpoint,
+    load_model,
     new_state,
     resume_state,
     save,
@@ -148,3 +150,42 @@ def test_train_command_writes_checkpoints_log_and_plot(tmp_path, capsys):
     bad.write_text("lernrate = 0.1\n")
     assert main(["train", "--config", str(bad), "--out", str(tmp_path / "y")]) == 2
     assert "unknown key 'lernrate'" in capsys.readouterr().err
+
+
+def test_exported_weights_decode_the_same_and_keep_the_masks_but_do_not_resume(tmp_path):
+    state = new_state(TrainConfig(variant="dema-prune", **TINY))
+    for _ in range(2):
+        train_step(state)
+    full, slim = tmp_path / "latest.pt", tmp_path / "model.pt"
+    save(state, full)
+    export_weights(full, slim)
+    assert slim.stat().st_size < full.stat().st_size
+    model = load_model(slim)
+    assert model.step == 2 and model.config == state.config
+    assert model.pruner is not None and model.pruner.pruned() == state.pruner.pruned()
+    points = torch.rand(3, 11, 3)
+    state.actor.eval(), model.actor.eval()
+    with torch.no_grad():
+        assert torch.equal(state.actor(points, decode="greedy")[0], model.actor(points, decode="greedy")[0])
+    with pytest.raises(ValueError, match="cannot be resumed"):
+        resume_state(slim)
+
+
+def test_shipped_models_are_registered_planners_that_import_torch_lazily():
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, planner; names = planner.available(); "
+        "assert 'torch' not in sys.modules, 'torch imported by the registry'; "
+        "assert names[-2:] == ['ptrnet', 'ac-rl-ptrnet'], names; "
+        "p = planner.get('ac-rl-ptrnet', decode='sample', samples=4); "
+        "assert 'torch' in sys.modules and p.params.checkpoint.endswith('full/best.pt')"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)
+    import planner
+
+    with pytest.raises(ValueError, match="decode must be 'greedy' or 'sample'"):
+        planner.get("ptrnet", decode="beam")
+    with pytest.raises(ValueError, match="checkpoint not found"):
+        planner.get("ptrnet", checkpoint="/nonexistent/model.pt")

@@ -12,6 +12,8 @@ the cheapest under the instance's own objective; ``polish`` then runs 2-opt
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
 
 import numpy as np
 import torch
@@ -22,8 +24,20 @@ from planner.ptrnet.model import ActorConfig, PointerActor
 from planner.ptrnet.train import load_checkpoint
 from planner.types import PickInstance, ProgressCallback, cycle_cost
 
+CHECKPOINTS = Path(__file__).resolve().parent / "checkpoints"
+SHIPPED_BASELINE = CHECKPOINTS / "baseline" / "best.pt"
+SHIPPED_FULL = CHECKPOINTS / "full" / "best.pt"
+
 
 def load_actor(path: str) -> PointerActor:
+    """The actor of a checkpoint, in eval mode; cached per file and modification time."""
+    resolved = Path(path).resolve()
+    stamp = resolved.stat().st_mtime_ns if resolved.exists() else 0
+    return _load_actor(str(resolved), stamp)
+
+
+@lru_cache(maxsize=8)
+def _load_actor(path: str, stamp: int) -> PointerActor:
     payload = load_checkpoint(path)
     try:
         actor = PointerActor(ActorConfig(**payload["actor_config"]))
@@ -42,7 +56,7 @@ def unit_cube(coords: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True)
 class PtrNetParams:
-    checkpoint: str = ""
+    checkpoint: str = str(SHIPPED_BASELINE)
     decode: str = "greedy"
     samples: int = 128
     polish: bool = False
@@ -56,8 +70,13 @@ class PtrNetParams:
             raise ValueError(f"ptrnet: samples must be >= 1, got {self.samples!r}")
 
 
+@dataclass(frozen=True)
+class ACRLPtrNetParams(PtrNetParams):
+    checkpoint: str = str(SHIPPED_FULL)
+
+
 class PtrNetPlanner(CyclePlanner):
-    """The seed paper's pointer network, from a trained checkpoint."""
+    """Pointer network (Bahdanau attention, LSTM critic), the paper's baseline; shipped checkpoint."""
 
     name = "ptrnet"
     Params = PtrNetParams
@@ -98,3 +117,10 @@ class PtrNetPlanner(CyclePlanner):
         cut = int(np.argmax(edges))
         path = np.roll(nodes, -(cut + 1))
         return np.concatenate([[0], path])
+
+
+class ACRLPtrNetPlanner(PtrNetPlanner):
+    """AC-RL-PtrNet (DEMA attention, Group C pruning, enhanced critic), the paper's model; shipped."""
+
+    name = "ac-rl-ptrnet"
+    Params = ACRLPtrNetParams

@@ -244,8 +244,62 @@ def load_checkpoint(path: Path | str) -> dict:
     return payload
 
 
+WEIGHT_KEYS = (
+    "format",
+    "train_config",
+    "actor_config",
+    "actor",
+    "critic",
+    "masks",
+    "step",
+    "best_validation",
+)
+
+
+def export_weights(source: Path | str, target: Path | str) -> None:
+    """Write ``source`` without optimiser, scheduler, generator state and history.
+
+    A third of the size; it serves inference and the parameter report but
+    cannot be resumed. The ablation models ship this way.
+    """
+    payload = load_checkpoint(source)
+    target = Path(target)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    tmp = target.with_suffix(".tmp")
+    torch.save({key: payload[key] for key in WEIGHT_KEYS}, tmp)
+    tmp.replace(target)
+
+
+@dataclass
+class TrainedModel:
+    config: TrainConfig
+    actor: PointerActor
+    critic: torch.nn.Module
+    pruner: Pruner | None
+    step: int
+
+
+def load_model(path: Path | str) -> TrainedModel:
+    """The networks of a full or exported checkpoint, with the pruning masks it trained under."""
+    payload = load_checkpoint(path)
+    config = TrainConfig(**payload["train_config"])
+    actor, critic, pruner = build(config)
+    try:
+        actor.load_state_dict(payload["actor"])
+        critic.load_state_dict(payload["critic"])
+    except RuntimeError as exc:
+        raise ValueError(
+            f"{path}: weights do not match the model configuration ({str(exc).splitlines()[0]})"
+        ) from None
+    if pruner is not None:
+        pruner.masks = {k: v.to(torch.bool) for k, v in payload["masks"].items()}
+    return TrainedModel(config, actor, critic, pruner, int(payload["step"]))
+
+
 def resume_state(path: Path, device: str = "cpu") -> TrainState:
     payload = load_checkpoint(path)
+    if "actor_opt" not in payload:
+        raise ValueError(f"{path}: holds exported weights only and cannot be resumed")
     config = TrainConfig(**payload["train_config"])
     state = new_state(config, device)
     try:
