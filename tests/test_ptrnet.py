@@ -140,8 +140,13 @@ def test_train_command_writes_checkpoints_log_and_plot(tmp_path, capsys):
     assert main(args) == 0
     for name in ("latest.pt", "best.pt", "log.csv", "curves.png"):
         assert (out / name).exists(), name
+    # A run stopped after logging a step it never checkpointed: resuming drops that row.
+    with open(out / "log.csv", "a") as handle:
+        handle.write("3,-1.0,0.1,,,0.01\n")
     assert main([*args[:-4], "--steps", "4", "--out", str(out), "--resume"]) == 0
     assert load_checkpoint(out / "latest.pt")["step"] == 4
+    steps = [line.split(",")[0] for line in (out / "log.csv").read_text().splitlines()[1:]]
+    assert steps == ["1", "2", "3", "4"]
     capsys.readouterr()
     if not torch.cuda.is_available():  # on a GPU machine this would start a real run
         assert main(["train", "--device", "cuda", "--out", str(tmp_path / "x")]) == 2

@@ -346,6 +346,8 @@ def train(
     log_path = out / "log.csv"
     out.mkdir(parents=True, exist_ok=True)
     new_log = not log_path.exists() or not resume
+    if not new_log:
+        _truncate_log(log_path, state.step)
     with open(log_path, "w" if new_log else "a", newline="") as handle:
         writer = csv.writer(handle)
         if new_log:
@@ -388,6 +390,18 @@ def train(
                 plot_log(log_path, out / "curves.png")
     bar.close()
     return state
+
+
+def _truncate_log(log_path: Path, step: int) -> None:
+    """Drop rows logged after the checkpoint (a run stopped between checkpoints) before appending."""
+    with open(log_path, newline="") as handle:
+        rows = list(csv.reader(handle))
+    kept = rows[:1] + [row for row in rows[1:] if row and int(row[0]) <= step]
+    if len(kept) != len(rows):
+        tmp = log_path.with_suffix(".tmp")
+        with open(tmp, "w", newline="") as handle:
+            csv.writer(handle).writerows(kept)
+        tmp.replace(log_path)
 
 
 def plot_log(log_path: Path, png: Path) -> None:
