@@ -76,6 +76,7 @@ class CellHandles:
     position_actuators: NDArray[np.int64]
     velocity_actuators: NDArray[np.int64]
     chassis_qpos: int
+    chassis_dof: int
     chassis_actuator: int
     platform_qpos: int
     """qpos address of the platform free joint's x coordinate."""
@@ -146,6 +147,7 @@ class CellHandles:
                 [ident(act, names.velocity_actuator(a)) for a in names.ARMS], dtype=np.int64
             ),
             chassis_qpos=int(model.jnt_qposadr[ident(joint, names.CHASSIS_JOINT)]),
+            chassis_dof=int(model.jnt_dofadr[ident(joint, names.CHASSIS_JOINT)]),
             chassis_actuator=ident(act, names.CHASSIS_ACTUATOR),
             platform_qpos=int(model.jnt_qposadr[ident(joint, names.PLATFORM_JOINT)]),
             tcp_site=ident(site, names.TCP_SITE),

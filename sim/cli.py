@@ -596,6 +596,117 @@ def cmd_train(args: argparse.Namespace) -> int:
     return 0
 
 
+DEFAULT_TRIAL_PLANNERS = ("nearest-neighbour", "lkh", "aco", "ac-rl-ptrnet[polish=true]")
+"""A representative set for the default trial: a construction heuristic, the strongest classical
+solver, the paper's best swarm baseline, and the paper's model with the 2-opt polish that lets it
+follow the time objective."""
+
+
+def cmd_trial(args: argparse.Namespace) -> int:
+    import planner
+    from sim import report, sweep
+
+    if args.seeds < 1:
+        raise UserError(f"--seeds must be >= 1, got {args.seeds}")
+    if args.first_seed < 0:
+        raise UserError(f"--first-seed must be >= 0, got {args.first_seed}")
+    if args.workers is not None and args.workers < 1:
+        raise UserError(f"--workers must be >= 1, got {args.workers}")
+    if args.rows is not None and args.rows < 1:
+        raise UserError(f"--rows must be >= 1, got {args.rows}")
+    if args.row_length is not None and not (math.isfinite(args.row_length) and args.row_length > 0):
+        raise UserError(f"--row-length must be a positive number of metres, got {args.row_length}")
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise UserError(f"--out {args.out}: is a file, not a folder")
+    scenarios = args.scenarios or [DEFAULT_SCENARIO]
+    for name in scenarios:
+        _load_scenario(name, None)  # a missing or bad file fails here, before any work
+    texts = _split_planners(args.planners)
+    if texts == ["all"]:
+        texts = planner.available()
+    if not texts:
+        raise UserError("--planners names no planner")
+    try:
+        specs_planners = [sweep.parse_planner(t) for t in texts]
+        objectives = [o.strip() for o in args.objectives.split(",") if o.strip()]
+        seeds = range(args.first_seed, args.first_seed + args.seeds)
+        specs = sweep.expand(scenarios, specs_planners, objectives, seeds, args.row_length, args.rows)
+        sweep.check(specs)
+    except ValueError as exc:
+        raise UserError(str(exc)) from None
+    workers = args.workers or os.cpu_count() or 1
+    where = f"Ray at {args.ray}" if args.ray else f"{min(workers, len(specs))} worker(s)"
+    print(
+        f"trial     {len(specs)} runs ({len(scenarios)} scenario(s) x {len(specs_planners)} planner(s) x "
+        f"{len(objectives)} objective(s) x {args.seeds} seed(s)) on {where}, results in {out}"
+    )
+    from tqdm import tqdm
+
+    bar = tqdm(total=len(specs), unit="run", disable=None)
+    resumed = 0
+
+    def on_done(spec, record, was_resumed: bool) -> None:
+        nonlocal resumed
+        resumed += was_resumed
+        bar.update(1)
+        bar.set_postfix_str(f"{spec.planner.label} {spec.objective} seed {spec.seed}", refresh=False)
+
+    try:
+        records = sweep.run_sweep(
+            specs, out, workers=workers, ray_address=args.ray, replay=args.rerun, on_done=on_done
+        )
+    except KeyboardInterrupt:
+        bar.close()
+        done = len(sweep.finished_runs(out))
+        print(
+            f"safpick: interrupted; {done} finished run(s) are kept in {out}/runs: run the same command "
+            "to resume",
+            file=sys.stderr,
+        )
+        return 130
+    except sweep.SweepError as exc:
+        raise UserError(str(exc)) from None
+    finally:
+        bar.close()
+    if resumed:
+        print(f"resumed   {resumed} run(s) were already done in {out}/runs")
+    loaded = {s.scenario: sweep.load_scenario_for(s) for s in specs}
+    meta = {
+        "runs": len(records),
+        "scenarios": scenarios,
+        "planners": [p.label for p in specs_planners],
+        "objectives": objectives,
+        "seeds": f"{args.first_seed}..{args.first_seed + args.seeds - 1}",
+        "row_length": ", ".join(f"{sc.field.row_length:g} m" for sc in loaded.values()),
+        "rows": ", ".join(str(sc.trial.rows) for sc in loaded.values()),
+        "command": "safpick trial " + " ".join(sys.argv[2:]) if len(sys.argv) > 1 else "safpick trial",
+    }
+    files = report.write_report(records, out, meta)
+    print()
+    print(files["summary"].read_text())
+    for path in files.values():
+        print(f"wrote     {path}")
+    if args.rerun:
+        print(f"wrote     {len(records)} replay(s) in {out / 'replays'} (open with: rerun FILE.rrd)")
+    return 0
+
+
+def _split_planners(text: str) -> list[str]:
+    """Split on commas outside brackets: 'lkh,aco[ants=20,alpha=1]' -> ['lkh', 'aco[ants=20,alpha=1]']."""
+    parts, depth, current = [], 0, ""
+    for ch in text:
+        depth += ch == "["
+        depth -= ch == "]"
+        if ch == "," and depth == 0:
+            parts.append(current)
+            current = ""
+        else:
+            current += ch
+    parts.append(current)
+    return [p.strip() for p in parts if p.strip()]
+
+
 def cmd_planners(args: argparse.Namespace) -> int:
     import planner
 
@@ -734,6 +845,52 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--resume", action="store_true", help="continue from OUT/latest.pt")
     train.add_argument("--out", required=True, metavar="DIR")
     train.set_defaults(func=cmd_train)
+
+    trial = sub.add_parser(
+        "trial",
+        help="virtual field trial: planners compared on executed time (the main job)",
+        description=(
+            "Work the rows of each SCENARIO with every planner and seed: the chassis drives from stop "
+            "to stop in the physics, each stop's heads are planned and picked. Writes results.csv, "
+            "timings.csv, results.json, summary.md (mean and 95%% interval of executed time, heads "
+            "per hour, path and planning time per planner, paired tests against the best) and plots "
+            "to OUT; a sweep that was stopped resumes where it left off."
+        ),
+    )
+    trial.add_argument(
+        "scenarios",
+        nargs="*",
+        metavar="SCENARIO",
+        help=f"shipped name or TOML file (default: {DEFAULT_SCENARIO})",
+    )
+    trial.add_argument(
+        "--planners",
+        default=",".join(DEFAULT_TRIAL_PLANNERS),
+        metavar="A,B,...|all",
+        help="planners, each NAME or NAME[key=value,...] (default: %(default)s; 'all': every registered one)",
+    )
+    trial.add_argument(
+        "--objectives",
+        default="euclidean,time",
+        metavar="A,B",
+        help="what planners minimise: euclidean, squared, time (default: %(default)s)",
+    )
+    trial.add_argument("--seeds", type=int, default=3, help="seeds 0..N-1 per scenario (default 3)")
+    trial.add_argument("--first-seed", type=int, default=0, help="first seed (default 0)")
+    trial.add_argument("--row-length", type=float, metavar="M", help="override the scenarios' row length (m)")
+    trial.add_argument("--rows", type=int, help="override the scenarios' number of rows worked")
+    where = trial.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, help="local worker processes (default: one per core)")
+    where.add_argument(
+        "--ray",
+        metavar="ADDRESS",
+        help="run on a Ray cluster ('auto', ray://host:port, or 'local' to start one)",
+    )
+    trial.add_argument(
+        "--out", default="out/trial", metavar="DIR", help="results folder (default: %(default)s)"
+    )
+    trial.add_argument("--rerun", action="store_true", help="also write a Rerun replay per run (OUT/replays)")
+    trial.set_defaults(func=cmd_trial)
 
     planners = sub.add_parser("planners", help="list the registered planners")
     planners.set_defaults(func=cmd_planners)

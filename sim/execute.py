@@ -11,6 +11,11 @@ The executor reacts where a real controller would:
   whole dwell, and the head is marked picked (recoloured, its collisions off);
 * after the last segment it waits likewise for the TCP to be back home.
 
+In a field trial the executor first drives the chassis to the stop
+(:meth:`Executor.drive`) with the arm held at home, and the picks start from
+where the chassis measurably stands. Heads picked at earlier stops are marked
+picked in the model before anything runs.
+
 So executed time is the planned time plus every wait the physics forced.
 Everything measured comes from sensors computed in C each step: TCP path,
 tracking error against the reference, loop-closure gaps, shoulder torques and
@@ -23,6 +28,7 @@ reported with the simulation time.
 from __future__ import annotations
 
 import copy
+import dataclasses
 from dataclasses import dataclass, field
 
 import mujoco
@@ -31,7 +37,17 @@ from mujoco import rollout
 from numpy.typing import NDArray
 
 from sim.cell import Cell
-from sim.motion import MotionPlan, approach_point, joint_reference, motion_envelope, plan_motion
+from sim.motion import (
+    Limits,
+    MotionPlan,
+    Segment,
+    approach_point,
+    joint_reference,
+    motion_envelope,
+    plan_motion,
+    rest_to_rest_duration,
+    sample_segment,
+)
 from sim.robot import Reach, check_reach, ik
 
 PICKED_RGBA = (0.55, 0.55, 0.55, 0.35)
@@ -85,6 +101,12 @@ class ExecutionResult:
     diverged: str | None = None
     """Why and when the simulation stopped early, or None."""
     planning_time_s: float = 0.0
+    drive_time_s: float = 0.0
+    """Driving to the stop and settling there, before the picks (trials only)."""
+    drive_energy_j: float = 0.0
+    """Mechanical work of the chassis drive, sum of |F v| dt (J)."""
+    chassis_x: float = 0.0
+    """Where the chassis stood while picking (m, measured)."""
     trace: dict[str, NDArray] = field(default_factory=dict, repr=False)
     """Sampled time series for replays: time, qpos, tcp, reference tcp, tracking error, loop gap."""
 
@@ -122,6 +144,8 @@ class ExecutionResult:
             "effort_rms_nm": self.effort_rms_nm,
             "energy_j": self.energy_j,
             "planning_time_s": self.planning_time_s,
+            "drive_time_s": self.drive_time_s,
+            "drive_energy_j": self.drive_energy_j,
             "diverged": self.diverged,
             "pick_times_s": [p.done_time_s for p in self.picks],
         }
@@ -228,17 +252,27 @@ class Executor:
         self.collateral = 0
         self.collateral_names: set[str] = set()
         self.target_geom = -1
+        self.drive_energy = 0.0
+        self.drive_steps = 0
+        """Steps spent driving; picking time is the rest."""
 
     # -- low level --------------------------------------------------------------------------
 
-    def _run(self, q: NDArray, qdot: NDArray, ref_tcp: NDArray) -> NDArray | None:
-        """Roll out control samples (each held for n_substeps steps); returns TCP per step."""
+    def _run(
+        self, q: NDArray, qdot: NDArray, ref_tcp: NDArray, chassis: NDArray | None = None
+    ) -> NDArray | None:
+        """Roll out control samples (each held for n_substeps steps); returns TCP per step.
+
+        ``chassis`` is the drive's command per sample; without it the drive holds its last one.
+        """
         if self.diverged:
             return None
         h = self.cell.handles
         control = np.repeat(np.tile(self.data.ctrl, (len(q), 1)), self.n_sub, axis=0)
         control[:, h.position_actuators] = np.repeat(q, self.n_sub, axis=0)
         control[:, h.velocity_actuators] = np.repeat(qdot, self.n_sub, axis=0)
+        if chassis is not None:
+            control[:, h.chassis_actuator] = np.repeat(chassis, self.n_sub)
         # Sample k is the reference at the start of its control step, when that step's
         # sensors read the state: compare them directly.
         ref_steps = np.repeat(ref_tcp, self.n_sub, axis=0)
@@ -259,11 +293,23 @@ class Executor:
             self.diverged = f"{why} at t = {t0 + bad * self.dt:.3f} s"
             return None
         mujoco.mj_setState(self.model, self.data, states[-1], self.state_spec)
+        self._chassis_work(states, control)
         self.steps += len(control)
         self.data.ctrl[:] = control[-1]
         self.recorder.add(t0, self.dt, states, sensors, ref_steps)
         self._count_touches(sensors)
         return sensors[:, h.tcp_sensor]
+
+    def _chassis_work(self, states: NDArray, control: NDArray) -> None:
+        """Drive work, sum of |F v| dt, with F the position servo's force recomputed from the state."""
+        h = self.cell.handles
+        x = states[:, 1 + h.chassis_qpos]
+        v = states[:, 1 + self.model.nq + h.chassis_dof]
+        act = h.chassis_actuator
+        kp, kv = self.model.actuator_gainprm[act, 0], -self.model.actuator_biasprm[act, 2]
+        low, high = self.model.actuator_forcerange[act]
+        force = np.clip(kp * (control[:, act] - x) - kv * v, low, high)
+        self.drive_energy += float(np.sum(np.abs(force * v)) * self.dt)
 
     def _count_touches(self, sensors: NDArray) -> None:
         if len(self.touch_geoms) == 0:
@@ -296,6 +342,66 @@ class Executor:
             if np.linalg.norm(tcp[-1] - target) <= tol:
                 return True
         return False
+
+    # -- the drive between stops ------------------------------------------------------------
+
+    def drive(self, target_x: float, limits: Limits, tolerance: float, speed: float, timeout: float) -> bool:
+        """Drive the chassis to ``target_x`` with the arm held at home; True once it has settled there.
+
+        The chassis follows a jerk-limited rest-to-rest profile (ruckig, as the
+        arm's moves). Its drive is a position servo with damping ``kv``; the
+        command leads the profile by ``kv / kp`` times its speed, so the servo's
+        damping term tracks the profile's speed instead of braking against it.
+        The chassis has arrived when it is within ``tolerance`` of the target
+        and slower than ``speed``; that wait lasts at most ``timeout``.
+        """
+        before = self.steps
+        try:
+            return self._drive(target_x, limits, tolerance, speed, timeout)
+        finally:
+            self.drive_steps += self.steps - before
+
+    def _drive(self, target_x: float, limits: Limits, tolerance: float, speed: float, timeout: float) -> bool:
+        h = self.cell.handles
+        home = np.array([0.0, 0.0, self.geometry.workspace_top])
+        q_home = ik(self.geometry, home[None])[0][0]
+        act = h.chassis_actuator
+        lead = -self.model.actuator_biasprm[act, 2] / self.model.actuator_gainprm[act, 0]
+        start = float(self.data.qpos[h.chassis_qpos])
+        segment = Segment("drive", np.array([start, 0, 0]), np.array([target_x, 0, 0]), 0.0, limits)
+        if segment.length > 1e-9:
+            segment = dataclasses.replace(
+                segment, duration=float(rest_to_rest_duration(segment.length, limits))
+            )
+            position, velocity = sample_segment(segment, self.control_dt)
+            n = len(position)
+            command = position[:, 0] + lead * velocity[:, 0]
+            if (
+                self._run(
+                    np.repeat(q_home[None], n, 0), np.zeros((n, 3)), np.repeat(home[None], n, 0), command
+                )
+                is None
+            ):
+                return False
+        self.data.ctrl[act] = target_x
+        waited = 0.0
+        while True:
+            x, v = float(self.data.qpos[h.chassis_qpos]), float(self.data.qvel[h.chassis_dof])
+            if abs(x - target_x) <= tolerance and abs(v) <= speed:
+                return True
+            if waited >= timeout - 1e-12:
+                return False
+            if self._hold(q_home, home, SETTLE_CHUNK_S) is None:
+                return False
+            waited += SETTLE_CHUNK_S
+
+    def mark_picked_heads(self, heads: NDArray[np.int64]) -> None:
+        """Heads already picked (at earlier stops) are gone: grey and without collisions."""
+        for head in heads:
+            geom = int(self.cell.handles.head_geoms[int(head)])
+            if geom >= 0:
+                self.model.geom_rgba[geom] = PICKED_RGBA
+                self.model.geom_contype[geom] = 0
 
     def _mark_picked(self, point: int) -> None:
         geom = self._head_geom(point)
@@ -397,11 +503,14 @@ def execute_sequence(
     planner: str = "",
     planning_time_s: float = 0.0,
     record_every: float | None = 1 / 50,
+    executor: Executor | None = None,
 ) -> ExecutionResult:
     """Pick ``points[order]`` (arm frame, m) on ``cell`` with the chassis at ``chassis_x``.
 
     Points that fail the reach test (for the head or its approach point) are
-    skipped and reported in ``unreachable``; the rest keep their order.
+    skipped and reported in ``unreachable``; the rest keep their order. An
+    ``executor`` that has already driven to the stop carries on from its state
+    (``chassis_x`` and ``record_every`` are then its own).
     """
     check_sequence(points, order)
     points = np.asarray(points, dtype=np.float64)
@@ -431,14 +540,18 @@ def execute_sequence(
         if reason[i] != Reach.OK
     ]
     plan = plan_motion(points, np.array(keep, dtype=np.int64), home, motion, cell.scenario.sim.control_dt)
-    executor = Executor(cell, chassis_x, record_every, head_ids)
+    if executor is None:
+        executor = Executor(cell, chassis_x, record_every, head_ids)
+    else:
+        executor.head_ids = head_ids
     records, end_time = executor.run(plan)
+    drive_time = executor.drive_steps * executor.dt
     rec = executor.recorder
     samples = max(rec.samples, 1)
     planned_path = float(sum(s.length for s in plan.segments))
     return ExecutionResult(
         planner=planner,
-        executed_time_s=end_time,
+        executed_time_s=end_time - drive_time,
         predicted_time_s=plan.duration,
         path_length_m=rec.path,
         planned_path_length_m=planned_path,
@@ -454,5 +567,8 @@ def execute_sequence(
         energy_j=rec.energy,
         diverged=executor.diverged,
         planning_time_s=planning_time_s,
+        drive_time_s=drive_time,
+        drive_energy_j=executor.drive_energy,
+        chassis_x=float(executor.data.qpos[cell.handles.chassis_qpos]),
         trace=rec.trace(),
     )

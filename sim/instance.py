@@ -36,13 +36,21 @@ def stop_problem(
     stop: Stop,
     objective: str = "euclidean",
     with_home: bool | None = None,
+    heads: NDArray[np.int64] | None = None,
+    chassis_x: float | None = None,
 ) -> StopProblem:
-    """The picks at ``stop``; ``with_home`` None means home for field scenarios only."""
-    if len(stop.reachable) == 0:
+    """The picks at ``stop``; ``with_home`` None means home for field scenarios only.
+
+    A trial passes the ``heads`` still to pick (default: every reachable one) and
+    the measured ``chassis_x`` (default: the stop's nominal position).
+    """
+    heads = np.asarray(stop.reachable if heads is None else heads, dtype=np.int64)
+    if len(heads) == 0:
         raise ValueError(f"stop {stop.index} has no reachable heads to sequence")
     if with_home is None:
         with_home = scenario.paper_mapping is None
-    points = heads_in_arm_frame(field_, stop.chassis_x, scenario.chassis.mount_height)[stop.reachable]
+    x = stop.chassis_x if chassis_x is None else chassis_x
+    points = heads_in_arm_frame(field_, x, scenario.chassis.mount_height)[heads]
     instance = PickInstance(
         points,
         home=home_tcp(scenario) if with_home else None,
@@ -50,4 +58,4 @@ def stop_problem(
         objective=objective,
         name=f"{scenario.name}/stop{stop.index}",
     )
-    return StopProblem(instance=instance, heads=np.array(stop.reachable), stop=stop)
+    return StopProblem(instance=instance, heads=heads, stop=stop)

@@ -242,3 +242,123 @@ def record_run(
     rec.flush()
     rec.disconnect()
     return path
+
+
+def record_trial(path: Path | str, scenario, result) -> Path:
+    """Write a replay of a whole field trial (``run_trial(..., keep_runs=True)``) to ``path``.
+
+    Stops follow each other on one timeline: the chassis drives in, the arm
+    picks, the next stop begins where the last ended (a headland turn between
+    rows). Row r is drawn ``r`` row spacings to the side. Heads are coloured by
+    state over time; the plan shown is the current stop's.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    runs = result.stop_runs
+    if not runs:
+        raise ValueError("the trial kept no stop runs; run it with keep_runs=True")
+    rec = rr.RecordingStream(
+        application_id="safpick",
+        recording_id=f"{result.scenario}-{result.planner}-{result.objective}-seed{result.seed}",
+    )
+    rec.save(str(path), default_blueprint=_blueprint())
+    rec.log(WORLD, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+    bodies = _log_robot_geometry(rec, runs[0]["cell"])
+    spacing = getattr(scenario.field, "row_spacing", 0.0)
+    mount = scenario.chassis.mount_height
+
+    # Crop of every worked row, and the heads' states as events in time.
+    strips, head_xyz, head_key = [], [], []
+    from sim.trial import HEAD_KEY, row_field
+
+    for row in range(scenario.trial.rows):
+        field_ = row_field(scenario, row)
+        shift = np.array([0.0, row * spacing, 0.0])
+        for p in range(field_.n_plants):
+            if field_.plant_row[p] == 0:
+                base = field_.plant_positions[p] + shift
+                strips.append([base, base + np.array([0.0, 0.0, field_.plant_heights[p]])])
+        for h in field_.worked_row_heads():
+            root = field_.branch_roots[h]
+            if np.all(np.isfinite(root)):
+                strips.append([root + shift, field_.head_positions[h] + shift])
+            head_xyz.append(field_.head_positions[h] + shift)
+            head_key.append(row * HEAD_KEY + int(h))
+    rec.log(f"{CROP}/stems", rr.LineStrips3D(strips, colors=(70, 140, 50), radii=0.003), static=True)
+    index = {k: i for i, k in enumerate(head_key)}
+    state = np.array(["waiting"] * len(head_key), dtype=object)
+    for key, account in result.heads.items():
+        if account["status"] == "unreachable":
+            state[index[key]] = "unreachable"
+    heads = np.array(head_xyz)
+
+    def log_heads(t: float) -> None:
+        rec.set_time(TIMELINE, duration=t)
+        rec.log(FLOWERS, rr.Points3D(heads, colors=[STATE_COLOURS[s] for s in state], radii=0.014))
+
+    log_heads(0.0)
+    # Each stop starts when the one before it ended (its drive, its picks), plus a turn between rows.
+    start_of, clock, last_row = {}, 0.0, 0
+    for outcome in result.stops:
+        if outcome.row != last_row:
+            clock += scenario.trial.row_change_time
+            last_row = outcome.row
+        start_of[(outcome.row, outcome.stop)] = clock
+        clock += outcome.driving_time_s + outcome.picking_time_s
+    tcp_world_all = []
+    for run in runs:
+        cell, execution, row = run["cell"], run["execution"], run["row"]
+        offset = start_of[(row, run["stop"].index)]
+        trace = execution.trace
+        shift = np.array([0.0, row * spacing, 0.0])
+        times = rr.TimeColumn(TIMELINE, duration=offset + trace["time"])
+        pose_times = rr.TimeColumn(TIMELINE, duration=offset + trace["qpos_time"])
+        pos, quat = _body_poses(cell, trace["qpos"], bodies)
+        for k, b in enumerate(bodies):
+            rec.send_columns(
+                f"{ROBOT}/{cell.model.body(b).name}",
+                indexes=[pose_times],
+                columns=rr.Transform3D.columns(translation=pos[:, k] + shift, quaternion=quat[:, k]),
+            )
+        chassis = trace["qpos"][:, cell.handles.chassis_qpos]
+        tcp_world = trace["tcp"] + np.column_stack(
+            [chassis, np.zeros_like(chassis), np.full_like(chassis, mount)]
+        )
+        tcp_world += shift
+        tcp_world_all.append(tcp_world)
+        rec.send_columns(TCP_NOW, indexes=[times], columns=rr.Points3D.columns(positions=tcp_world))
+        base = np.array([execution.chassis_x, 0.0, mount]) + shift
+        rec.set_time(TIMELINE, duration=offset + execution.drive_time_s)
+        name = execution.planner or "plan"
+        rec.log(PLAN, rr.LineStrips3D([execution.planned_route + base], colors=(40, 120, 230), radii=0.002))
+        rec.log(
+            EVENTS, rr.TextLog(f"row {row} stop {run['stop'].index}: {len(execution.picks)} heads ({name})")
+        )
+        for pick in execution.picks:
+            key = row * HEAD_KEY + pick.head
+            state[index[key]] = (
+                "picked" if pick.picked else ("missed" if state[index[key]] != "picked" else "picked")
+            )
+            log_heads(offset + pick.done_time_s)
+            rec.set_time(TIMELINE, duration=offset + pick.done_time_s)
+            level = rr.TextLogLevel.INFO if pick.picked else rr.TextLogLevel.WARN
+            rec.log(EVENTS, rr.TextLog(f"head {pick.head}: {pick.reason}", level=level))
+        shoulders = trace["qpos"][:, cell.handles.shoulder_qpos]
+        for arm in range(3):
+            rec.send_columns(
+                f"{JOINTS}/shoulder_{arm}",
+                indexes=[times],
+                columns=rr.Scalars.columns(scalars=shoulders[:, arm]),
+            )
+        rec.send_columns(
+            TRACKING, indexes=[times], columns=rr.Scalars.columns(scalars=1e3 * trace["tracking_error"])
+        )
+        rec.send_columns(LOOP, indexes=[times], columns=rr.Scalars.columns(scalars=1e3 * trace["loop_gap"]))
+    rec.log(
+        TCP_TRACE,
+        rr.LineStrips3D(tcp_world_all, colors=(230, 40, 40), radii=0.0015),
+        static=True,
+    )
+    rec.flush()
+    rec.disconnect()
+    return path

@@ -1,15 +1,24 @@
-"""Picking runs: one chassis stop planned and executed in the physics.
+"""Picking runs in the physics: one chassis stop, or a field trial along rows of stops.
 
-:func:`run_stop` is the unit a field trial repeats along a row: build the cell
-around the stop, form the instance of its reachable heads, plan with a
-registered planner (on length, squared length or predicted motion time),
-execute in MuJoCo and optionally write a Rerun replay.
+:func:`run_stop` plans and executes one stop: build the cell around it, form
+the instance of its reachable heads, plan with a registered planner (on length,
+squared length or predicted motion time), execute in MuJoCo and optionally
+write a Rerun replay.
+
+:func:`run_trial` is the field trial: per row, the chassis starts at the first
+stop and drives from stop to stop in the physics (:meth:`Executor.drive`); at
+each, the heads in reach that are not picked yet are planned from the measured
+chassis position and executed. Every head of the worked rows ends up picked,
+missed (with the physics' reason) or unreachable (with the reach test's). Time
+is the robot's: driving plus picking, plus a headland turn between rows;
+planning time is measured on the computer's clock and reported beside it.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import time
+import typing
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -19,10 +28,10 @@ import numpy as np
 import planner as planner_pkg
 from planner import PickInstance, PlanResult, ProgressCallback
 from sim.cell import Cell, build_cell, make_field, make_stops, stop_window
-from sim.execute import ExecutionResult, execute_sequence
+from sim.execute import ExecutionResult, Executor, execute_sequence
 from sim.field import Field, Stop
 from sim.instance import home_tcp, stop_problem
-from sim.motion import time_cost_matrix
+from sim.motion import Limits, time_cost_matrix
 from sim.scenario import Scenario
 
 OBJECTIVES = ("euclidean", "squared", "time")
@@ -50,14 +59,26 @@ class StopRun:
 
 
 def planning_instance(
-    scenario: Scenario, field_: Field, stop: Stop, objective: str, with_home: bool | None = None
+    scenario: Scenario,
+    field_: Field,
+    stop: Stop,
+    objective: str,
+    with_home: bool | None = None,
+    heads: np.ndarray | None = None,
+    chassis_x: float | None = None,
 ) -> tuple[PickInstance, np.ndarray]:
     """The instance to plan on: geometric objectives as they are, ``time`` over the motion model."""
     if objective not in OBJECTIVES:
         raise ValueError(f"objective must be one of {OBJECTIVES}, got {objective!r}")
     geometric = "euclidean" if objective == "time" else objective
     problem = stop_problem(
-        scenario, field_, stop, geometric, with_home=True if objective == "time" else with_home
+        scenario,
+        field_,
+        stop,
+        geometric,
+        with_home=True if objective == "time" else with_home,
+        heads=heads,
+        chassis_x=chassis_x,
     )
     instance = problem.instance
     if objective == "time":
@@ -139,3 +160,308 @@ def run_stop(
         replay=written,
         replay_time_s=time.perf_counter() - replay_start if written else 0.0,
     )
+
+
+# -- field trials: the chassis works along rows, stop after stop ---------------------------------
+
+
+@dataclass(frozen=True)
+class StopOutcome:
+    """What happened at one stop of a trial (plain numbers, one row of results.csv)."""
+
+    row: int
+    stop: int
+    chassis_x: float
+    """Measured chassis position while picking (m)."""
+    heads: int
+    """Heads sequenced here: reachable and not picked at an earlier stop."""
+    picked: int
+    missed: int
+    """Sequenced heads the physics did not pick here (a later stop may still pick them)."""
+    skipped: int
+    """Sequenced heads the executor's reach check refused (approach point out of reach)."""
+    tour_length_m: float
+    """Planned closed tour from home through the heads, straight-line length (m)."""
+    tour_cost: float
+    """The planner's objective value (m, m^2 or predicted s)."""
+    predicted_time_s: float
+    picking_time_s: float
+    """Executed in the physics, from arrival at the stop to the arm back home."""
+    driving_time_s: float
+    """Executed driving from the previous stop, settle included."""
+    planning_time_s: float
+    path_length_m: float
+    """Executed TCP path in the arm frame (m)."""
+    collateral_contacts: int
+    energy_j: float
+    """Shoulder actuators' mechanical work (J), arm weight excluded."""
+    drive_energy_j: float
+    max_tracking_error_mm: float
+    diverged: str = ""
+
+    WALL_CLOCK: typing.ClassVar[tuple[str, ...]] = ("planning_time_s",)
+    """Fields measured on the computer's clock; everything else is the same for the same seed."""
+
+
+@dataclass(frozen=True)
+class TrialResult:
+    scenario: str
+    planner: str
+    objective: str
+    seed: int
+    stops: list[StopOutcome]
+    heads: dict[int, dict[str, object]]
+    """Every head of the worked rows: ``{"row", "status": picked|missed|unreachable, "reason", "stop"}``,
+    keyed by ``row * HEAD_KEY + head index``."""
+    row_change_time_s: float
+    wall_time_s: float
+    stop_runs: list[dict[str, object]] = dataclasses.field(default_factory=list, repr=False)
+    """Per stop, for replays: the cell, the execution and the sequenced heads (kept when asked)."""
+
+    def totals(self) -> dict[str, float]:
+        picked = sum(s.picked for s in self.stops)
+        picking = sum(s.picking_time_s for s in self.stops)
+        driving = sum(s.driving_time_s for s in self.stops) + self.row_change_time_s
+        status = [h["status"] for h in self.heads.values()]
+        total = picking + driving
+        return {
+            "heads": len(self.heads),
+            "picked": picked,
+            "missed": status.count("missed"),
+            "unreachable": status.count("unreachable"),
+            "picking_time_s": picking,
+            "driving_time_s": driving,
+            "executed_time_s": total,
+            "heads_per_hour": 3600.0 * picked / total if total > 0 else 0.0,
+            "planning_time_s": sum(s.planning_time_s for s in self.stops),
+            "path_length_m": sum(s.path_length_m for s in self.stops),
+            "tour_length_m": sum(s.tour_length_m for s in self.stops),
+            "predicted_time_s": sum(s.predicted_time_s for s in self.stops),
+            "collateral_contacts": sum(s.collateral_contacts for s in self.stops),
+            "energy_j": sum(s.energy_j + s.drive_energy_j for s in self.stops),
+        }
+
+
+HEAD_KEY = 1_000_000
+"""Heads of row r are keyed ``r * HEAD_KEY + index`` in :attr:`TrialResult.heads`."""
+
+
+def row_field(scenario: Scenario, row: int) -> Field:
+    """Row 0 is the scenario's field (as ``safpick scene`` shows it); row r > 0 its own sample."""
+    if row == 0 or scenario.is_explicit:
+        return make_field(scenario)
+    from sim.field import sample_field
+
+    return sample_field(scenario.field, np.random.default_rng([scenario.seed, row]))
+
+
+def _tour_length(instance: PickInstance, order: np.ndarray) -> float:
+    nodes = instance.points[order]
+    if instance.home is not None:
+        nodes = np.vstack([instance.home, nodes, instance.home])
+    else:
+        nodes = np.vstack([nodes, nodes[:1]])
+    return float(np.sum(np.linalg.norm(np.diff(nodes, axis=0), axis=1)))
+
+
+def run_trial(
+    scenario: Scenario,
+    planner: str,
+    params: dict[str, Any] | None = None,
+    *,
+    seed: int = 0,
+    objective: str = "euclidean",
+    keep_runs: bool = False,
+    progress: typing.Callable[[int, int], None] | None = None,
+) -> TrialResult:
+    """Work ``scenario.trial.rows`` rows: at every stop drive there, plan the heads still in reach, pick.
+
+    The field comes from the scenario's seed; ``seed`` seeds the planner. The
+    chassis starts at the first stop of each row. At each stop the instance is
+    the reachable heads not yet picked, in the arm frame of the measured chassis
+    position; a head the physics missed stays eligible at later stops.
+    ``progress(done, total)`` is called after every stop. ``keep_runs`` keeps
+    each stop's cell and execution (with traces) for a replay.
+    """
+    if scenario.is_explicit:
+        raise ValueError(
+            f"scenario '{scenario.name}' is a fixed head list for one stop, not a field to trial"
+        )
+    start = time.perf_counter()
+    solver = planner_pkg.get(planner, **(params or {}))
+    tc = scenario.trial
+    limits = Limits(tc.drive_speed, tc.drive_acceleration, tc.drive_jerk)
+    fields = [row_field(scenario, r) for r in range(tc.rows)]
+    stops_per_row = [make_stops(scenario, f) for f in fields]
+    total = sum(len(s) for s in stops_per_row)
+    outcomes: list[StopOutcome] = []
+    heads: dict[int, dict[str, object]] = {}
+    stop_runs: list[dict[str, object]] = []
+    done = 0
+    for row, (field_, stops) in enumerate(zip(fields, stops_per_row, strict=True)):
+        picked: set[int] = set()
+        last_try: dict[int, tuple[str, int]] = {}
+        x_prev = stops[0].chassis_x
+        for stop in stops:
+            outcome, run = _work_stop(
+                scenario,
+                field_,
+                stop,
+                x_prev,
+                picked,
+                last_try,
+                solver,
+                seed,
+                objective,
+                limits,
+                row,
+                keep_runs,
+            )
+            outcomes.append(outcome)
+            if run is not None:
+                stop_runs.append(run)
+            x_prev = stop.chassis_x
+            done += 1
+            if progress is not None:
+                progress(done, total)
+        heads.update(_head_accounts(field_, stops, picked, last_try, row))
+    return TrialResult(
+        scenario=scenario.name,
+        planner=planner,
+        objective=objective,
+        seed=seed,
+        stops=outcomes,
+        heads=heads,
+        row_change_time_s=tc.row_change_time * (tc.rows - 1),
+        wall_time_s=time.perf_counter() - start,
+        stop_runs=stop_runs,
+    )
+
+
+def _work_stop(
+    scenario: Scenario,
+    field_: Field,
+    stop: Stop,
+    x_prev: float,
+    picked: set[int],
+    last_try: dict[int, tuple[str, int]],
+    solver: planner_pkg.base.CyclePlanner,
+    seed: int,
+    objective: str,
+    limits: Limits,
+    row: int,
+    keep_run: bool,
+) -> tuple[StopOutcome, dict[str, object] | None]:
+    tc = scenario.trial
+    low, high = stop_window(scenario, stop)
+    reach = stop.chassis_x - low
+    cell = build_cell(
+        scenario,
+        field_,
+        crop_window=(min(x_prev, stop.chassis_x) - reach, high),
+        context=False,
+        touch_sensors=True,
+    )
+    executor = Executor(cell, x_prev, 1 / 50 if keep_run else None)
+    executor.mark_picked_heads(np.array(sorted(picked), dtype=np.int64))
+    arrived = executor.drive(stop.chassis_x, limits, tc.arrive_tolerance, tc.arrive_speed, tc.arrive_timeout)
+    x_now = float(executor.data.qpos[cell.handles.chassis_qpos])
+    eligible = np.array([h for h in stop.reachable if int(h) not in picked], dtype=np.int64)
+    empty = dict(
+        row=row,
+        stop=stop.index,
+        chassis_x=x_now,
+        heads=0,
+        picked=0,
+        missed=0,
+        skipped=0,
+        tour_length_m=0.0,
+        tour_cost=0.0,
+        predicted_time_s=0.0,
+        picking_time_s=0.0,
+        driving_time_s=executor.drive_steps * executor.dt,
+        planning_time_s=0.0,
+        path_length_m=0.0,
+        collateral_contacts=executor.collateral,
+        energy_j=executor.recorder.energy,
+        drive_energy_j=executor.drive_energy,
+        max_tracking_error_mm=1e3 * executor.recorder.track_max,
+        diverged=executor.diverged or ("" if arrived else "chassis did not settle at the stop"),
+    )
+    if len(eligible) == 0 or not arrived:
+        for h in eligible:
+            last_try[int(h)] = ("chassis did not settle at the stop", stop.index)
+        return StopOutcome(**empty), None
+    instance, heads = planning_instance(
+        scenario, field_, stop, objective, with_home=True, heads=eligible, chassis_x=x_now
+    )
+    plan = solver.solve(instance, seed=seed)
+    execution = execute_sequence(
+        cell,
+        instance.points,
+        plan.tour.order,
+        head_ids=heads,
+        planner=solver.name,
+        planning_time_s=plan.planning_time_s,
+        executor=executor,
+    )
+    for pick in execution.picks:
+        if pick.picked:
+            picked.add(pick.head)
+        last_try[pick.head] = (pick.reason, stop.index)
+    for skip in execution.unreachable:
+        last_try[int(skip["head"])] = (str(skip["reason"]), stop.index)
+    outcome = StopOutcome(
+        **{
+            **empty,
+            "heads": len(heads),
+            "picked": execution.picked,
+            "missed": execution.missed,
+            "skipped": len(execution.unreachable),
+            "tour_length_m": _tour_length(instance, plan.tour.order),
+            "tour_cost": plan.cost,
+            "predicted_time_s": execution.predicted_time_s,
+            "picking_time_s": execution.executed_time_s,
+            "planning_time_s": plan.planning_time_s,
+            "path_length_m": execution.path_length_m,
+            "collateral_contacts": execution.collateral_contacts,
+            "energy_j": execution.energy_j,
+            "drive_energy_j": execution.drive_energy_j,
+            "max_tracking_error_mm": execution.max_tracking_error_mm,
+            "diverged": execution.diverged or "",
+        }
+    )
+    run = (
+        {"cell": cell, "execution": execution, "points": instance.points, "row": row, "stop": stop}
+        if keep_run
+        else None
+    )
+    return outcome, run
+
+
+def _head_accounts(
+    field_: Field, stops: list[Stop], picked: set[int], last_try: dict[int, tuple[str, int]], row: int
+) -> dict[int, dict[str, object]]:
+    """Every worked-row head once: picked, missed (last reason) or unreachable (first reason)."""
+    why_not: dict[int, tuple[str, int]] = {}
+    for stop in stops:
+        for entry in stop.unreachable_heads:
+            why_not.setdefault(int(entry["head"]), (str(entry["reason"]), stop.index))
+    accounts = {}
+    for h in field_.worked_row_heads():
+        h = int(h)
+        if h in picked:
+            status, (reason, where) = "picked", last_try[h]
+        elif h in last_try:
+            status, (reason, where) = "missed", last_try[h]
+        else:
+            status = "unreachable"
+            reason, where = why_not.get(h, ("outside every stop's workspace footprint", -1))
+        accounts[row * HEAD_KEY + h] = {
+            "row": row,
+            "head": h,
+            "status": status,
+            "reason": reason,
+            "stop": where,
+        }
+    return accounts

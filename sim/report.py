@@ -1,0 +1,374 @@
+"""A sweep's report: results.csv / results.json, a Markdown summary with paired tests, plots.
+
+Statistics are per scenario and objective, over seeds (each seed is one field,
+worked by every planner, so comparisons are paired):
+
+* mean and 95% t-interval of executed time (driving + picking), heads per
+  hour, executed TCP path and planning time per run;
+* for each planner against the best one (lowest mean executed time): the mean
+  paired difference, its 95% interval, and a paired t-test (the seed paper used
+  t-tests) with a Wilcoxon signed-rank test beside it, as executed times need
+  not be normal;
+* time-aware against length-optimal sequencing: for each planner run with both
+  objectives, the paired change in executed time.
+
+``results.csv`` has one row per run and stop, physics only (deterministic);
+``timings.csv`` the clock measurements per run and stop (planning time, wall
+time), which differ from one machine and one run to the next.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+
+KEY_FIELDS = ("scenario", "planner", "objective", "seed")
+
+
+def _mean_ci(values: list[float]) -> tuple[float, float]:
+    """Mean and half-width of the 95% t-interval (nan half-width for one value)."""
+    from scipy import stats
+
+    x = np.asarray(values, dtype=float)
+    if len(x) < 2:
+        return float(x.mean()) if len(x) else math.nan, math.nan
+    half = float(stats.t.ppf(0.975, len(x) - 1) * x.std(ddof=1) / math.sqrt(len(x)))
+    return float(x.mean()), half
+
+
+def _paired(a: list[float], b: list[float]) -> dict[str, float]:
+    """a - b paired: mean, 95% half-width, t-test and Wilcoxon p-values."""
+    from scipy import stats
+
+    d = np.asarray(a, dtype=float) - np.asarray(b, dtype=float)
+    mean, half = _mean_ci(list(d))
+    if len(d) < 2 or np.allclose(d, 0):
+        return {"mean": mean, "ci": half, "t_p": math.nan, "wilcoxon_p": math.nan, "n": len(d)}
+    t_p = float(stats.ttest_rel(a, b).pvalue)
+    try:
+        w_p = float(stats.wilcoxon(d).pvalue)
+    except ValueError:
+        w_p = math.nan
+    return {"mean": mean, "ci": half, "t_p": t_p, "wilcoxon_p": w_p, "n": len(d)}
+
+
+def _stop_columns() -> list[str]:
+    import dataclasses
+
+    from sim.trial import StopOutcome
+
+    return [f.name for f in dataclasses.fields(StopOutcome) if f.name not in StopOutcome.WALL_CLOCK]
+
+
+def csv_rows(records: list[dict]) -> list[dict[str, object]]:
+    """results.csv: one row per run and stop, the run's key first, physics only, in a fixed column order."""
+    columns = _stop_columns()
+    rows = []
+    for r in records:
+        for stop in r["physics"]["stops"]:
+            rows.append({**{k: r["key"][k] for k in KEY_FIELDS}, **{k: stop[k] for k in columns}})
+    return rows
+
+
+def timing_rows(records: list[dict]) -> list[dict[str, object]]:
+    rows = []
+    for r in records:
+        key = {k: r["key"][k] for k in KEY_FIELDS}
+        for clock, stop in zip(r["clock"]["stops"], r["physics"]["stops"], strict=True):
+            rows.append({**key, "row": stop["row"], "stop": stop["stop"], **clock, "wall_time_s": ""})
+        rows.append(
+            {
+                **key,
+                "row": "",
+                "stop": "whole run",
+                "planning_time_s": "",
+                "wall_time_s": r["clock"]["wall_time_s"],
+            }
+        )
+    return rows
+
+
+def to_csv(rows: list[dict[str, object]]) -> str:
+    if not rows:
+        return ""
+    fields = list(rows[0])
+    for row in rows[1:]:
+        fields += [k for k in row if k not in fields]
+    buffer = io.StringIO()
+    writer = csv.DictWriter(buffer, fieldnames=fields, lineterminator="\n")
+    writer.writeheader()
+    for row in rows:
+        writer.writerow({k: _csv_value(row.get(k, "")) for k in fields})
+    return buffer.getvalue()
+
+
+def _csv_value(value: object) -> object:
+    if isinstance(value, float):
+        return repr(value)  # shortest exact form: the same file for the same numbers
+    return value
+
+
+def summarise(records: list[dict]) -> dict:
+    """The statistics behind the summary, per (scenario, objective)."""
+    groups: dict[tuple[str, str], dict[str, dict[int, dict]]] = defaultdict(lambda: defaultdict(dict))
+    for r in records:
+        k = r["key"]
+        totals = {**r["physics"]["totals"], "planning_time_s": r["clock"]["planning_time_s"]}
+        groups[(k["scenario"], k["objective"])][k["planner"]][k["seed"]] = totals
+    out = {}
+    for (scenario, objective), by_planner in groups.items():
+        table = {}
+        for planner, by_seed in by_planner.items():
+            runs = list(by_seed.values())
+            table[planner] = {
+                "seeds": len(runs),
+                "picked": float(np.mean([t["picked"] for t in runs])),
+                "heads": float(np.mean([t["heads"] for t in runs])),
+                **{
+                    name: _mean_ci([t[name] for t in runs])
+                    for name in (
+                        "executed_time_s",
+                        "heads_per_hour",
+                        "path_length_m",
+                        "tour_length_m",
+                        "planning_time_s",
+                        "collateral_contacts",
+                        "energy_j",
+                    )
+                },
+            }
+        best = min(table, key=lambda p: table[p]["executed_time_s"][0])
+        for planner, by_seed in by_planner.items():
+            seeds = sorted(set(by_seed) & set(by_planner[best]))
+            table[planner]["vs_best"] = _paired(
+                [by_seed[s]["executed_time_s"] for s in seeds],
+                [by_planner[best][s]["executed_time_s"] for s in seeds],
+            )
+        out[(scenario, objective)] = {"best": best, "planners": table}
+    time_aware = {}
+    for (scenario, objective), by_planner in groups.items():
+        if objective == "time" or (scenario, "time") not in groups:
+            continue
+        timed = groups[(scenario, "time")]
+        for planner, by_seed in by_planner.items():
+            if planner not in timed:
+                continue
+            seeds = sorted(set(by_seed) & set(timed[planner]))
+            length = [by_seed[s]["executed_time_s"] for s in seeds]
+            fast = [timed[planner][s]["executed_time_s"] for s in seeds]
+            change = _paired(fast, length)
+            change["reduction_pct"] = 100 * (1 - float(np.mean(fast)) / float(np.mean(length)))
+            change["length_objective"] = objective
+            time_aware[(scenario, planner, objective)] = change
+    return {"groups": out, "time_aware": time_aware}
+
+
+def _fmt(mean_ci: tuple[float, float], digits: int = 1) -> str:
+    mean, half = mean_ci
+    if math.isnan(half):
+        return f"{mean:.{digits}f}"
+    return f"{mean:.{digits}f} ± {half:.{digits}f}"
+
+
+def _p(value: float) -> str:
+    if math.isnan(value):
+        return "–"
+    return f"{value:.2g}" if value >= 1e-4 else "<1e-4"
+
+
+def markdown(stats: dict, meta: dict) -> str:
+    lines = [
+        "# Virtual field trial",
+        "",
+        f"{meta['runs']} runs: scenarios {', '.join(meta['scenarios'])}; seeds {meta['seeds']}; "
+        f"row length {meta['row_length']}; rows {meta['rows']}.",
+        "Executed time is the robot's (driving + picking, in the physics); planning time is this "
+        "computer's clock and is not included in it. ± is the 95% t-interval over seeds; "
+        "differences are paired by seed (same field), with a paired t-test and a Wilcoxon signed-rank test.",
+        "",
+    ]
+    for (scenario, objective), group in stats["groups"].items():
+        best = group["best"]
+        lines += [
+            f"## {scenario}, objective `{objective}`",
+            "",
+            f"| planner | seeds | picked / heads | executed time (s) | heads per hour | TCP path (m) | "
+            f"planning (s/run) | vs {best} (s) | t-test p | Wilcoxon p |",
+            "|---|---|---|---|---|---|---|---|---|---|",
+        ]
+        ranked = sorted(group["planners"].items(), key=lambda kv: kv[1]["executed_time_s"][0])
+        for planner, row in ranked:
+            diff = row["vs_best"]
+            vs = "best" if planner == best else _fmt((diff["mean"], diff["ci"]), 2)
+            lines.append(
+                f"| {planner} | {row['seeds']} | {row['picked']:.1f} / {row['heads']:.1f} | "
+                f"{_fmt(row['executed_time_s'])} | {_fmt(row['heads_per_hour'], 0)} | "
+                f"{_fmt(row['path_length_m'], 2)} | {_fmt(row['planning_time_s'], 3)} | {vs} | "
+                f"{_p(diff['t_p']) if planner != best else '–'} | "
+                f"{_p(diff['wilcoxon_p']) if planner != best else '–'} |"
+            )
+        lines.append("")
+    if stats["time_aware"]:
+        lines += [
+            "## Time-aware against length-optimal sequencing",
+            "",
+            "Executed time with the `time` objective (the motion model's time-cost matrix) minus executed "
+            "time with the length objective, same planner, same fields.",
+            "",
+            "| scenario | planner | length objective | change (s) | reduction | t-test p | Wilcoxon p |",
+            "|---|---|---|---|---|---|---|",
+        ]
+        for (scenario, planner, objective), c in stats["time_aware"].items():
+            lines.append(
+                f"| {scenario} | {planner} | {objective} | {_fmt((c['mean'], c['ci']), 2)} | "
+                f"{c['reduction_pct']:.2f}% | {_p(c['t_p'])} | {_p(c['wilcoxon_p'])} |"
+            )
+        lines.append("")
+    return "\n".join(lines)
+
+
+def plot(records: list[dict], out: Path) -> list[Path]:
+    """executed_time.png, time_vs_length.png, per_stop.png; returns the paths written."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    written = []
+    planners = list(dict.fromkeys(r["key"]["planner"] for r in records))
+    colours = {p: plt.cm.tab20(k % 20) for k, p in enumerate(planners)}
+
+    # Executed time against the best run on the same field (scenario and seed): paired, so the
+    # spread between fields does not hide the differences between planners.
+    scenarios = list(dict.fromkeys(r["key"]["scenario"] for r in records))
+    objectives = list(dict.fromkeys(r["key"]["objective"] for r in records))
+    best: dict[tuple[str, int], float] = {}
+    for r in records:
+        field_key = (r["key"]["scenario"], r["key"]["seed"])
+        t = r["physics"]["totals"]["executed_time_s"]
+        best[field_key] = min(best.get(field_key, math.inf), t)
+    fig, axes = plt.subplots(
+        1, len(scenarios), figsize=(max(6.5, 0.9 * len(planners) * len(scenarios) + 2), 4.8), squeeze=False
+    )
+    width = 0.8 / len(objectives)
+    for ax, scenario in zip(axes[0], scenarios, strict=True):
+        for j, objective in enumerate(objectives):
+            for k, p in enumerate(planners):
+                rel = [
+                    100 * (r["physics"]["totals"]["executed_time_s"] / best[(scenario, r["key"]["seed"])] - 1)
+                    for r in records
+                    if r["key"]["planner"] == p
+                    and r["key"]["scenario"] == scenario
+                    and r["key"]["objective"] == objective
+                ]
+                if not rel:
+                    continue
+                x = k + (j - (len(objectives) - 1) / 2) * width
+                ax.boxplot([rel], positions=[x], widths=width * 0.8, showfliers=False, manage_ticks=False)
+                ax.scatter(
+                    np.full(len(rel), x),
+                    rel,
+                    s=9,
+                    color=plt.cm.tab10(j),
+                    zorder=3,
+                    label=objective if k == 0 else None,
+                )
+        ax.set_xticks(range(len(planners)), planners, rotation=30, ha="right", fontsize=7)
+        ax.set_title(scenario, fontsize=9)
+        ax.set_ylabel("executed time above the best run on the same field (%)")
+        ax.legend(title="objective", fontsize=7, title_fontsize=7)
+        ax.grid(axis="y", alpha=0.3)
+    fig.tight_layout()
+    written.append(out / "executed_time.png")
+    fig.savefig(written[-1], dpi=110)
+    plt.close(fig)
+
+    fig, ax = plt.subplots(figsize=(7, 5))
+    for p in planners:
+        stops = [s for r in records if r["key"]["planner"] == p for s in r["physics"]["stops"] if s["heads"]]
+        ax.scatter(
+            [s["tour_length_m"] for s in stops],
+            [s["picking_time_s"] for s in stops],
+            s=8,
+            alpha=0.6,
+            color=colours[p],
+            label=p,
+        )
+    ax.set_xlabel("planned tour length at the stop (m)")
+    ax.set_ylabel("executed picking time at the stop (s)")
+    ax.legend(fontsize=7, markerscale=2)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    written.append(out / "time_vs_length.png")
+    fig.savefig(written[-1], dpi=110)
+    plt.close(fig)
+
+    # Per-stop breakdown for the first scenario, objective and seed: picking and driving per stop.
+    first = records[0]["key"]
+    chosen = [r for r in records if all(r["key"][k] == first[k] for k in ("scenario", "objective", "seed"))]
+    fig, ax = plt.subplots(figsize=(max(7, 0.6 * len(chosen[0]["physics"]["stops"]) * len(chosen) / 3), 4.8))
+    width = 0.8 / len(chosen)
+    for j, r in enumerate(chosen):
+        stops = r["physics"]["stops"]
+        x = np.arange(len(stops)) + j * width
+        pick = [s["picking_time_s"] for s in stops]
+        drive = [s["driving_time_s"] for s in stops]
+        ax.bar(x, drive, width, color="0.6")
+        ax.bar(x, pick, width, bottom=drive, color=colours[r["key"]["planner"]], label=r["key"]["planner"])
+    ax.set_xticks(
+        np.arange(len(chosen[0]["physics"]["stops"])) + 0.4 - width / 2,
+        [f"{s['row']}.{s['stop']}" for s in chosen[0]["physics"]["stops"]],
+        fontsize=7,
+    )
+    ax.set_xlabel("row.stop (grey: driving)")
+    ax.set_ylabel("time at the stop (s)")
+    ax.set_title(f"{first['scenario']}, {first['objective']}, seed {first['seed']}", fontsize=9)
+    ax.legend(fontsize=7)
+    ax.grid(axis="y", alpha=0.3)
+    fig.tight_layout()
+    written.append(out / "per_stop.png")
+    fig.savefig(written[-1], dpi=110)
+    plt.close(fig)
+    return written
+
+
+def _json_safe(value: object) -> object:
+    if isinstance(value, dict):
+        return {(" / ".join(k) if isinstance(k, tuple) else k): _json_safe(v) for k, v in value.items()}
+    if isinstance(value, tuple | list):
+        return [_json_safe(v) for v in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def write_report(records: list[dict], out: Path, meta: dict) -> dict[str, Path]:
+    """Every file of the report, each written atomically; returns them by kind."""
+    from sim.sweep import write_json_atomically
+
+    out = Path(out)
+    stats = summarise(records)
+    files = {
+        "csv": out / "results.csv",
+        "timings": out / "timings.csv",
+        "json": out / "results.json",
+        "summary": out / "summary.md",
+    }
+    _write_text(files["csv"], to_csv(csv_rows(records)))
+    _write_text(files["timings"], to_csv(timing_rows(records)))
+    write_json_atomically(files["json"], _json_safe({"meta": meta, "summary": stats, "runs": records}))
+    _write_text(files["summary"], markdown(stats, meta))
+    for k, png in enumerate(plot(records, out)):
+        files[f"plot{k}"] = png
+    return files
+
+
+def _write_text(path: Path, text: str) -> None:
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(text)
+    tmp.replace(path)

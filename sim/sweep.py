@@ -1,0 +1,379 @@
+"""Sweeps of field trials: scenario x planner x objective x seed, in parallel, resumable.
+
+A sweep is a list of :class:`RunSpec`; each run is one :func:`sim.trial.run_trial`
+and is independent of every other, so runs go to worker processes (local
+cores) or to a Ray cluster as they are. The parent process is the only writer:
+each finished run is written atomically to ``OUT/runs/<run id>.json`` the
+moment it arrives, so an interrupted sweep resumes by skipping the runs whose
+file is there, and a run is never written twice. Run files hold what the
+physics did separately from what the computer's clock measured (planning
+time, wall time), so ``results.csv`` (physics only) is the same file whether
+the sweep ran straight through, resumed, on one worker, on two or on Ray.
+
+A worker that dies (killed, out of memory) takes its runs with it: the local
+pool is rebuilt and the unfinished runs resubmitted, Ray retries the task
+itself; after ``MAX_RETRIES`` the sweep stops with the run named.
+
+Run seed ``s`` samples the field (the scenario's seed is replaced by ``s``) and
+seeds the planner, so runs with the same scenario and seed share their field
+and planners are compared on the same heads (paired).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import re
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from pathlib import Path
+
+RUNS_DIR = "runs"
+MAX_RETRIES = 3
+
+
+@dataclass(frozen=True)
+class PlannerSpec:
+    """A registered planner with parameters; ``label`` names it in results (``lkh``, ``aco[ants=20]``)."""
+
+    name: str
+    params: dict[str, object] = dataclasses.field(default_factory=dict)
+
+    @property
+    def label(self) -> str:
+        if not self.params:
+            return self.name
+        inner = ",".join(f"{k}={_format_value(v)}" for k, v in sorted(self.params.items()))
+        return f"{self.name}[{inner}]"
+
+
+def _format_value(value: object) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    return str(value)
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    scenario: str
+    """Name of a shipped scenario or a path to a TOML file."""
+    planner: PlannerSpec
+    objective: str
+    seed: int
+    row_length: float | None = None
+    """Overrides the scenario's ``field.row_length`` (m)."""
+    rows: int | None = None
+    """Overrides the scenario's ``trial.rows``."""
+
+    @property
+    def run_id(self) -> str:
+        """A file-safe name, unique within a sweep."""
+        stem = Path(self.scenario).stem if self.scenario.endswith(".toml") else self.scenario
+        raw = f"{stem}__{self.planner.label}__{self.objective}__seed{self.seed}"
+        if self.row_length is not None:
+            raw += f"__length{self.row_length:g}"
+        if self.rows is not None:
+            raw += f"__rows{self.rows}"
+        return re.sub(r"[^A-Za-z0-9_.=,+-]", "_", raw.replace("[", "(").replace("]", ")"))
+
+    def key(self) -> dict[str, object]:
+        return {
+            "scenario": self.scenario,
+            "planner": self.planner.label,
+            "objective": self.objective,
+            "seed": self.seed,
+        }
+
+
+def parse_planner(text: str) -> PlannerSpec:
+    """``name`` or ``name[key=value,...]``; values are TOML literals (numbers, booleans) or strings."""
+    import tomllib
+
+    match = re.fullmatch(r"\s*([A-Za-z0-9_.-]+)\s*(?:\[(.*)\])?\s*", text)
+    if not match:
+        raise ValueError(f"planner spec {text!r} must look like name or name[key=value,...]")
+    name, inner = match.group(1), match.group(2)
+    params: dict[str, object] = {}
+    for pair in filter(None, (p.strip() for p in (inner or "").split(","))):
+        key, sep, raw = pair.partition("=")
+        if not sep or not key.strip():
+            raise ValueError(f"planner spec {text!r}: parameter {pair!r} must look like key=value")
+        try:
+            value = tomllib.loads(f"v = {raw.strip()}")["v"]
+        except tomllib.TOMLDecodeError:
+            value = raw.strip()
+        params[key.strip()] = value
+    return PlannerSpec(name, params)
+
+
+def expand(
+    scenarios: Iterable[str],
+    planners: Iterable[PlannerSpec],
+    objectives: Iterable[str],
+    seeds: Iterable[int],
+    row_length: float | None = None,
+    rows: int | None = None,
+) -> list[RunSpec]:
+    """Every combination, in a fixed order (scenario, seed, objective, planner)."""
+    planners, objectives = list(planners), list(objectives)
+    return [
+        RunSpec(sc, p, obj, seed, row_length, rows)
+        for sc in scenarios
+        for seed in seeds
+        for obj in objectives
+        for p in planners
+    ]
+
+
+def load_scenario_for(spec: RunSpec):
+    """The scenario a run works: its seed, and the sweep's overrides of row length and rows."""
+    from sim import scenario as scenario_mod
+
+    sc = scenario_mod.load(spec.scenario).with_seed(spec.seed)
+    if spec.row_length is not None:
+        if sc.is_explicit:
+            raise ValueError(f"{spec.scenario}: a fixed head list has no row length to override")
+        sc = dataclasses.replace(sc, field=dataclasses.replace(sc.field, row_length=spec.row_length))
+    if spec.rows is not None:
+        sc = dataclasses.replace(sc, trial=dataclasses.replace(sc.trial, rows=spec.rows))
+    return sc
+
+
+def check(specs: list[RunSpec]) -> None:
+    """Fail before any work: scenarios load, planners exist with valid parameters, objectives known."""
+    import planner as planner_pkg
+    from sim.trial import OBJECTIVES
+
+    if not specs:
+        raise ValueError("the sweep has no runs")
+    for sc in sorted({s.scenario for s in specs}):
+        loaded = load_scenario_for(next(s for s in specs if s.scenario == sc))
+        if loaded.is_explicit:
+            raise ValueError(
+                f"scenario '{sc}' is a fixed head list for one stop; trials need a sampled field"
+            )
+    for label, p in sorted({s.planner.label: s.planner for s in specs}.items()):
+        try:
+            planner_pkg.get(p.name, **p.params)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"planner {label}: {exc}") from None
+    for obj in sorted({s.objective for s in specs}):
+        if obj not in OBJECTIVES:
+            raise ValueError(f"unknown objective '{obj}' (known: {', '.join(OBJECTIVES)})")
+
+
+def run_one(spec: RunSpec, replay_dir: str | None = None) -> dict[str, object]:
+    """One trial, as the JSON-able record a run file holds; a plain module function, so it pickles."""
+    _limit_threads()
+    from sim.trial import StopOutcome, run_trial
+
+    sc = load_scenario_for(spec)
+    result = run_trial(
+        sc,
+        spec.planner.name,
+        spec.planner.params,
+        seed=spec.seed,
+        objective=spec.objective,
+        keep_runs=replay_dir is not None,
+    )
+    replay = None
+    if replay_dir is not None:
+        from sim.record import record_trial
+
+        replay = str(record_trial(Path(replay_dir) / f"{spec.run_id}.rrd", sc, result))
+    clock = set(StopOutcome.WALL_CLOCK)
+    stops = [dataclasses.asdict(s) for s in result.stops]
+    return {
+        "run_id": spec.run_id,
+        "key": spec.key(),
+        "planner_params": spec.planner.params,
+        "row_length": sc.field.row_length,
+        "rows": sc.trial.rows,
+        "physics": {
+            "totals": {k: v for k, v in result.totals().items() if k not in ("planning_time_s",)},
+            "stops": [{k: v for k, v in s.items() if k not in clock} for s in stops],
+            "heads": list(result.heads.values()),
+        },
+        "clock": {
+            "wall_time_s": result.wall_time_s,
+            "planning_time_s": result.totals()["planning_time_s"],
+            "stops": [{k: s[k] for k in sorted(clock)} for s in stops],
+        },
+        "replay": replay,
+    }
+
+
+def _limit_threads() -> None:
+    """One thread per worker for the numerical libraries: workers already fill the cores."""
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    import sys
+
+    if "torch" in sys.modules:
+        sys.modules["torch"].set_num_threads(1)
+
+
+def write_json_atomically(path: Path, payload: object) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(json.dumps(payload, indent=1, sort_keys=True) + "\n")
+    tmp.replace(path)
+
+
+def finished_runs(out: Path) -> dict[str, dict]:
+    """Run files already in ``out`` (a resumed sweep skips them); unreadable ones are redone."""
+    runs = {}
+    for path in sorted((out / RUNS_DIR).glob("*.json")):
+        try:
+            record = json.loads(path.read_text())
+            runs[record["run_id"]] = record
+        except (json.JSONDecodeError, KeyError, OSError):
+            continue
+    return runs
+
+
+class SweepError(RuntimeError):
+    """A run could not be completed (its worker kept dying, or it raised)."""
+
+
+def run_sweep(
+    specs: list[RunSpec],
+    out: Path,
+    *,
+    workers: int = 1,
+    ray_address: str | None = None,
+    replay: bool = False,
+    on_done: Callable[[RunSpec, dict, bool], None] | None = None,
+    runner: Callable[[RunSpec, str | None], dict] = run_one,
+) -> list[dict]:
+    """Run every spec not finished in ``out``; returns all run records in ``specs`` order.
+
+    ``on_done(spec, record, resumed)`` is called per run (resumed runs first).
+    ``runner`` is the function a worker calls (tests swap in one that dies).
+    """
+    out = Path(out)
+    (out / RUNS_DIR).mkdir(parents=True, exist_ok=True)
+    ids = [s.run_id for s in specs]
+    if len(set(ids)) != len(ids):
+        raise ValueError("the sweep names the same run twice")
+    done = finished_runs(out)
+    replay_dir = str(out / "replays") if replay else None
+    records: dict[str, dict] = {}
+    for spec in specs:
+        if spec.run_id in done and (not replay or done[spec.run_id].get("replay")):
+            records[spec.run_id] = done[spec.run_id]
+            if on_done:
+                on_done(spec, done[spec.run_id], True)
+    pending = [s for s in specs if s.run_id not in records]
+
+    def finish(spec: RunSpec, record: dict) -> None:
+        write_json_atomically(out / RUNS_DIR / f"{spec.run_id}.json", record)
+        records[spec.run_id] = record
+        if on_done:
+            on_done(spec, record, False)
+
+    if pending:
+        if ray_address is not None:
+            _run_on_ray(pending, ray_address, replay_dir, finish, runner)
+        elif workers <= 1:
+            for spec in pending:
+                finish(spec, runner(spec, replay_dir))
+        else:
+            _run_on_pool(pending, workers, replay_dir, finish, runner)
+    return [records[i] for i in ids]
+
+
+def _run_on_pool(
+    pending: list[RunSpec],
+    workers: int,
+    replay_dir: str | None,
+    finish: Callable[[RunSpec, dict], None],
+    runner: Callable,
+) -> None:
+    import multiprocessing
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+    from concurrent.futures.process import BrokenProcessPool
+
+    order = {s.run_id: k for k, s in enumerate(pending)}
+    deaths = dict.fromkeys(order, 0)
+    todo = list(pending)
+    context = multiprocessing.get_context("spawn")  # no inherited threads or MuJoCo state
+
+    def requeue(spec: RunSpec, was_running: bool) -> None:
+        # Only runs that were in a worker when it died are charged; queued ones just move over.
+        if was_running:
+            deaths[spec.run_id] += 1
+            if deaths[spec.run_id] > MAX_RETRIES:
+                raise SweepError(f"run {spec.run_id}: its worker died {deaths[spec.run_id]} times")
+        todo.append(spec)
+
+    while todo:
+        pool = ProcessPoolExecutor(max_workers=min(workers, len(todo)), mp_context=context)
+        futures = {
+            pool.submit(runner, spec, replay_dir): spec
+            for spec in sorted(todo, key=lambda s: order[s.run_id])
+        }
+        todo = []
+        try:
+            while futures:
+                running = {f for f in futures if f.running()}
+                finished, _ = wait(futures, return_when=FIRST_COMPLETED)
+                broken = False
+                for future in finished:
+                    spec = futures.pop(future)
+                    error = future.exception()
+                    if error is None:
+                        finish(spec, future.result())
+                    elif isinstance(error, BrokenProcessPool):
+                        broken = True
+                        requeue(spec, future in running)
+                    else:
+                        raise SweepError(
+                            f"run {spec.run_id} failed: {type(error).__name__}: {error}"
+                        ) from error
+                if broken:
+                    # The pool is unusable: keep what finished, move the rest to a new pool.
+                    for future, spec in futures.items():
+                        if future.done() and future.exception() is None:
+                            finish(spec, future.result())
+                        else:
+                            requeue(spec, future in running)
+                    futures = {}
+        finally:
+            pool.shutdown(wait=False, cancel_futures=True)
+
+
+def _run_on_ray(
+    pending: list[RunSpec],
+    address: str,
+    replay_dir: str | None,
+    finish: Callable[[RunSpec, dict], None],
+    runner: Callable,
+) -> None:
+    try:
+        import ray
+    except ImportError:
+        raise SweepError("--ray needs the ray package: pip install -e '.[ray]'") from None
+    started_here = not ray.is_initialized()
+    if started_here:
+        if address == "local":
+            ray.init(include_dashboard=False, log_to_driver=False)
+        else:
+            ray.init(address=address, log_to_driver=False)
+    try:
+        remote = ray.remote(max_retries=MAX_RETRIES, num_cpus=1)(runner)
+        refs = {remote.remote(spec, replay_dir): spec for spec in pending}
+        while refs:
+            ready, _ = ray.wait(list(refs), num_returns=1)
+            for ref in ready:
+                spec = refs.pop(ref)
+                try:
+                    record = ray.get(ref)
+                except Exception as exc:
+                    raise SweepError(
+                        f"run {spec.run_id} failed on Ray: {type(exc).__name__}: {exc}"
+                    ) from None
+                finish(spec, record)
+    finally:
+        if started_here:
+            ray.shutdown()
