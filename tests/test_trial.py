@@ -1,0 +1,208 @@
+"""Field trials and sweeps: head accounting, determinism across workers and Ray, resume, retries, errors."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import subprocess
+import sys
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sim import report, sweep
+from sim.cli import main
+from sim.scenario import load
+from sim.trial import HEAD_KEY, run_trial
+
+SHORT = 0.8  # m of row: two stops that overlap, so some heads are in reach twice
+
+
+def short_scenario(length: float = SHORT, seed: int = 0):
+    sc = load("field-yuhong1").with_seed(seed)
+    return dataclasses.replace(sc, field=dataclasses.replace(sc.field, row_length=length))
+
+
+def test_a_short_row_picks_every_reachable_head_once_and_explains_the_rest():
+    sc = short_scenario()
+    result = run_trial(sc, "nearest-neighbour", seed=0, keep_runs=True)
+    from sim.cell import make_field, make_stops
+
+    field_ = make_field(sc)
+    stops = make_stops(sc, field_)
+    assert len(result.stops) == len(stops) == 2
+    reachable = {int(h) for s in stops for h in s.reachable}
+    overlap = set(map(int, stops[0].reachable)) & set(map(int, stops[1].reachable))
+    assert overlap, "the test needs heads in reach at both stops"
+    picks = Counter(p.head for run in result.stop_runs for p in run["execution"].picks if p.picked)
+    assert set(picks) == reachable and set(picks.values()) == {1}
+    # Every head of the row is accounted for exactly once.
+    worked = set(map(int, field_.worked_row_heads()))
+    assert {k % HEAD_KEY for k in result.heads} == worked
+    status = Counter(h["status"] for h in result.heads.values())
+    assert status["picked"] == len(reachable) and status["missed"] == 0
+    for h in result.heads.values():
+        if h["status"] == "unreachable":
+            assert h["head"] not in reachable and h["reason"]
+    totals = result.totals()
+    assert totals["picked"] == sum(s.picked for s in result.stops) == len(reachable)
+    assert totals["executed_time_s"] == pytest.approx(totals["picking_time_s"] + totals["driving_time_s"])
+    assert totals["heads_per_hour"] == pytest.approx(3600 * totals["picked"] / totals["executed_time_s"])
+    # The chassis really drove: the second stop needed time, and picking started where it settled.
+    assert result.stops[0].driving_time_s == 0 and result.stops[1].driving_time_s > 0
+    assert abs(result.stops[1].chassis_x - stops[1].chassis_x) <= sc.trial.arrive_tolerance
+
+
+def test_two_rows_are_two_fields_and_the_turn_counts_as_driving():
+    sc = short_scenario(0.5)
+    sc = dataclasses.replace(sc, trial=dataclasses.replace(sc.trial, rows=2))
+    result = run_trial(sc, "nearest-neighbour", seed=0)
+    assert [s.row for s in result.stops] == [0, 1]
+    rows = Counter(h["row"] for h in result.heads.values())
+    assert set(rows) == {0, 1}
+    totals = result.totals()
+    drive = sum(s.driving_time_s for s in result.stops)
+    assert totals["driving_time_s"] == pytest.approx(drive + sc.trial.row_change_time)
+
+
+def _specs(planners=("nearest-neighbour", "2-opt"), seeds=(0, 1)):
+    return sweep.expand(
+        ["field-yuhong1"], [sweep.PlannerSpec(p) for p in planners], ["euclidean"], seeds, row_length=0.5
+    )
+
+
+def _csv(records) -> str:
+    return report.to_csv(report.csv_rows(records))
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    """The small sweep run straight through in this process."""
+    out = tmp_path_factory.mktemp("reference")
+    return _csv(sweep.run_sweep(_specs(), out, workers=1))
+
+
+def test_two_workers_give_the_same_results(reference, tmp_path):
+    assert _csv(sweep.run_sweep(_specs(), tmp_path, workers=2)) == reference
+
+
+def test_a_local_ray_instance_gives_the_same_results(reference, tmp_path):
+    assert _csv(sweep.run_sweep(_specs(), tmp_path, ray_address="local")) == reference
+
+
+class _Stop(Exception):
+    pass
+
+
+def test_a_stopped_sweep_resumes_without_redoing_runs(reference, tmp_path):
+    calls = []
+
+    def counting(spec, replay_dir):
+        calls.append(spec.run_id)
+        return sweep.run_one(spec, replay_dir)
+
+    def stop_after_two(spec, record, resumed):
+        if len(calls) == 2:
+            raise _Stop
+
+    with pytest.raises(_Stop):
+        sweep.run_sweep(_specs(), tmp_path, workers=1, on_done=stop_after_two, runner=counting)
+    assert len(list((tmp_path / "runs").glob("*.json"))) == 2
+    first = list(calls)
+    records = sweep.run_sweep(_specs(), tmp_path, workers=1, runner=counting)
+    assert calls[2:] == [s.run_id for s in _specs() if s.run_id not in first]
+    assert _csv(records) == reference
+
+
+def dying_runner(spec, replay_dir):
+    """Kills its worker process the first time it sees each seed-1 run (marker files remember)."""
+    marker = Path(os.environ["SAFPICK_TEST_MARKERS"]) / spec.run_id
+    if spec.seed == 1 and not marker.exists():
+        marker.touch()
+        os._exit(17)
+    return sweep.run_one(spec, replay_dir)
+
+
+def test_a_run_whose_worker_dies_is_retried_and_nothing_is_lost_or_doubled(reference, tmp_path, monkeypatch):
+    markers = tmp_path / "markers"
+    markers.mkdir()
+    monkeypatch.setenv("SAFPICK_TEST_MARKERS", str(markers))
+    out = tmp_path / "out"
+    records = sweep.run_sweep(_specs(), out, workers=2, runner=dying_runner)
+    assert len(list(markers.iterdir())) == 2  # both seed-1 runs killed a worker once
+    assert sorted(p.stem for p in (out / "runs").glob("*.json")) == sorted(s.run_id for s in _specs())
+    assert _csv(records) == reference
+
+
+def always_dying_runner(spec, replay_dir):
+    os._exit(17)
+
+
+def test_a_run_that_always_kills_its_worker_stops_the_sweep_by_name(tmp_path):
+    with pytest.raises(sweep.SweepError, match="worker died"):
+        sweep.run_sweep(_specs(seeds=(0,)), tmp_path, workers=2, runner=always_dying_runner)
+
+
+def test_trial_command_writes_the_report_and_replays(tmp_path, capsys, monkeypatch):
+    monkeypatch.setenv("PATH", str(Path(sys.executable).parent) + ":" + os.environ["PATH"])
+    out = tmp_path / "trial"
+    args = [
+        "trial",
+        "--planners",
+        "nearest-neighbour,2-opt",
+        "--objectives",
+        "euclidean,time",
+        "--seeds",
+        "2",
+    ]
+    args += ["--row-length", "0.5", "--workers", "1", "--out", str(out), "--rerun"]
+    assert main(args) == 0
+    printed = capsys.readouterr().out
+    assert "Time-aware against length-optimal" in printed and "| 2-opt |" in printed
+    for name in ("results.csv", "timings.csv", "results.json", "summary.md", "executed_time.png"):
+        assert (out / name).stat().st_size > 0, name
+    payload = json.loads((out / "results.json").read_text())
+    assert len(payload["runs"]) == 8
+    rows = (out / "results.csv").read_text().splitlines()
+    assert rows[0].startswith("scenario,planner,objective,seed,row,stop,")
+    assert len(rows) == 1 + 8  # one stop per run on half a metre of row
+    replays = sorted((out / "replays").glob("*.rrd"))
+    assert len(replays) == 8
+    verify = subprocess.run(
+        ["rerun", "rrd", "verify", str(replays[0])], capture_output=True, text=True, timeout=120
+    )
+    assert verify.returncode == 0, verify.stderr
+    assert not list(out.rglob(".*.tmp"))
+
+
+@pytest.mark.parametrize(
+    ("args", "fragment"),
+    [
+        (["--planners", "lkh,nope"], "unknown planner 'nope'"),
+        (["--planners", "aco[ants=0]"], "planner aco[ants=0]:"),
+        (["missing-scenario.toml"], "missing-scenario.toml"),
+        (["--seeds", "0"], "--seeds must be >= 1"),
+        (["--objectives", "euclidean,fast"], "unknown objective 'fast'"),
+        (["paper-25"], "fixed head list"),
+    ],
+)
+def test_bad_trial_input_is_one_line_before_any_work(args, fragment, tmp_path, capsys):
+    out = tmp_path / "never"
+    assert main(["trial", *args, "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert fragment in err and len(err.splitlines()) == 1
+    assert not out.exists()
+
+
+def test_planner_specs_parse_parameters_and_label_runs():
+    spec = sweep.parse_planner("ac-rl-ptrnet[polish=true,samples=16, decode=sample]")
+    assert spec.params == {"polish": True, "samples": 16, "decode": "sample"}
+    assert spec.label == "ac-rl-ptrnet[decode=sample,polish=true,samples=16]"
+    with pytest.raises(ValueError, match="key=value"):
+        sweep.parse_planner("aco[ants]")
+    ids = {s.run_id for s in sweep.expand(["field-yuhong1"], [spec], ["time"], [0, 1])}
+    assert len(ids) == 2 and all("/" not in i for i in ids)
+    assert np.all([i.endswith(("seed0", "seed1")) for i in ids])
