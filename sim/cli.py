@@ -689,7 +689,29 @@ def cmd_trial(args: argparse.Namespace) -> int:
         print(f"wrote     {path}")
     if args.rerun:
         print(f"wrote     {len(records)} replay(s) in {out / 'replays'} (open with: rerun FILE.rrd)")
+    elif not args.no_replay:
+        best = _best_run(specs, records)
+        print(f"replay    re-running {best.run_id} (the fastest planner's first field) with recording on")
+        again = sweep.run_one(best, str(out / "replays"))
+        if again["physics"] != records[specs.index(best)]["physics"]:
+            print("safpick: warning: the re-run differs from the sweep's run of it", file=sys.stderr)
+        print(f"wrote     {again['replay']} (open with: rerun {again['replay']})")
     return 0
+
+
+def _best_run(specs, records):
+    """The first seed of the (planner, objective) with the lowest mean executed time on the first scenario."""
+    first = specs[0].scenario
+    times: dict[tuple[str, str], list[float]] = {}
+    for spec, record in zip(specs, records, strict=True):
+        if spec.scenario == first:
+            times.setdefault((spec.planner.label, spec.objective), []).append(
+                record["physics"]["totals"]["executed_time_s"]
+            )
+    label, objective = min(times, key=lambda k: sum(times[k]) / len(times[k]))
+    return next(
+        s for s in specs if s.scenario == first and s.planner.label == label and s.objective == objective
+    )
 
 
 def _split_planners(text: str) -> list[str]:
@@ -889,7 +911,13 @@ def build_parser() -> argparse.ArgumentParser:
     trial.add_argument(
         "--out", default="out/trial", metavar="DIR", help="results folder (default: %(default)s)"
     )
-    trial.add_argument("--rerun", action="store_true", help="also write a Rerun replay per run (OUT/replays)")
+    replays = trial.add_mutually_exclusive_group()
+    replays.add_argument(
+        "--rerun", action="store_true", help="write a Rerun replay of every run (OUT/replays)"
+    )
+    replays.add_argument(
+        "--no-replay", action="store_true", help="skip the replay of the fastest planner's first run"
+    )
     trial.set_defaults(func=cmd_trial)
 
     planners = sub.add_parser("planners", help="list the registered planners")

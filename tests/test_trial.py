@@ -176,6 +176,13 @@ def test_trial_command_writes_the_report_and_replays(tmp_path, capsys, monkeypat
     )
     assert verify.returncode == 0, verify.stderr
     assert not list(out.rglob(".*.tmp"))
+    # The same command again resumes every run; without --rerun it replays the fastest planner's first run.
+    for replay in replays:
+        replay.unlink()
+    assert main(args[:-1]) == 0
+    printed = capsys.readouterr().out
+    assert "resumed   8 run(s)" in printed
+    assert len(list((out / "replays").glob("*.rrd"))) == 1
 
 
 @pytest.mark.parametrize(

@@ -1,0 +1,205 @@
+"""Field-trial benchmark: a 10 m row against the clock, time-aware sequencing, the motion model's accuracy.
+
+    python benchmarks/bench_trial.py [--seeds 10] [--workers 2]
+
+1. Speed: one 10 m row of the default field scenario with LKH on length, in
+   this process: wall time, stops, heads, executed time, real-time factor.
+2. Time-aware against length-optimal sequencing: LKH over the motion model's
+   time-cost matrix against LKH over Euclidean length, on every shipped field
+   scenario for ``--seeds`` fields (3 m rows, run as a sweep): executed time
+   per objective, the paired change, a paired t-test.
+3. The motion model against the physics: (executed - predicted) / predicted
+   picking time over every stop of part 2.
+
+Prints the tables and writes ``benchmarks/results/bench_trial.json`` and
+``bench_trial.png`` (the paired change per field).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import platform
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from sim import report, sweep  # noqa: E402
+from sim import scenario as scenario_mod  # noqa: E402
+from sim.trial import run_trial  # noqa: E402
+
+FIELD_SCENARIOS = ("field-yuhong1", "field-yunhong5")
+
+
+def _cpu_name() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def speed(row_length: float) -> dict:
+    sc = scenario_mod.load("field-yuhong1")
+    sc = dataclasses.replace(sc, field=dataclasses.replace(sc.field, row_length=row_length))
+    start = time.perf_counter()
+    result = run_trial(
+        sc, "lkh", seed=0, progress=lambda d, t: print(f"\r10 m row: stop {d}/{t}", end="", flush=True)
+    )
+    wall = time.perf_counter() - start
+    print()
+    totals = result.totals()
+    return {
+        "row_length_m": row_length,
+        "stops": len(result.stops),
+        "heads": totals["heads"],
+        "picked": totals["picked"],
+        "executed_time_s": totals["executed_time_s"],
+        "wall_time_s": wall,
+        "real_time_factor": totals["executed_time_s"] / wall,
+    }
+
+
+def time_aware(seeds: int, workers: int) -> tuple[dict, list[dict]]:
+    specs = sweep.expand(FIELD_SCENARIOS, [sweep.PlannerSpec("lkh")], ["euclidean", "time"], range(seeds))
+    with tempfile.TemporaryDirectory() as tmp:
+        done = [0]
+
+        def progress(spec, record, resumed):
+            done[0] += 1
+            print(f"\rtime-aware sweep: {done[0]}/{len(specs)} runs", end="", flush=True)
+
+        records = sweep.run_sweep(specs, Path(tmp), workers=workers, on_done=progress)
+    print()
+    stats = report.summarise(records)
+    out = {}
+    for (scenario, planner, _), change in stats["time_aware"].items():
+        length = [
+            r for r in records if r["key"]["scenario"] == scenario and r["key"]["objective"] == "euclidean"
+        ]
+        timed = [r for r in records if r["key"]["scenario"] == scenario and r["key"]["objective"] == "time"]
+        out[scenario] = {
+            "planner": planner,
+            "seeds": change["n"],
+            "length_executed_s": float(np.mean([r["physics"]["totals"]["executed_time_s"] for r in length])),
+            "time_executed_s": float(np.mean([r["physics"]["totals"]["executed_time_s"] for r in timed])),
+            "change_s": change["mean"],
+            "change_ci_s": change["ci"],
+            "reduction_pct": change["reduction_pct"],
+            "t_p": change["t_p"],
+            "wilcoxon_p": change["wilcoxon_p"],
+            "per_seed_change_s": [
+                b["physics"]["totals"]["executed_time_s"] - a["physics"]["totals"]["executed_time_s"]
+                for a, b in zip(length, timed, strict=True)
+            ],
+            "stops_worse": int(
+                sum(
+                    sb["picking_time_s"] > sa["picking_time_s"] + 1e-9
+                    for a, b in zip(length, timed, strict=True)
+                    for sa, sb in zip(a["physics"]["stops"], b["physics"]["stops"], strict=True)
+                )
+            ),
+            "stops": sum(len(r["physics"]["stops"]) for r in length),
+        }
+    return out, records
+
+
+def prediction(records: list[dict]) -> dict:
+    errors = np.array(
+        [
+            s["picking_time_s"] / s["predicted_time_s"] - 1
+            for r in records
+            for s in r["physics"]["stops"]
+            if s["predicted_time_s"] > 0
+        ]
+    )
+    return {
+        "stops": len(errors),
+        "mean_pct": 100 * float(errors.mean()),
+        "max_abs_pct": 100 * float(np.abs(errors).max()),
+    }
+
+
+def plot(aware: dict, png: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 4.2))
+    for k, row in enumerate(aware.values()):
+        change = np.array(row["per_seed_change_s"])
+        ax.scatter(np.full(len(change), k) + np.linspace(-0.15, 0.15, len(change)), change, s=14)
+        ax.hlines(change.mean(), k - 0.3, k + 0.3, color="k")
+    ax.axhline(0, color="0.5", linewidth=0.8)
+    ax.set_xticks(range(len(aware)), list(aware))
+    ax.set_ylabel("executed time, time objective - length objective (s)")
+    ax.set_title("LKH on the motion model's time-cost matrix vs on length, per field (3 m rows)", fontsize=9)
+    ax.grid(axis="y", alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(png, dpi=110)
+    plt.close(fig)
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, default=10)
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--row-length", type=float, default=10.0)
+    parser.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "bench_trial.json"))
+    args = parser.parse_args()
+
+    fast = speed(args.row_length)
+    aware, records = time_aware(args.seeds, args.workers)
+    accuracy = prediction(records)
+
+    print(f"\nSpeed: one {fast['row_length_m']:g} m row, field-yuhong1, LKH, one process")
+    print("| stops | heads (picked) | executed time | wall time | real-time factor |")
+    print("|---|---|---|---|---|")
+    print(
+        f"| {fast['stops']} | {fast['heads']} ({fast['picked']}) | {fast['executed_time_s']:.1f} s | "
+        f"{fast['wall_time_s']:.1f} s | {fast['real_time_factor']:.1f}x |"
+    )
+    print(f"\nTime-aware against length-optimal sequencing (LKH, 3 m rows, {args.seeds} fields each)")
+    print("| scenario | executed, length obj. | executed, time obj. | change | t-test p | slower stops |")
+    print("|---|---|---|---|---|---|")
+    for scenario, row in aware.items():
+        print(
+            f"| {scenario} | {row['length_executed_s']:.2f} s | {row['time_executed_s']:.2f} s | "
+            f"{row['change_s']:+.2f} ± {row['change_ci_s']:.2f} s ({-row['reduction_pct']:+.2f}%) | "
+            f"{row['t_p']:.2g} | {row['stops_worse']} of {row['stops']} |"
+        )
+    print(
+        f"\nMotion model against the physics over {accuracy['stops']} stops: mean "
+        f"{accuracy['mean_pct']:+.3f}%, max |error| {accuracy['max_abs_pct']:.3f}%"
+    )
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    payload = {
+        "benchmark": "bench_trial",
+        "machine": {
+            "processor": _cpu_name(),
+            "platform": platform.platform(),
+            "python": platform.python_version(),
+        },
+        "speed": fast,
+        "time_aware": aware,
+        "prediction_error": accuracy,
+    }
+    out.write_text(json.dumps(payload, indent=2) + "\n")
+    plot(aware, out.with_suffix(".png"))
+    print(f"\nwrote {out} and {out.with_suffix('.png')}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
