@@ -700,15 +700,18 @@ def cmd_trial(args: argparse.Namespace) -> int:
 
 
 def _best_run(specs, records):
-    """The first seed of the (planner, objective) with the lowest mean executed time on the first scenario."""
+    """The first seed of the fastest (planner, objective) of the first scenario, of those picking the most."""
     first = specs[0].scenario
-    times: dict[tuple[str, str], list[float]] = {}
+    runs: dict[tuple[str, str], list[dict]] = {}
     for spec, record in zip(specs, records, strict=True):
         if spec.scenario == first:
-            times.setdefault((spec.planner.label, spec.objective), []).append(
-                record["physics"]["totals"]["executed_time_s"]
-            )
-    label, objective = min(times, key=lambda k: sum(times[k]) / len(times[k]))
+            runs.setdefault((spec.planner.label, spec.objective), []).append(record["physics"]["totals"])
+    picked = {k: np.mean([t["picked"] for t in v]) for k, v in runs.items()}
+    most = max(picked.values())
+    label, objective = min(
+        (k for k in runs if picked[k] >= most - 0.5),
+        key=lambda k: np.mean([t["executed_time_s"] for t in runs[k]]),
+    )
     return next(
         s for s in specs if s.scenario == first and s.planner.label == label and s.objective == objective
     )

@@ -67,7 +67,8 @@ class PickRecord:
     reason: str
     """'picked', 'did not settle within tolerance', 'left tolerance during dwell'."""
     arrive_time_s: float
-    """When the approach ended and the TCP was within tolerance (or the wait gave up)."""
+    """When the approach ended and the TCP was within tolerance (or the wait gave up); like
+    ``done_time_s``, counted from the executor's start (in a trial, the start of the drive)."""
     done_time_s: float
     """When the retreat ended."""
     max_dwell_error_mm: float
@@ -104,7 +105,10 @@ class ExecutionResult:
     drive_time_s: float = 0.0
     """Driving to the stop and settling there, before the picks (trials only)."""
     drive_energy_j: float = 0.0
-    """Mechanical work of the chassis drive, sum of |F v| dt (J)."""
+    """Mechanical work of the chassis drive, sum of |F v| dt (J).
+
+    Everything else here is the picks' alone: path, tracking, effort, energy and
+    contacts count from the end of the drive; times (``PickRecord``) from its start."""
     chassis_x: float = 0.0
     """Where the chassis stood while picking (m, measured)."""
     trace: dict[str, NDArray] = field(default_factory=dict, repr=False)
@@ -176,6 +180,17 @@ class _Recorder:
         self.touch_prev: NDArray | None = None
         self.touch_onsets: NDArray | None = None
 
+    def take_stats(self) -> dict[str, float]:
+        """The scalar statistics so far, then zeroed (the trace is kept): the drive's apart from the picks."""
+        stats = {
+            "path": self.path,
+            "track_max": self.track_max,
+            "energy": self.energy,
+        }
+        self.path = self.track_sq = self.track_max = self.loop_max = self.torque_sq = self.energy = 0.0
+        self.samples = 0
+        return stats
+
     def add(self, t0: float, dt: float, states: NDArray, sensors: NDArray, ref_tcp: NDArray) -> None:
         """Sensors of step k read the state at its start, t0 + k dt; states[k] is after it."""
         h = self.cell.handles
@@ -228,11 +243,19 @@ class Executor:
         chassis_x: float = 0.0,
         record_every: float | None = 1 / 50,
         head_ids: NDArray[np.int64] | None = None,
+        start_state: dict[str, NDArray] | None = None,
     ) -> None:
+        """``start_state`` (from :meth:`robot_state` of the previous stop's executor) carries the robot
+        over from another cell of the same robot, as it stood; else it starts at home at ``chassis_x``."""
         self.cell = cell
         # Picking recolours heads and switches their collisions off: work on a copy.
         self.model = copy.copy(cell.model)
         self.data = cell.make_data(chassis_x)
+        if start_state is not None:
+            # Cells differ only in static crop geoms, so the robot's state vectors line up.
+            for name, value in start_state.items():
+                getattr(self.data, name)[:] = value
+            mujoco.mj_forward(self.model, self.data)
         self.motion = cell.scenario.motion
         self.geometry = cell.scenario.robot
         self.dt = self.model.opt.timestep
@@ -253,8 +276,13 @@ class Executor:
         self.collateral_names: set[str] = set()
         self.target_geom = -1
         self.drive_energy = 0.0
+        """Chassis drive work (J)."""
         self.drive_steps = 0
         """Steps spent driving; picking time is the rest."""
+        self.drive_arm_energy = 0.0
+        """Shoulder work while the arm held home during drives (J)."""
+        self.drive_max_tracking = 0.0
+        self.drive_collateral = 0
 
     # -- low level --------------------------------------------------------------------------
 
@@ -343,6 +371,13 @@ class Executor:
                 return True
         return False
 
+    def robot_state(self) -> dict[str, NDArray]:
+        """Positions, velocities, controls and warm start: what the next stop's executor starts from."""
+        return {
+            name: getattr(self.data, name).copy()
+            for name in ("qpos", "qvel", "act", "ctrl", "qacc_warmstart")
+        }
+
     # -- the drive between stops ------------------------------------------------------------
 
     def drive(self, target_x: float, limits: Limits, tolerance: float, speed: float, timeout: float) -> bool:
@@ -360,6 +395,12 @@ class Executor:
             return self._drive(target_x, limits, tolerance, speed, timeout)
         finally:
             self.drive_steps += self.steps - before
+            # The picks' statistics start after the drive; the drive's are kept apart.
+            stats = self.recorder.take_stats()
+            self.drive_arm_energy += stats["energy"]
+            self.drive_max_tracking = max(self.drive_max_tracking, stats["track_max"])
+            self.drive_collateral += self.collateral
+            self.collateral = 0
 
     def _drive(self, target_x: float, limits: Limits, tolerance: float, speed: float, timeout: float) -> bool:
         h = self.cell.handles

@@ -307,9 +307,10 @@ def record_trial(path: Path | str, scenario, result) -> Path:
         clock += outcome.driving_time_s + outcome.picking_time_s
     tcp_world_all = []
     for run in runs:
-        cell, execution, row = run["cell"], run["execution"], run["row"]
+        cell, execution, row, trace = run["cell"], run["execution"], run["row"], run["trace"]
         offset = start_of[(row, run["stop"].index)]
-        trace = execution.trace
+        if not trace:
+            continue
         shift = np.array([0.0, row * spacing, 0.0])
         times = rr.TimeColumn(TIMELINE, duration=offset + trace["time"])
         pose_times = rr.TimeColumn(TIMELINE, duration=offset + trace["qpos_time"])
@@ -321,28 +322,10 @@ def record_trial(path: Path | str, scenario, result) -> Path:
                 columns=rr.Transform3D.columns(translation=pos[:, k] + shift, quaternion=quat[:, k]),
             )
         chassis = trace["qpos"][:, cell.handles.chassis_qpos]
-        tcp_world = trace["tcp"] + np.column_stack(
-            [chassis, np.zeros_like(chassis), np.full_like(chassis, mount)]
-        )
-        tcp_world += shift
+        arm_base = np.column_stack([chassis, np.zeros_like(chassis), np.full_like(chassis, mount)])
+        tcp_world = trace["tcp"] + arm_base + shift
         tcp_world_all.append(tcp_world)
         rec.send_columns(TCP_NOW, indexes=[times], columns=rr.Points3D.columns(positions=tcp_world))
-        base = np.array([execution.chassis_x, 0.0, mount]) + shift
-        rec.set_time(TIMELINE, duration=offset + execution.drive_time_s)
-        name = execution.planner or "plan"
-        rec.log(PLAN, rr.LineStrips3D([execution.planned_route + base], colors=(40, 120, 230), radii=0.002))
-        rec.log(
-            EVENTS, rr.TextLog(f"row {row} stop {run['stop'].index}: {len(execution.picks)} heads ({name})")
-        )
-        for pick in execution.picks:
-            key = row * HEAD_KEY + pick.head
-            state[index[key]] = (
-                "picked" if pick.picked else ("missed" if state[index[key]] != "picked" else "picked")
-            )
-            log_heads(offset + pick.done_time_s)
-            rec.set_time(TIMELINE, duration=offset + pick.done_time_s)
-            level = rr.TextLogLevel.INFO if pick.picked else rr.TextLogLevel.WARN
-            rec.log(EVENTS, rr.TextLog(f"head {pick.head}: {pick.reason}", level=level))
         shoulders = trace["qpos"][:, cell.handles.shoulder_qpos]
         for arm in range(3):
             rec.send_columns(
@@ -354,6 +337,26 @@ def record_trial(path: Path | str, scenario, result) -> Path:
             TRACKING, indexes=[times], columns=rr.Scalars.columns(scalars=1e3 * trace["tracking_error"])
         )
         rec.send_columns(LOOP, indexes=[times], columns=rr.Scalars.columns(scalars=1e3 * trace["loop_gap"]))
+        if execution is None:
+            continue
+        base = np.array([execution.chassis_x, 0.0, mount]) + shift
+        rec.set_time(TIMELINE, duration=offset + execution.drive_time_s)
+        name = execution.planner or "plan"
+        rec.log(PLAN, rr.LineStrips3D([execution.planned_route + base], colors=(40, 120, 230), radii=0.002))
+        rec.log(
+            EVENTS, rr.TextLog(f"row {row} stop {run['stop'].index}: {len(execution.picks)} heads ({name})")
+        )
+        for pick in execution.picks:
+            i = index[row * HEAD_KEY + pick.head]
+            state[i] = "picked" if pick.picked or state[i] == "picked" else "missed"
+            log_heads(offset + pick.done_time_s)
+            rec.set_time(TIMELINE, duration=offset + pick.done_time_s)
+            level = rr.TextLogLevel.INFO if pick.picked else rr.TextLogLevel.WARN
+            rec.log(EVENTS, rr.TextLog(f"head {pick.head}: {pick.reason}", level=level))
+    # At the end every head shows how the trial left it.
+    for key, account in result.heads.items():
+        state[index[key]] = account["status"]
+    log_heads(clock)
     rec.log(
         TCP_TRACE,
         rr.LineStrips3D(tcp_world_all, colors=(230, 40, 40), radii=0.0015),

@@ -113,6 +113,31 @@ def _csv_value(value: object) -> object:
     return value
 
 
+def _fastest(table: dict[str, dict]) -> str:
+    """Lowest mean executed time among the planners that picked the most heads (a miss saves time)."""
+    most = max(row["picked"] for row in table.values())
+    return min(
+        (p for p in table if table[p]["picked"] >= most - 0.5), key=lambda p: table[p]["executed_time_s"][0]
+    )
+
+
+def problems(records: list[dict]) -> list[str]:
+    """One line per run whose physics diverged or whose chassis did not settle somewhere."""
+    lines = []
+    for r in records:
+        bad = [
+            f"row {s['row']} stop {s['stop']}: {s['diverged']}"
+            for s in r["physics"]["stops"]
+            if s["diverged"]
+        ]
+        if bad:
+            k = r["key"]
+            lines.append(
+                f"{k['scenario']} {k['planner']} {k['objective']} seed {k['seed']}: " + "; ".join(bad)
+            )
+    return lines
+
+
 def summarise(records: list[dict]) -> dict:
     """The statistics behind the summary, per (scenario, objective)."""
     groups: dict[tuple[str, str], dict[str, dict[int, dict]]] = defaultdict(lambda: defaultdict(dict))
@@ -142,7 +167,7 @@ def summarise(records: list[dict]) -> dict:
                     )
                 },
             }
-        best = min(table, key=lambda p: table[p]["executed_time_s"][0])
+        best = _fastest(table)
         for planner, by_seed in by_planner.items():
             seeds = sorted(set(by_seed) & set(by_planner[best]))
             table[planner]["vs_best"] = _paired(
@@ -165,7 +190,7 @@ def summarise(records: list[dict]) -> dict:
             change["reduction_pct"] = 100 * (1 - float(np.mean(fast)) / float(np.mean(length)))
             change["length_objective"] = objective
             time_aware[(scenario, planner, objective)] = change
-    return {"groups": out, "time_aware": time_aware}
+    return {"groups": out, "time_aware": time_aware, "problems": problems(records)}
 
 
 def _fmt(mean_ci: tuple[float, float], digits: int = 1) -> str:
@@ -189,7 +214,8 @@ def markdown(stats: dict, meta: dict) -> str:
         f"row length {meta['row_length']}; rows {meta['rows']}.",
         "Executed time is the robot's (driving + picking, in the physics); planning time is this "
         "computer's clock and is not included in it. ± is the 95% t-interval over seeds; "
-        "differences are paired by seed (same field), with a paired t-test and a Wilcoxon signed-rank test.",
+        "differences are paired by seed (same field), with a paired t-test and a Wilcoxon signed-rank test. "
+        "The best planner is the fastest of those that picked the most heads.",
         "",
     ]
     for (scenario, objective), group in stats["groups"].items():
@@ -212,6 +238,10 @@ def markdown(stats: dict, meta: dict) -> str:
                 f"{_p(diff['t_p']) if planner != best else '–'} | "
                 f"{_p(diff['wilcoxon_p']) if planner != best else '–'} |"
             )
+        lines.append("")
+    if stats["problems"]:
+        lines += ["## Runs the physics did not complete", ""]
+        lines += [f"- {line}" for line in stats["problems"]]
         lines.append("")
     if stats["time_aware"]:
         lines += [

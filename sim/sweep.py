@@ -22,6 +22,7 @@ and planners are compared on the same heads (paired).
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import json
 import os
 import re
@@ -69,7 +70,12 @@ class RunSpec:
     @property
     def run_id(self) -> str:
         """A file-safe name, unique within a sweep."""
-        stem = Path(self.scenario).stem if self.scenario.endswith(".toml") else self.scenario
+        if self.scenario.endswith(".toml"):
+            # Two files of the same name in different folders must not share results.
+            where = hashlib.sha1(str(Path(self.scenario).resolve()).encode()).hexdigest()[:8]
+            stem = f"{Path(self.scenario).stem}-{where}"
+        else:
+            stem = self.scenario
         raw = f"{stem}__{self.planner.label}__{self.objective}__seed{self.seed}"
         if self.row_length is not None:
             raw += f"__length{self.row_length:g}"
@@ -188,6 +194,7 @@ def run_one(spec: RunSpec, replay_dir: str | None = None) -> dict[str, object]:
         "run_id": spec.run_id,
         "key": spec.key(),
         "planner_params": spec.planner.params,
+        "overrides": {"row_length": spec.row_length, "rows": spec.rows},
         "row_length": sc.field.row_length,
         "rows": sc.trial.rows,
         "physics": {
@@ -226,10 +233,19 @@ def finished_runs(out: Path) -> dict[str, dict]:
     for path in sorted((out / RUNS_DIR).glob("*.json")):
         try:
             record = json.loads(path.read_text())
-            runs[record["run_id"]] = record
-        except (json.JSONDecodeError, KeyError, OSError):
+            runs[str(record["run_id"])] = record
+        except (ValueError, TypeError, KeyError, OSError):  # damaged: redo it
             continue
     return runs
+
+
+def _matches(spec: RunSpec, record: dict) -> bool:
+    """A stored run is this spec's: same key, parameters and overrides."""
+    return (
+        record.get("key") == spec.key()
+        and record.get("planner_params") == spec.planner.params
+        and record.get("overrides") == {"row_length": spec.row_length, "rows": spec.rows}
+    )
 
 
 class SweepError(RuntimeError):
@@ -260,10 +276,19 @@ def run_sweep(
     replay_dir = str(out / "replays") if replay else None
     records: dict[str, dict] = {}
     for spec in specs:
-        if spec.run_id in done and (not replay or done[spec.run_id].get("replay")):
-            records[spec.run_id] = done[spec.run_id]
-            if on_done:
-                on_done(spec, done[spec.run_id], True)
+        record = done.get(spec.run_id)
+        if record is None:
+            continue
+        if not _matches(spec, record):
+            raise SweepError(
+                f"{out / RUNS_DIR / spec.run_id}.json holds a different run (another sweep's settings); "
+                "use another --out folder"
+            )
+        if replay and not (record.get("replay") and Path(str(record["replay"])).exists()):
+            continue  # redo it to write the replay
+        records[spec.run_id] = record
+        if on_done:
+            on_done(spec, record, True)
     pending = [s for s in specs if s.run_id not in records]
 
     def finish(spec: RunSpec, record: dict) -> None:
@@ -283,6 +308,16 @@ def run_sweep(
     return [records[i] for i in ids]
 
 
+def _started_marker(spec: RunSpec, runner: Callable, replay_dir: str | None, markers: str) -> dict:
+    """Run ``runner`` in a pool worker, leaving ``<run id>.<pid>`` in ``markers`` while it runs."""
+    marker = Path(markers) / f"{spec.run_id}.{os.getpid()}"
+    marker.touch()
+    try:
+        return runner(spec, replay_dir)
+    finally:
+        marker.unlink(missing_ok=True)
+
+
 def _run_on_pool(
     pending: list[RunSpec],
     workers: int,
@@ -291,6 +326,8 @@ def _run_on_pool(
     runner: Callable,
 ) -> None:
     import multiprocessing
+    import signal
+    import tempfile
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
     from concurrent.futures.process import BrokenProcessPool
 
@@ -298,49 +335,58 @@ def _run_on_pool(
     deaths = dict.fromkeys(order, 0)
     todo = list(pending)
     context = multiprocessing.get_context("spawn")  # no inherited threads or MuJoCo state
-
-    def requeue(spec: RunSpec, was_running: bool) -> None:
-        # Only runs that were in a worker when it died are charged; queued ones just move over.
-        if was_running:
-            deaths[spec.run_id] += 1
-            if deaths[spec.run_id] > MAX_RETRIES:
-                raise SweepError(f"run {spec.run_id}: its worker died {deaths[spec.run_id]} times")
-        todo.append(spec)
-
-    while todo:
-        pool = ProcessPoolExecutor(max_workers=min(workers, len(todo)), mp_context=context)
-        futures = {
-            pool.submit(runner, spec, replay_dir): spec
-            for spec in sorted(todo, key=lambda s: order[s.run_id])
-        }
-        todo = []
-        try:
-            while futures:
-                running = {f for f in futures if f.running()}
-                finished, _ = wait(futures, return_when=FIRST_COMPLETED)
-                broken = False
-                for future in finished:
-                    spec = futures.pop(future)
-                    error = future.exception()
-                    if error is None:
-                        finish(spec, future.result())
-                    elif isinstance(error, BrokenProcessPool):
-                        broken = True
-                        requeue(spec, future in running)
-                    else:
-                        raise SweepError(
-                            f"run {spec.run_id} failed: {type(error).__name__}: {error}"
-                        ) from error
-                if broken:
-                    # The pool is unusable: keep what finished, move the rest to a new pool.
-                    for future, spec in futures.items():
-                        if future.done() and future.exception() is None:
+    with tempfile.TemporaryDirectory(prefix="safpick-workers-") as markers:
+        while todo:
+            pool = ProcessPoolExecutor(max_workers=min(workers, len(todo)), mp_context=context)
+            futures = {
+                pool.submit(_started_marker, spec, runner, replay_dir, markers): spec
+                for spec in sorted(todo, key=lambda s: order[s.run_id])
+            }
+            processes = dict(pool._processes or {})  # pid -> Process: to tell which worker died
+            todo = []
+            failure: SweepError | None = None
+            broken = False
+            try:
+                while futures and not broken and failure is None:
+                    finished, _ = wait(futures, return_when=FIRST_COMPLETED)
+                    processes.update(pool._processes or {})
+                    for future in finished:
+                        spec = futures.pop(future)
+                        error = future.exception()
+                        if error is None:
                             finish(spec, future.result())
-                        else:
-                            requeue(spec, future in running)
-                    futures = {}
-        finally:
-            pool.shutdown(wait=False, cancel_futures=True)
+                        elif isinstance(error, BrokenProcessPool):
+                            broken = True
+                            todo.append(spec)
+                        elif failure is None:
+                            failure = SweepError(f"run {spec.run_id} failed: {type(error).__name__}: {error}")
+                            todo.append(spec)
+                # The pool broke or a run failed: keep what finished, the rest goes round again.
+                for future, spec in futures.items():
+                    if future.done() and future.exception() is None:
+                        finish(spec, future.result())
+                    else:
+                        todo.append(spec)
+            finally:
+                pool.shutdown(wait=failure is None and not broken, cancel_futures=True)
+                for process in processes.values():
+                    if process.is_alive():
+                        process.terminate()
+                        process.join(5)
+            if failure is not None:
+                raise failure
+            if broken:
+                # Charge the runs whose worker died on its own; the executor terminated the others.
+                for marker in Path(markers).iterdir():
+                    run_id, _, pid = marker.name.rpartition(".")
+                    marker.unlink()
+                    process = processes.get(int(pid))
+                    if process is None or process.exitcode in (0, -signal.SIGTERM):
+                        continue
+                    deaths[run_id] += 1
+                    if deaths[run_id] > MAX_RETRIES:
+                        raise SweepError(f"run {run_id}: its worker died {deaths[run_id]} times")
+            todo.sort(key=lambda s: order[s.run_id])
 
 
 def _run_on_ray(
@@ -357,23 +403,29 @@ def _run_on_ray(
     started_here = not ray.is_initialized()
     if started_here:
         if address == "local":
+            # Ray runs its workers at nice 15 by default; a local sweep's workers are the work.
+            os.environ.setdefault("RAY_worker_niceness", "0")
             ray.init(include_dashboard=False, log_to_driver=False)
         else:
             ray.init(address=address, log_to_driver=False)
     try:
         remote = ray.remote(max_retries=MAX_RETRIES, num_cpus=1)(runner)
         refs = {remote.remote(spec, replay_dir): spec for spec in pending}
-        while refs:
-            ready, _ = ray.wait(list(refs), num_returns=1)
-            for ref in ready:
-                spec = refs.pop(ref)
-                try:
-                    record = ray.get(ref)
-                except Exception as exc:
-                    raise SweepError(
-                        f"run {spec.run_id} failed on Ray: {type(exc).__name__}: {exc}"
-                    ) from None
-                finish(spec, record)
+        try:
+            while refs:
+                ready, _ = ray.wait(list(refs), num_returns=1)
+                for ref in ready:
+                    spec = refs.pop(ref)
+                    try:
+                        record = ray.get(ref)
+                    except Exception as exc:
+                        raise SweepError(
+                            f"run {spec.run_id} failed on Ray: {type(exc).__name__}: {exc}"
+                        ) from None
+                    finish(spec, record)
+        finally:
+            for ref in refs:  # after an error or an interrupt, stop what is still queued or running
+                ray.cancel(ref, force=True)
     finally:
         if started_here:
             ray.shutdown()

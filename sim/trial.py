@@ -191,12 +191,15 @@ class StopOutcome:
     """Executed driving from the previous stop, settle included."""
     planning_time_s: float
     path_length_m: float
-    """Executed TCP path in the arm frame (m)."""
+    """Executed TCP path of the picks in the arm frame (m)."""
     collateral_contacts: int
+    """Onsets of arm contact with crop other than the head being picked, drive included."""
     energy_j: float
-    """Shoulder actuators' mechanical work (J), arm weight excluded."""
+    """Shoulder actuators' mechanical work (J), arm weight excluded, the hold during the drive included."""
     drive_energy_j: float
+    """Chassis drive work (J)."""
     max_tracking_error_mm: float
+    """Of the picks (the drive's sway at home is far smaller)."""
     diverged: str = ""
 
     WALL_CLOCK: typing.ClassVar[tuple[str, ...]] = ("planning_time_s",)
@@ -276,12 +279,15 @@ def run_trial(
 ) -> TrialResult:
     """Work ``scenario.trial.rows`` rows: at every stop drive there, plan the heads still in reach, pick.
 
-    The field comes from the scenario's seed; ``seed`` seeds the planner. The
-    chassis starts at the first stop of each row. At each stop the instance is
-    the reachable heads not yet picked, in the arm frame of the measured chassis
-    position; a head the physics missed stays eligible at later stops.
-    ``progress(done, total)`` is called after every stop. ``keep_runs`` keeps
-    each stop's cell and execution (with traces) for a replay.
+    The field comes from the scenario's seed; ``seed`` seeds the planner. Each
+    row starts with the chassis at its first stop, the arm at home; from there
+    the robot's state carries from stop to stop (each stop has its own cell,
+    cropped to the plants around it). At a stop the instance is the heads that
+    pass the reach test from the nominal stop position and are not picked yet,
+    in the arm frame of the measured chassis position (the executor checks
+    reach again on those coordinates); a head the physics missed stays eligible
+    at later stops. ``progress(done, total)`` is called after every stop.
+    ``keep_runs`` keeps each stop's cell, execution and trace for a replay.
     """
     if scenario.is_explicit:
         raise ValueError(
@@ -299,32 +305,18 @@ def run_trial(
     stop_runs: list[dict[str, object]] = []
     done = 0
     for row, (field_, stops) in enumerate(zip(fields, stops_per_row, strict=True)):
-        picked: set[int] = set()
-        last_try: dict[int, tuple[str, int]] = {}
-        x_prev = stops[0].chassis_x
+        row_state = _RowState()
         for stop in stops:
             outcome, run = _work_stop(
-                scenario,
-                field_,
-                stop,
-                x_prev,
-                picked,
-                last_try,
-                solver,
-                seed,
-                objective,
-                limits,
-                row,
-                keep_runs,
+                scenario, field_, stop, row_state, solver, seed, objective, limits, row, keep_runs
             )
             outcomes.append(outcome)
             if run is not None:
                 stop_runs.append(run)
-            x_prev = stop.chassis_x
             done += 1
             if progress is not None:
                 progress(done, total)
-        heads.update(_head_accounts(field_, stops, picked, last_try, row))
+        heads.update(_head_accounts(field_, stops, row_state, row))
     return TrialResult(
         scenario=scenario.name,
         planner=planner,
@@ -338,13 +330,25 @@ def run_trial(
     )
 
 
+@dataclass
+class _RowState:
+    """What a row's stops hand on to each other."""
+
+    picked: set[int] = dataclasses.field(default_factory=set)
+    attempts: dict[int, tuple[str, int]] = dataclasses.field(default_factory=dict)
+    """Head -> (reason, stop) of its last attempt in the physics."""
+    skips: dict[int, tuple[str, int]] = dataclasses.field(default_factory=dict)
+    """Head -> (reason, stop) of the first time it was sequenced but not attempted."""
+    robot: dict[str, np.ndarray] | None = None
+    """The robot's state at the end of the last stop; None at the row's start (or after a divergence)."""
+    x: float | None = None
+
+
 def _work_stop(
     scenario: Scenario,
     field_: Field,
     stop: Stop,
-    x_prev: float,
-    picked: set[int],
-    last_try: dict[int, tuple[str, int]],
+    state: _RowState,
     solver: planner_pkg.base.CyclePlanner,
     seed: int,
     objective: str,
@@ -353,21 +357,22 @@ def _work_stop(
     keep_run: bool,
 ) -> tuple[StopOutcome, dict[str, object] | None]:
     tc = scenario.trial
+    x_from = stop.chassis_x if state.x is None else state.x
     low, high = stop_window(scenario, stop)
     reach = stop.chassis_x - low
-    cell = build_cell(
-        scenario,
-        field_,
-        crop_window=(min(x_prev, stop.chassis_x) - reach, high),
-        context=False,
-        touch_sensors=True,
-    )
-    executor = Executor(cell, x_prev, 1 / 50 if keep_run else None)
-    executor.mark_picked_heads(np.array(sorted(picked), dtype=np.int64))
+    window = (min(x_from, stop.chassis_x) - reach, max(high, x_from + reach))
+    cell = build_cell(scenario, field_, crop_window=window, context=False, touch_sensors=True)
+    executor = Executor(cell, x_from, 1 / 50 if keep_run else None, start_state=state.robot)
+    executor.mark_picked_heads(np.array(sorted(state.picked), dtype=np.int64))
     arrived = executor.drive(stop.chassis_x, limits, tc.arrive_tolerance, tc.arrive_speed, tc.arrive_timeout)
     x_now = float(executor.data.qpos[cell.handles.chassis_qpos])
-    eligible = np.array([h for h in stop.reachable if int(h) not in picked], dtype=np.int64)
-    empty = dict(
+    eligible = np.array([h for h in stop.reachable if int(h) not in state.picked], dtype=np.int64)
+    problem = ""
+    if executor.diverged:
+        problem = f"the simulation diverged during the drive: {executor.diverged}"
+    elif not arrived:
+        problem = "the chassis did not settle at the stop"
+    outcome = dict(
         row=row,
         stop=stop.index,
         chassis_x=x_now,
@@ -382,78 +387,84 @@ def _work_stop(
         driving_time_s=executor.drive_steps * executor.dt,
         planning_time_s=0.0,
         path_length_m=0.0,
-        collateral_contacts=executor.collateral,
-        energy_j=executor.recorder.energy,
+        collateral_contacts=executor.drive_collateral,
+        energy_j=executor.drive_arm_energy,
         drive_energy_j=executor.drive_energy,
-        max_tracking_error_mm=1e3 * executor.recorder.track_max,
-        diverged=executor.diverged or ("" if arrived else "chassis did not settle at the stop"),
+        max_tracking_error_mm=0.0,
+        diverged=problem,
     )
-    if len(eligible) == 0 or not arrived:
+    execution = None
+    if len(eligible) and not problem:
+        instance, heads = planning_instance(
+            scenario, field_, stop, objective, with_home=True, heads=eligible, chassis_x=x_now
+        )
+        plan = solver.solve(instance, seed=seed)
+        execution = execute_sequence(
+            cell,
+            instance.points,
+            plan.tour.order,
+            head_ids=heads,
+            planner=solver.name,
+            planning_time_s=plan.planning_time_s,
+            executor=executor,
+        )
+        for pick in execution.picks:
+            if pick.picked:
+                state.picked.add(pick.head)
+            state.attempts[pick.head] = (pick.reason, stop.index)
+        for skip in execution.unreachable:
+            state.skips.setdefault(int(skip["head"]), (str(skip["reason"]), stop.index))
+        outcome.update(
+            heads=len(heads),
+            picked=execution.picked,
+            missed=execution.missed,
+            skipped=len(execution.unreachable),
+            tour_length_m=_tour_length(instance, plan.tour.order),
+            tour_cost=plan.cost,
+            predicted_time_s=execution.predicted_time_s,
+            picking_time_s=execution.executed_time_s,
+            planning_time_s=plan.planning_time_s,
+            path_length_m=execution.path_length_m,
+            collateral_contacts=executor.drive_collateral + execution.collateral_contacts,
+            energy_j=executor.drive_arm_energy + execution.energy_j,
+            max_tracking_error_mm=execution.max_tracking_error_mm,
+            diverged=execution.diverged or "",
+        )
+    elif problem:
         for h in eligible:
-            last_try[int(h)] = ("chassis did not settle at the stop", stop.index)
-        return StopOutcome(**empty), None
-    instance, heads = planning_instance(
-        scenario, field_, stop, objective, with_home=True, heads=eligible, chassis_x=x_now
-    )
-    plan = solver.solve(instance, seed=seed)
-    execution = execute_sequence(
-        cell,
-        instance.points,
-        plan.tour.order,
-        head_ids=heads,
-        planner=solver.name,
-        planning_time_s=plan.planning_time_s,
-        executor=executor,
-    )
-    for pick in execution.picks:
-        if pick.picked:
-            picked.add(pick.head)
-        last_try[pick.head] = (pick.reason, stop.index)
-    for skip in execution.unreachable:
-        last_try[int(skip["head"])] = (str(skip["reason"]), stop.index)
-    outcome = StopOutcome(
-        **{
-            **empty,
-            "heads": len(heads),
-            "picked": execution.picked,
-            "missed": execution.missed,
-            "skipped": len(execution.unreachable),
-            "tour_length_m": _tour_length(instance, plan.tour.order),
-            "tour_cost": plan.cost,
-            "predicted_time_s": execution.predicted_time_s,
-            "picking_time_s": execution.executed_time_s,
-            "planning_time_s": plan.planning_time_s,
-            "path_length_m": execution.path_length_m,
-            "collateral_contacts": execution.collateral_contacts,
-            "energy_j": execution.energy_j,
-            "drive_energy_j": execution.drive_energy_j,
-            "max_tracking_error_mm": execution.max_tracking_error_mm,
-            "diverged": execution.diverged or "",
+            state.skips.setdefault(int(h), (f"not tried: {problem}", stop.index))
+    # The next stop starts from here, unless the physics failed: then from a fresh robot at this stop.
+    state.x = x_now if not outcome["diverged"] else stop.chassis_x
+    state.robot = executor.robot_state() if not outcome["diverged"] else None
+    run = None
+    if keep_run:
+        run = {
+            "cell": cell,
+            "execution": execution,
+            "trace": execution.trace if execution is not None else executor.recorder.trace(),
+            "points": instance.points if execution is not None else None,
+            "row": row,
+            "stop": stop,
         }
-    )
-    run = (
-        {"cell": cell, "execution": execution, "points": instance.points, "row": row, "stop": stop}
-        if keep_run
-        else None
-    )
-    return outcome, run
+    return StopOutcome(**outcome), run
 
 
 def _head_accounts(
-    field_: Field, stops: list[Stop], picked: set[int], last_try: dict[int, tuple[str, int]], row: int
+    field_: Field, stops: list[Stop], state: _RowState, row: int
 ) -> dict[int, dict[str, object]]:
-    """Every worked-row head once: picked, missed (last reason) or unreachable (first reason)."""
+    """Every worked-row head once: picked; missed (the physics' last reason); unreachable (why not tried)."""
     why_not: dict[int, tuple[str, int]] = {}
     for stop in stops:
         for entry in stop.unreachable_heads:
             why_not.setdefault(int(entry["head"]), (str(entry["reason"]), stop.index))
     accounts = {}
-    for h in field_.worked_row_heads():
-        h = int(h)
-        if h in picked:
-            status, (reason, where) = "picked", last_try[h]
-        elif h in last_try:
-            status, (reason, where) = "missed", last_try[h]
+    for h in map(int, field_.worked_row_heads()):
+        if h in state.picked:
+            status, (reason, where) = "picked", state.attempts[h]
+        elif h in state.attempts:
+            status, (reason, where) = "missed", state.attempts[h]
+        elif h in state.skips:
+            status, (reason, where) = "unreachable", state.skips[h]
         else:
             status = "unreachable"
             reason, where = why_not.get(h, ("outside every stop's workspace footprint", -1))

@@ -52,8 +52,11 @@ def test_a_short_row_picks_every_reachable_head_once_and_explains_the_rest():
     assert totals["executed_time_s"] == pytest.approx(totals["picking_time_s"] + totals["driving_time_s"])
     assert totals["heads_per_hour"] == pytest.approx(3600 * totals["picked"] / totals["executed_time_s"])
     # The chassis really drove: the second stop needed time, and picking started where it settled.
-    assert result.stops[0].driving_time_s == 0 and result.stops[1].driving_time_s > 0
+    assert result.stops[0].driving_time_s == 0 and result.stops[1].driving_time_s > 1.0
     assert abs(result.stops[1].chassis_x - stops[1].chassis_x) <= sc.trial.arrive_tolerance
+    # Picking time is the picks' alone: the motion model predicts it within 2% at every stop.
+    for stop in result.stops:
+        assert abs(stop.picking_time_s / stop.predicted_time_s - 1) <= 0.02
 
 
 def test_two_rows_are_two_fields_and_the_turn_counts_as_driving():
@@ -63,14 +66,20 @@ def test_two_rows_are_two_fields_and_the_turn_counts_as_driving():
     assert [s.row for s in result.stops] == [0, 1]
     rows = Counter(h["row"] for h in result.heads.values())
     assert set(rows) == {0, 1}
+    from sim.trial import row_field
+
+    first, second = row_field(sc, 0), row_field(sc, 1)
+    assert first.n_heads != second.n_heads or not np.allclose(first.head_positions, second.head_positions)
+    assert result.stops[1].tour_length_m != result.stops[0].tour_length_m
     totals = result.totals()
     drive = sum(s.driving_time_s for s in result.stops)
     assert totals["driving_time_s"] == pytest.approx(drive + sc.trial.row_change_time)
 
 
 def _specs(planners=("nearest-neighbour", "2-opt"), seeds=(0, 1)):
+    # Two stops per run, so the drive and the state carried between stops are compared too.
     return sweep.expand(
-        ["field-yuhong1"], [sweep.PlannerSpec(p) for p in planners], ["euclidean"], seeds, row_length=0.5
+        ["field-yuhong1"], [sweep.PlannerSpec(p) for p in planners], ["euclidean"], seeds, row_length=SHORT
     )
 
 
@@ -131,8 +140,16 @@ def test_a_run_whose_worker_dies_is_retried_and_nothing_is_lost_or_doubled(refer
     markers.mkdir()
     monkeypatch.setenv("SAFPICK_TEST_MARKERS", str(markers))
     out = tmp_path / "out"
-    records = sweep.run_sweep(_specs(), out, workers=2, runner=dying_runner)
+    finished = Counter()
+    records = sweep.run_sweep(
+        _specs(),
+        out,
+        workers=2,
+        runner=dying_runner,
+        on_done=lambda spec, r, resumed: finished.update([spec.run_id]),
+    )
     assert len(list(markers.iterdir())) == 2  # both seed-1 runs killed a worker once
+    assert finished == Counter(s.run_id for s in _specs())  # each run finished exactly once
     assert sorted(p.stem for p in (out / "runs").glob("*.json")) == sorted(s.run_id for s in _specs())
     assert _csv(records) == reference
 
@@ -180,8 +197,9 @@ def test_trial_command_writes_the_report_and_replays(tmp_path, capsys, monkeypat
     for replay in replays:
         replay.unlink()
     assert main(args[:-1]) == 0
-    printed = capsys.readouterr().out
-    assert "resumed   8 run(s)" in printed
+    captured = capsys.readouterr()
+    assert "resumed   8 run(s)" in captured.out
+    assert "differs" not in captured.err  # the replay's re-run reproduced the sweep's run
     assert len(list((out / "replays").glob("*.rrd"))) == 1
 
 
@@ -213,3 +231,20 @@ def test_planner_specs_parse_parameters_and_label_runs():
     ids = {s.run_id for s in sweep.expand(["field-yuhong1"], [spec], ["time"], [0, 1])}
     assert len(ids) == 2 and all("/" not in i for i in ids)
     assert np.all([i.endswith(("seed0", "seed1")) for i in ids])
+
+
+def test_a_resume_refuses_runs_of_another_sweep_and_redoes_damaged_files(tmp_path):
+    specs = _specs(planners=("nearest-neighbour",), seeds=(0,))
+    sweep.run_sweep(specs, tmp_path, workers=1)
+    run_file = tmp_path / "runs" / f"{specs[0].run_id}.json"
+    record = json.loads(run_file.read_text())
+    record["planner_params"] = {"other": 1}
+    run_file.write_text(json.dumps(record))
+    with pytest.raises(sweep.SweepError, match="holds a different run"):
+        sweep.run_sweep(specs, tmp_path, workers=1)
+    run_file.write_bytes(b"\xff\xfe not json")
+    calls = []
+    sweep.run_sweep(
+        specs, tmp_path, workers=1, runner=lambda spec, d: calls.append(1) or sweep.run_one(spec, d)
+    )
+    assert calls == [1] and json.loads(run_file.read_text())["run_id"] == specs[0].run_id
