@@ -877,7 +877,7 @@ def build_parser() -> argparse.ArgumentParser:
         description=(
             "Work the rows of each SCENARIO with every planner and seed: the chassis drives from stop "
             "to stop in the physics, each stop's heads are planned and picked. Writes results.csv, "
-            "timings.csv, results.json, summary.md (mean and 95%% interval of executed time, heads "
+            "timings.csv, results.json, summary.md (mean and 95% interval of executed time, heads "
             "per hour, path and planning time per planner, paired tests against the best) and plots "
             "to OUT; a sweep that was stopped resumes where it left off."
         ),
