@@ -126,6 +126,20 @@ def _paper(model: Path, samples: int) -> dict:
     return out
 
 
+def _step_time(variant: str, steps: int = 8) -> float:
+    """Median seconds per training step (batch 256, n = 40) measured here, after one warm-up step."""
+    from planner.ptrnet.train import TrainConfig, new_state, train_step
+
+    state = new_state(TrainConfig(variant=variant))
+    train_step(state)
+    times = []
+    for _ in range(steps):
+        start = time.perf_counter()
+        train_step(state)
+        times.append(time.perf_counter() - start)
+    return float(np.median(times))
+
+
 def _table6(model: Path) -> dict:
     trained = load_model(model)
     with open(model.parent / "log.csv") as handle:
@@ -137,6 +151,7 @@ def _table6(model: Path) -> dict:
         "steps": trained.step,
         "batch": trained.config.batch,
         "seconds_per_step": float(np.median(seconds)),
+        "seconds_per_step_here": _step_time(trained.config.variant),
     }
 
 
@@ -178,13 +193,16 @@ def _print_tables(results: dict, args: argparse.Namespace, paper_optima: dict) -
     print("| proven optimum | " + " | ".join(f"{v:.3f}" for v in paper_optima.values()) + " |")
     print("| paper's AC-RL-PtrNet | " + " | ".join(f"{PAPER_MODEL[n]:.3f}" for n in paper_optima) + " |")
     print("\nTable 6 analogue")
-    print("| model | params | after pruning | sparsity | s/step (median, training) | steps x batch |")
-    print("|---|---|---|---|---|---|")
+    print(
+        f"| model | params | after pruning | sparsity | s/step here ({args.threads} thread(s)) | "
+        "s/step in training (log median) | steps x batch |"
+    )
+    print("|---|---|---|---|---|---|---|")
     for name, r in results.items():
         t = r["table6"]
         print(
             f"| {name} | {t['params_initial']:,} | {t['params_pruned']:,} | {t['sparsity_pct']:.2f}% | "
-            f"{t['seconds_per_step']:.2f} | {t['steps']} x {t['batch']} |"
+            f"{t['seconds_per_step_here']:.2f} | {t['seconds_per_step']:.2f} | {t['steps']} x {t['batch']} |"
         )
 
 
