@@ -127,16 +127,23 @@ def _paper(model: Path, samples: int) -> dict:
 
 
 def _step_time(variant: str, steps: int = 8) -> float:
-    """Median seconds per training step (batch 256, n = 40) measured here, after one warm-up step."""
+    """Median seconds per training step (batch 256, n = 40) here, on every core, after a warm-up step."""
+    import os
+
     from planner.ptrnet.train import TrainConfig, new_state, train_step
 
-    state = new_state(TrainConfig(variant=variant))
-    train_step(state)
-    times = []
-    for _ in range(steps):
-        start = time.perf_counter()
+    threads = torch.get_num_threads()
+    torch.set_num_threads(os.cpu_count() or 1)
+    try:
+        state = new_state(TrainConfig(variant=variant))
         train_step(state)
-        times.append(time.perf_counter() - start)
+        times = []
+        for _ in range(steps):
+            start = time.perf_counter()
+            train_step(state)
+            times.append(time.perf_counter() - start)
+    finally:
+        torch.set_num_threads(threads)
     return float(np.median(times))
 
 
@@ -194,7 +201,7 @@ def _print_tables(results: dict, args: argparse.Namespace, paper_optima: dict) -
     print("| paper's AC-RL-PtrNet | " + " | ".join(f"{PAPER_MODEL[n]:.3f}" for n in paper_optima) + " |")
     print("\nTable 6 analogue")
     print(
-        f"| model | params | after pruning | sparsity | s/step here ({args.threads} thread(s)) | "
+        "| model | params | after pruning | sparsity | s/step here (all cores) | "
         "s/step in training (log median) | steps x batch |"
     )
     print("|---|---|---|---|---|---|---|")
