@@ -21,7 +21,6 @@ from __future__ import annotations
 import argparse
 import csv
 import json
-import platform
 import sys
 import time
 from pathlib import Path
@@ -33,6 +32,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 import planner  # noqa: E402
+from benchmarks.machine import describe  # noqa: E402
 from planner.ptrnet.infer import CHECKPOINTS, PtrNetPlanner  # noqa: E402
 from planner.ptrnet.prune import parameter_report  # noqa: E402
 from planner.ptrnet.train import load_model  # noqa: E402
@@ -162,16 +162,6 @@ def _table6(model: Path) -> dict:
     }
 
 
-def _cpu_name() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
-
-
 def _print_tables(results: dict, args: argparse.Namespace, paper_optima: dict) -> None:
     k = args.samples
     print(f"\nTable 7 analogue, random n = 40 ({args.instances} instances): gap to the proven optimum")
@@ -289,13 +279,7 @@ def main() -> int:
     out.parent.mkdir(parents=True, exist_ok=True)
     payload = {
         "benchmark": "bench_ptrnet",
-        "machine": {
-            "platform": platform.platform(),
-            "processor": _cpu_name(),
-            "python": platform.python_version(),
-            "torch": torch.__version__,
-            "threads": args.threads,
-        },
+        "machine": describe(torch=torch.__version__, threads=args.threads),
         "instances": args.instances,
         "samples": args.samples,
         "paper_optima": paper_optima,

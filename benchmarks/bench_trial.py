@@ -20,7 +20,6 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
-import platform
 import sys
 import tempfile
 import time
@@ -31,21 +30,12 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
+from benchmarks.machine import describe  # noqa: E402
 from sim import report, sweep  # noqa: E402
 from sim import scenario as scenario_mod  # noqa: E402
 from sim.trial import run_trial  # noqa: E402
 
 FIELD_SCENARIOS = ("field-yuhong1", "field-yunhong5")
-
-
-def _cpu_name() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
 
 
 def speed(row_length: float) -> dict:
@@ -186,11 +176,7 @@ def main() -> int:
     out.parent.mkdir(parents=True, exist_ok=True)
     payload = {
         "benchmark": "bench_trial",
-        "machine": {
-            "processor": _cpu_name(),
-            "platform": platform.platform(),
-            "python": platform.python_version(),
-        },
+        "machine": describe(),
         "speed": fast,
         "time_aware": aware,
         "prediction_error": accuracy,

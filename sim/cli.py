@@ -291,18 +291,14 @@ def cmd_view(args: argparse.Namespace) -> int:
 
 def _parse_params(pairs: list[str]) -> dict[str, object]:
     """``key=value`` pairs; values read as TOML literals (numbers, booleans), else strings."""
-    import tomllib
+    from sim.sweep import parse_value
 
     params: dict[str, object] = {}
     for pair in pairs:
         key, sep, raw = pair.partition("=")
         if not sep or not key.strip():
             raise UserError(f"--param must look like key=value, got {pair!r}")
-        try:
-            value = tomllib.loads(f"v = {raw}")["v"]
-        except tomllib.TOMLDecodeError:
-            value = raw
-        params[key.strip()] = None if raw == "none" else value
+        params[key.strip()] = None if raw == "none" else parse_value(raw)
     return params
 
 

@@ -92,9 +92,19 @@ class RunSpec:
         }
 
 
+def parse_value(raw: str) -> object:
+    """A parameter value typed on a command line: a TOML literal (number, boolean), else the string."""
+    import tomllib
+
+    raw = raw.strip()
+    try:
+        return tomllib.loads(f"v = {raw}")["v"]
+    except tomllib.TOMLDecodeError:
+        return raw
+
+
 def parse_planner(text: str) -> PlannerSpec:
     """``name`` or ``name[key=value,...]``; values are TOML literals (numbers, booleans) or strings."""
-    import tomllib
 
     match = re.fullmatch(r"\s*([A-Za-z0-9_.-]+)\s*(?:\[(.*)\])?\s*", text)
     if not match:
@@ -105,11 +115,7 @@ def parse_planner(text: str) -> PlannerSpec:
         key, sep, raw = pair.partition("=")
         if not sep or not key.strip():
             raise ValueError(f"planner spec {text!r}: parameter {pair!r} must look like key=value")
-        try:
-            value = tomllib.loads(f"v = {raw.strip()}")["v"]
-        except tomllib.TOMLDecodeError:
-            value = raw.strip()
-        params[key.strip()] = value
+        params[key.strip()] = parse_value(raw)
     return PlannerSpec(name, params)
 
 
