@@ -574,6 +574,19 @@ def cmd_train(args: argparse.Namespace) -> int:
     out = Path(args.out)
     if args.resume and not (out / "latest.pt").exists():
         raise UserError(f"--resume: {out / 'latest.pt'} does not exist")
+    if args.resume:
+        # A resumed run keeps its checkpoint's configuration; only --steps may change it.
+        try:
+            saved = trainer.load_checkpoint(out / "latest.pt")["train_config"]
+        except (ValueError, KeyError) as exc:
+            raise UserError(str(exc)) from None
+        for key in ("variant", "seed", "batch", "n"):
+            given = getattr(args, key)
+            if given is not None and given != saved.get(key):
+                raise UserError(
+                    f"--{key} {given}: {out / 'latest.pt'} was trained with {key} = {saved.get(key)!r}; "
+                    "a resumed run keeps its configuration"
+                )
     _check_output(str(out / "latest.pt"))
     print(f"scoring the validation set ({config.validation_size} instances, n = {config.n}) with LKH ...")
     reference = trainer.lkh_reference(trainer.validation_set(config.validation_size, config.n))

@@ -66,12 +66,20 @@ def test_pruned_weights_stay_zero_and_sparsity_matches_the_masks():
     # Only the input and output gate rows are pruned, at the encoder's 35%.
     assert torch.all(enc[hidden : 3 * hidden])
     assert (~enc[:hidden]).float().mean().item() == pytest.approx(0.35, abs=0.02)
+    dec = pruner.masks["decoder.weight_ih"]
+    assert (~dec[:hidden]).float().mean().item() == pytest.approx(0.25, abs=0.02)
+    assert (~dec[3 * hidden :]).float().mean().item() == pytest.approx(0.25, abs=0.02)
     from planner.ptrnet.prune import parameter_report
 
+    # The report counts what is really zero in the trained weights, not the masks it was built from.
+    zeros = sum(int((params[name] == 0).sum()) for name in pruner.masks)
     report = parameter_report(state.actor, state.critic, pruner)
-    assert report["params_initial"] - report["params_pruned"] == sum(
-        (~m).sum().item() for m in pruner.masks.values()
+    removed = report["params_initial"] - report["params_pruned"]
+    assert removed == zeros
+    total = sum(p.numel() for p in state.actor.parameters()) + sum(
+        p.numel() for p in state.critic.parameters()
     )
+    assert report["sparsity_pct"] == pytest.approx(100 * zeros / total)
 
 
 def test_dema_reduces_to_the_plain_attention():
@@ -94,6 +102,23 @@ def test_dema_reduces_to_the_plain_attention():
     expected = torch.log_softmax(s_plain[:, 0], dim=-1)
     got = torch.log(weights.mean(1)).masked_fill(visited, float("-inf"))
     assert torch.allclose(got[~visited], expected[~visited], atol=1e-6)
+
+
+def test_fixed_beta_switches_the_moving_average_off():
+    config = ActorConfig(hidden=16, attention="dema", heads=2, distance_encoding=False, fixed_beta=1.0)
+    actor = PointerActor(config)
+    visited = torch.zeros(3, 9, dtype=torch.bool)
+    visited[:, 0] = True
+    beta = actor._beta(torch.rand(3, 9), visited, torch.zeros(3, dtype=torch.long))
+    assert torch.equal(beta, torch.ones(3))
+    attn, previous = torch.rand(3, 2, 9), torch.rand(3, 2, 9)
+    assert torch.equal(ema_weights(attn, previous, visited, beta), attn)
+    # The learned beta does smooth: with history the weights move toward the previous ones.
+    learned = PointerActor(ActorConfig(hidden=16, attention="dema", heads=2))
+    near = torch.full((3, 9), 0.05)  # every unvisited node close by: high density, beta < 1
+    beta = learned._beta(near, visited, torch.zeros(3, dtype=torch.long))
+    assert torch.all(beta < 1)
+    assert not torch.allclose(ema_weights(attn, previous, visited, beta), attn)
 
 
 def test_checkpoints_reload_identically_and_bad_ones_are_refused(tmp_path):

@@ -42,7 +42,7 @@ def _load_actor(path: str, stamp: int) -> PointerActor:
     try:
         actor = PointerActor(ActorConfig(**payload["actor_config"]))
         actor.load_state_dict(payload["actor"])
-    except (TypeError, RuntimeError, KeyError) as exc:
+    except (TypeError, ValueError, RuntimeError, KeyError) as exc:
         raise ValueError(f"{path}: checkpoint does not match the model ({type(exc).__name__})") from None
     actor.eval()
     return actor

@@ -12,14 +12,17 @@ Structure (seed paper, section 1.3.1 and 2.1):
 ``attention = "bahdanau"`` is the baseline, ``u_i = v^T tanh(W1 h_i + W2 d_t)``.
 
 ``attention = "dema"`` is section 2.1, with these readings of what the paper
-leaves open, each chosen so that one head, no distance term and beta = 1 give
-back the baseline exactly (a test checks it):
+leaves open, each chosen so that with one head, no distance term and beta = 1
+the pointer's scores and distribution are exactly the baseline's (a test
+checks it; the DEMA decoder still takes the context output as a second input,
+so the two networks differ beyond the attention):
 
 * heads: the additive score is split into ``heads`` subspaces, each with its own
   ``v_h``; head h scores ``v_h^T tanh(W1_h h_i + W2_h d_t + psi_h(d_ci))``;
 * distance encoding (Eq. 17): ``psi(d) = W_d d + b_d`` of the Euclidean distance
   from the current node to candidate i, added to the query inside the tanh
-  ("fused with the query vectors");
+  ("fused with the query vectors"); before the first choice there is no
+  current node, the distances are zero and only ``b_d`` is added;
 * adaptive EMA (Eq. 18-19): per head, ``w_t = beta_t a_t + (1 - beta_t) w_{t-1}``
   over the still-unvisited nodes (renormalised), where ``w_{t-1}`` is the
   previous step's smoothed weights (a recursive EMA);
@@ -29,7 +32,9 @@ back the baseline exactly (a test checks it):
   (softplus of a parameter, initialised at 1) so training sets how much history
   dense regions keep;
 * the pointer distribution is the mean of the heads' smoothed weights;
-* context and output (Eq. 20-21): ``c_t = sum_i w_ti V h_i`` through
+* context and output (Eq. 20-21): ``c_t = sum_i w_ti V h_i``, with ``w_t`` the
+  head-averaged smoothed weights (the pointer distribution) over the full
+  value projection, rather than per-head weights over per-head slices, through
   ``Linear -> ReLU -> Linear``; the output joins the chosen node's embedding as
   the decoder's next input, which is how the attention's output reaches the next
   decision.

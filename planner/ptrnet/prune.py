@@ -12,10 +12,20 @@ Dense layers of the actor (the attention projections and DEMA's output MLP)
 get magnitude (L1) pruning at ``dense_ratio``, 10% by default: the paper gives
 no ratio for them, and 10% keeps their share of the sparsity below the gates'.
 
-Masks are buffers applied again after every optimiser step
-(:meth:`Pruner.apply`), so pruned weights stay exactly zero through training.
+When: the masks are computed once, when the model is built, and applied
+again after every optimiser step (:meth:`Pruner.apply`), so pruned weights stay
+exactly zero through the whole training. The paper does not say when it
+prunes; it reports pruning as a saving of *training* time (Table 6: about 15%
+for Group C) and Group A as converging early in training, which fits masks in
+place from the start, not pruning after training. Magnitudes at
+initialisation are uniform draws, so this choice amounts to a random
+structured sparsity inside the chosen gates, fixed for the run: the network
+learns around it.
+
 Group A/B/C are the paper's Table 6 ratios; C (encoder 35%, decoder 25%) is
-the default.
+the default. :func:`parameter_report` counts the actor's and the critic's
+parameters together (the paper does not say which it counts); only the
+actor is pruned.
 """
 
 from __future__ import annotations

@@ -282,7 +282,7 @@ class TrainedModel:
 def load_model(path: Path | str) -> TrainedModel:
     """The networks of a full or exported checkpoint, with the pruning masks it trained under."""
     payload = load_checkpoint(path)
-    config = TrainConfig(**payload["train_config"])
+    config = _config_of(payload, path)
     actor, critic, pruner = build(config)
     try:
         actor.load_state_dict(payload["actor"])
@@ -296,11 +296,18 @@ def load_model(path: Path | str) -> TrainedModel:
     return TrainedModel(config, actor, critic, pruner, int(payload["step"]))
 
 
+def _config_of(payload: dict, path: Path | str) -> TrainConfig:
+    try:
+        return TrainConfig(**payload["train_config"])
+    except (KeyError, TypeError, ValueError) as exc:
+        raise ValueError(f"{path}: its training configuration does not match this code ({exc})") from None
+
+
 def resume_state(path: Path, device: str = "cpu") -> TrainState:
     payload = load_checkpoint(path)
     if "actor_opt" not in payload:
         raise ValueError(f"{path}: holds exported weights only and cannot be resumed")
-    config = TrainConfig(**payload["train_config"])
+    config = _config_of(payload, path)
     state = new_state(config, device)
     try:
         state.actor.load_state_dict(payload["actor"])
@@ -379,10 +386,11 @@ def train(
             )
             handle.flush()
             bar.update(1)
+            gap = state.best_validation / reference_length - 1 if reference_length else math.nan
             bar.set_postfix(
                 reward=f"{metrics['reward']:.3f}",
                 critic=f"{metrics['critic_loss']:.3f}",
-                val=f"{state.best_validation:.3f}",
+                val_gap=f"{100 * gap:.2f}%",
                 refresh=False,
             )
             if state.step % state.config.checkpoint_every == 0 or state.step == state.config.steps:
