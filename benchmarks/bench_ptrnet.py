@@ -6,10 +6,11 @@ By default the four ablation models (``planner/ptrnet/checkpoints/ablation``,
 baseline / DEMA / DEMA + pruning / full, trained to the same step count) and
 the two shipped models. For each checkpoint: on the seed paper's three
 instances and on ``--instances`` seeded uniform random instances with n = 40,
-the mean tour length, the mean gap to the exact solver's proven optimum, and
-the median inference time per instance, for greedy decoding, sampling
-``--samples`` tours in one batch, and sampling then 2-opt / Or-opt; greedy
-time also at n = 50. Then the Table 6 columns: parameters before and after
+the mean tour length and the mean gap to the exact solver's proven optimum
+(all instances, decoded in batches), and the median inference time per
+instance through the planner (the first 100, one at a time), for greedy
+decoding, sampling ``--samples`` tours in one batch, and sampling then
+2-opt / Or-opt; greedy time also at n = 50. Then the Table 6 columns: parameters before and after
 pruning, sparsity, median seconds per training step (from the run's
 ``log.csv`` beside the checkpoint), steps trained. The optima are cached in
 ``benchmarks/results/optima_n40.json`` (recomputed when the instance set
@@ -33,7 +34,8 @@ sys.path.insert(0, str(ROOT))
 
 import planner  # noqa: E402
 from benchmarks.machine import describe  # noqa: E402
-from planner.ptrnet.infer import CHECKPOINTS, PtrNetPlanner  # noqa: E402
+from planner.local_search import local_search  # noqa: E402
+from planner.ptrnet.infer import CHECKPOINTS, PtrNetPlanner, load_actor, unit_cube  # noqa: E402
 from planner.ptrnet.prune import parameter_report  # noqa: E402
 from planner.ptrnet.train import load_model  # noqa: E402
 
@@ -95,20 +97,64 @@ def _greedy_ms_n50(model: Path, count: int = 100) -> float:
     return 1e3 * float(np.median(times))
 
 
+TIMED = 100
+"""Instances timed one at a time through the planner (the first ones of the set)."""
+CHUNK = 8
+"""Instances decoded together in the batched quality pass (CHUNK x samples tours per forward)."""
+
+
+def _closed_cost(points: np.ndarray, order: np.ndarray) -> float:
+    ring = points[np.r_[order, order[:1]]]
+    return float(np.linalg.norm(np.diff(ring, axis=0), axis=1).sum())
+
+
+@torch.no_grad()
+def _batched_quality(model: Path, instances: list[np.ndarray], samples: int) -> dict[str, list[float]]:
+    """Tour lengths of greedy, best-of-``samples`` and polished decoding, decoded in batches.
+
+    The same model, normalisation and decoding as the planner, with many
+    instances per forward pass so 1000 instances take minutes, not an hour;
+    the sampled tours come from one generator per chunk instead of one per
+    instance, so they are other draws from the same distribution.
+    """
+    actor = load_actor(str(model))
+    unit = torch.from_numpy(np.stack([unit_cube(p) for p in instances])).float()
+    greedy_tours, _ = actor(unit, decode="greedy")
+    costs = {mode: [] for mode in MODES}
+    costs["greedy"] = [_closed_cost(p, t) for p, t in zip(instances, greedy_tours.numpy(), strict=True)]
+    generator = torch.Generator().manual_seed(0)
+    for first in range(0, len(instances), CHUNK):
+        chunk = instances[first : first + CHUNK]
+        x = unit[first : first + CHUNK].repeat_interleave(samples, dim=0)
+        tours, _ = actor(x, decode="sample", generator=generator)
+        tours = tours.numpy().reshape(len(chunk), samples, -1)
+        for points, drawn in zip(chunk, tours, strict=True):
+            lengths = [_closed_cost(points, t) for t in drawn]
+            best = drawn[int(np.argmin(lengths))]
+            costs["sample"].append(min(lengths))
+            matrix = np.linalg.norm(points[:, None] - points[None], axis=-1)
+            cycle = np.roll(best, -int(np.flatnonzero(best == 0)[0]))
+            polished, _ = local_search(matrix, cycle)
+            costs["sample+2opt"].append(_closed_cost(points, polished))
+    return costs
+
+
 def _evaluate(model: Path, instances: list[np.ndarray], optima: list[float], samples: int) -> dict:
+    costs = _batched_quality(model, instances, samples)
     out = {}
     for mode, params in MODES.items():
         solver = PtrNetPlanner(checkpoint=str(model), samples=samples, **params)
-        costs, times = [], []
-        for points in instances:
+        solver.solve(planner.PickInstance(instances[0]), seed=0)  # warm-up
+        times = []
+        for points in instances[:TIMED]:
             start = time.perf_counter()
-            result = solver.solve(planner.PickInstance(points), seed=0)
+            solver.solve(planner.PickInstance(points), seed=0)
             times.append(time.perf_counter() - start)
-            costs.append(result.cost)
-        gaps = np.array(costs) / np.array(optima) - 1
+        gaps = np.array(costs[mode]) / np.array(optima) - 1
         out[mode] = {
-            "mean_length": float(np.mean(costs)),
+            "mean_length": float(np.mean(costs[mode])),
             "mean_gap_pct": 100 * float(gaps.mean()),
+            "max_gap_pct": 100 * float(gaps.max()),
             "ms_per_instance": 1e3 * float(np.median(times)),
         }
     return out
