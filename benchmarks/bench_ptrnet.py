@@ -139,8 +139,27 @@ def _batched_quality(model: Path, instances: list[np.ndarray], samples: int) -> 
     return costs
 
 
-def _evaluate(model: Path, instances: list[np.ndarray], optima: list[float], samples: int) -> dict:
+CACHE = ROOT / "benchmarks" / "results" / ".cache"
+
+
+def _cached_quality(model: Path, instances: list[np.ndarray], samples: int) -> dict[str, list[float]]:
+    """:func:`_batched_quality`, kept per checkpoint content (the slow part; timing is always redone)."""
+    import hashlib
+
+    digest = hashlib.sha256(model.read_bytes()).hexdigest()[:16]
+    path = CACHE / f"quality-{digest}-{SEED_BASE}-{len(instances)}-{samples}.json"
+    if path.exists():
+        return json.loads(path.read_text())
     costs = _batched_quality(model, instances, samples)
+    CACHE.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(json.dumps(costs))
+    tmp.replace(path)
+    return costs
+
+
+def _evaluate(model: Path, instances: list[np.ndarray], optima: list[float], samples: int) -> dict:
+    costs = _cached_quality(model, instances, samples)
     out = {}
     for mode, params in MODES.items():
         solver = PtrNetPlanner(checkpoint=str(model), samples=samples, **params)
@@ -294,8 +313,18 @@ def main() -> int:
     parser.add_argument("--samples", type=int, default=128)
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "bench_ptrnet.json"))
+    parser.add_argument(
+        "--quality-only",
+        action="store_true",
+        help="only decode the random set with each model into the cache (a later full run reuses it)",
+    )
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
+    if args.quality_only:
+        for path in args.models:
+            _cached_quality(Path(path), _instances(args.instances), args.samples)
+            print(f"decoded {args.instances} instances with {path}", flush=True)
+        return 0
 
     instances = _instances(args.instances)
     optima = _optima(instances, ROOT / "benchmarks" / "results" / "optima_n40.json")
