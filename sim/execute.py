@@ -182,11 +182,7 @@ class _Recorder:
 
     def take_stats(self) -> dict[str, float]:
         """The scalar statistics so far, then zeroed (the trace is kept): the drive's apart from the picks."""
-        stats = {
-            "path": self.path,
-            "track_max": self.track_max,
-            "energy": self.energy,
-        }
+        stats = {"track_max": self.track_max, "energy": self.energy}
         self.path = self.track_sq = self.track_max = self.loop_max = self.torque_sq = self.energy = 0.0
         self.samples = 0
         return stats

@@ -195,6 +195,7 @@ def run_one(spec: RunSpec, replay_dir: str | None = None) -> dict[str, object]:
 
         replay = str(record_trial(Path(replay_dir) / f"{spec.run_id}.rrd", sc, result))
     clock = set(StopOutcome.WALL_CLOCK)
+    totals = result.totals()
     stops = [dataclasses.asdict(s) for s in result.stops]
     return {
         "run_id": spec.run_id,
@@ -204,13 +205,13 @@ def run_one(spec: RunSpec, replay_dir: str | None = None) -> dict[str, object]:
         "row_length": sc.field.row_length,
         "rows": sc.trial.rows,
         "physics": {
-            "totals": {k: v for k, v in result.totals().items() if k not in ("planning_time_s",)},
+            "totals": {k: v for k, v in totals.items() if k != "planning_time_s"},
             "stops": [{k: v for k, v in s.items() if k not in clock} for s in stops],
             "heads": list(result.heads.values()),
         },
         "clock": {
             "wall_time_s": result.wall_time_s,
-            "planning_time_s": result.totals()["planning_time_s"],
+            "planning_time_s": totals["planning_time_s"],
             "stops": [{k: s[k] for k in sorted(clock)} for s in stops],
         },
         "replay": replay,
