@@ -31,7 +31,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from benchmarks.machine import describe  # noqa: E402
-from sim import report, sweep  # noqa: E402
+from sim import motion, report, sweep  # noqa: E402
 from sim import scenario as scenario_mod  # noqa: E402
 from sim.trial import run_trial  # noqa: E402
 
@@ -59,6 +59,19 @@ def speed(row_length: float) -> dict:
     }
 
 
+def pick_cycle_time(scenario_name: str) -> float:
+    """Approach, dwell and retreat of one head (s, control grid): the part of a pick no order changes."""
+    sc = scenario_mod.load(scenario_name)
+    segments = motion.pick_segments(np.zeros(3), sc.motion, 0)
+    return float(sum(motion.on_control_grid(s.duration, sc.sim.control_dt) for s in segments))
+
+
+def transfer_time(record: dict, cycle: float) -> float:
+    """Executed picking time less each executed pick's cycle: the transfers, which an order can change."""
+    stops = record["physics"]["stops"]
+    return sum(s["picking_time_s"] - (s["heads"] - s["skipped"]) * cycle for s in stops)
+
+
 def time_aware(seeds: int, workers: int) -> tuple[dict, list[dict]]:
     specs = sweep.expand(FIELD_SCENARIOS, [sweep.PlannerSpec("lkh")], ["euclidean", "time"], range(seeds))
     with tempfile.TemporaryDirectory() as tmp:
@@ -77,6 +90,9 @@ def time_aware(seeds: int, workers: int) -> tuple[dict, list[dict]]:
             r for r in records if r["key"]["scenario"] == scenario and r["key"]["objective"] == "euclidean"
         ]
         timed = [r for r in records if r["key"]["scenario"] == scenario and r["key"]["objective"] == "time"]
+        cycle = pick_cycle_time(scenario)
+        length_transfer = np.array([transfer_time(r, cycle) for r in length])
+        timed_transfer = np.array([transfer_time(r, cycle) for r in timed])
         out[scenario] = {
             "planner": planner,
             "seeds": change["n"],
@@ -85,6 +101,9 @@ def time_aware(seeds: int, workers: int) -> tuple[dict, list[dict]]:
             "change_s": change["mean"],
             "change_ci_s": change["ci"],
             "reduction_pct": change["reduction_pct"],
+            "pick_cycle_s": cycle,
+            "length_transfer_s": float(length_transfer.mean()),
+            "transfer_reduction_pct": float(100 * (1 - timed_transfer.sum() / length_transfer.sum())),
             "t_p": change["t_p"],
             "wilcoxon_p": change["wilcoxon_p"],
             "per_seed_change_s": [
@@ -160,12 +179,16 @@ def main() -> int:
         f"{fast['wall_time_s']:.1f} s | {fast['real_time_factor']:.1f}x |"
     )
     print(f"\nTime-aware against length-optimal sequencing (LKH, 3 m rows, {args.seeds} fields each)")
-    print("| scenario | executed, length obj. | executed, time obj. | change | t-test p | slower stops |")
-    print("|---|---|---|---|---|---|")
+    print(
+        "| scenario | executed, length obj. | executed, time obj. | change | of transfer time "
+        "| t-test p | slower stops |"
+    )
+    print("|---|---|---|---|---|---|---|")
     for scenario, row in aware.items():
         print(
             f"| {scenario} | {row['length_executed_s']:.2f} s | {row['time_executed_s']:.2f} s | "
             f"{row['change_s']:+.2f} ± {row['change_ci_s']:.2f} s ({-row['reduction_pct']:+.2f}%) | "
+            f"{-row['transfer_reduction_pct']:+.2f}% of {row['length_transfer_s']:.1f} s | "
             f"{row['t_p']:.2g} | {row['stops_worse']} of {row['stops']} |"
         )
     print(

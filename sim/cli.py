@@ -652,14 +652,27 @@ def cmd_trial(args: argparse.Namespace) -> int:
     )
     from tqdm import tqdm
 
+    # A bar on a terminal; a line per finished run in a log, where a bar would print nothing.
     bar = tqdm(total=len(specs), unit="run", disable=None)
     resumed = 0
+    finished = 0
 
     def on_done(spec, record, was_resumed: bool) -> None:
-        nonlocal resumed
+        nonlocal resumed, finished
         resumed += was_resumed
-        bar.update(1)
-        bar.set_postfix_str(f"{spec.planner.label} {spec.objective} seed {spec.seed}", refresh=False)
+        finished += 1
+        label = f"{spec.scenario} {spec.planner.label} {spec.objective} seed {spec.seed}"
+        if not bar.disable:
+            bar.update(1)
+            bar.set_postfix_str(label, refresh=False)
+            return
+        totals = record["physics"]["totals"]
+        state = "already done" if was_resumed else f"{record['clock']['wall_time_s']:.1f} s wall"
+        print(
+            f"run       {finished}/{len(specs)} {label}: executed {totals['executed_time_s']:.1f} s, "
+            f"{totals['picked']} picked ({state})",
+            flush=True,
+        )
 
     try:
         records = sweep.run_sweep(
