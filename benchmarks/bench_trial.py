@@ -3,11 +3,13 @@
     python benchmarks/bench_trial.py [--seeds 10] [--workers 2]
 
 1. Speed: one 10 m row of the default field scenario with LKH on length, in
-   this process: wall time, stops, heads, executed time, real-time factor.
+   this process: wall time, stops, heads, executed time, real-time factor; at
+   the scenario's stop spacing and again with a stop at every plant.
 2. Time-aware against length-optimal sequencing: LKH over the motion model's
    time-cost matrix against LKH over Euclidean length, on every shipped field
    scenario for ``--seeds`` fields (3 m rows, run as a sweep): executed time
-   per objective, the paired change, a paired t-test.
+   per objective, the paired change (also as a share of the transfer time,
+   the part of picking time an order can change), a paired t-test.
 3. The motion model against the physics: (executed - predicted) / predicted
    picking time over every stop of part 2.
 
@@ -38,18 +40,23 @@ from sim.trial import run_trial  # noqa: E402
 FIELD_SCENARIOS = ("field-yuhong1", "field-yunhong5")
 
 
-def speed(row_length: float) -> dict:
+def speed(row_length: float, stop_overlap: float | None = None) -> dict:
+    """One row with LKH in this process; ``stop_overlap`` (m) overrides the scenario's stop spacing."""
     sc = scenario_mod.load("field-yuhong1")
     sc = dataclasses.replace(sc, field=dataclasses.replace(sc.field, row_length=row_length))
+    if stop_overlap is not None:
+        sc = dataclasses.replace(sc, trial=dataclasses.replace(sc.trial, stop_overlap=stop_overlap))
+    label = f"{row_length:g} m row, stop overlap {sc.trial.stop_overlap:g} m"
     start = time.perf_counter()
     result = run_trial(
-        sc, "lkh", seed=0, progress=lambda d, t: print(f"\r10 m row: stop {d}/{t}", end="", flush=True)
+        sc, "lkh", seed=0, progress=lambda d, t: print(f"\r{label}: stop {d}/{t}", end="", flush=True)
     )
     wall = time.perf_counter() - start
     print()
     totals = result.totals()
     return {
         "row_length_m": row_length,
+        "stop_overlap_m": sc.trial.stop_overlap,
         "stops": len(result.stops),
         "heads": totals["heads"],
         "picked": totals["picked"],
@@ -164,20 +171,25 @@ def main() -> int:
     parser.add_argument("--seeds", type=int, default=10)
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--row-length", type=float, default=10.0)
+    parser.add_argument(
+        "--dense-overlap", type=float, default=0.45, help="stop overlap (m) of the dense speed run"
+    )
     parser.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "bench_trial.json"))
     args = parser.parse_args()
 
-    fast = speed(args.row_length)
+    # The scenario's spacing (a workspace diameter less 0.1 m), then one stop per plant (150 mm).
+    fast = [speed(args.row_length), speed(args.row_length, stop_overlap=args.dense_overlap)]
     aware, records = time_aware(args.seeds, args.workers)
     accuracy = prediction(records)
 
-    print(f"\nSpeed: one {fast['row_length_m']:g} m row, field-yuhong1, LKH, one process")
-    print("| stops | heads (picked) | executed time | wall time | real-time factor |")
-    print("|---|---|---|---|---|")
-    print(
-        f"| {fast['stops']} | {fast['heads']} ({fast['picked']}) | {fast['executed_time_s']:.1f} s | "
-        f"{fast['wall_time_s']:.1f} s | {fast['real_time_factor']:.1f}x |"
-    )
+    print(f"\nSpeed: one {args.row_length:g} m row, field-yuhong1, LKH, one process")
+    print("| stop overlap | stops | heads (picked) | executed time | wall time | real-time factor |")
+    print("|---|---|---|---|---|---|")
+    for row in fast:
+        print(
+            f"| {row['stop_overlap_m']:g} m | {row['stops']} | {row['heads']} ({row['picked']}) | "
+            f"{row['executed_time_s']:.1f} s | {row['wall_time_s']:.1f} s | {row['real_time_factor']:.1f}x |"
+        )
     print(f"\nTime-aware against length-optimal sequencing (LKH, 3 m rows, {args.seeds} fields each)")
     print(
         "| scenario | executed, length obj. | executed, time obj. | change | of transfer time "
