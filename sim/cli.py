@@ -11,6 +11,7 @@ import argparse
 import json
 import math
 import os
+import shlex
 import sys
 import tempfile
 from pathlib import Path
@@ -628,6 +629,13 @@ def cmd_trial(args: argparse.Namespace) -> int:
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise UserError(f"--out {args.out}: is a file, not a folder")
+    writable = out
+    while not writable.exists() and writable != writable.parent:
+        writable = writable.parent
+    if not writable.is_dir():
+        raise UserError(f"--out {args.out}: {writable} is a file, not a folder")
+    if not os.access(writable, os.W_OK):
+        raise UserError(f"--out {args.out}: cannot write there (no permission in {writable})")
     scenarios = args.scenarios or [DEFAULT_SCENARIO]
     for name in scenarios:
         _load_scenario(name, None)  # a missing or bad file fails here, before any work
@@ -702,7 +710,7 @@ def cmd_trial(args: argparse.Namespace) -> int:
         "seeds": f"{args.first_seed}..{args.first_seed + args.seeds - 1}",
         "row_length": ", ".join(f"{sc.field.row_length:g} m" for sc in loaded.values()),
         "rows": ", ".join(str(sc.trial.rows) for sc in loaded.values()),
-        "command": "safpick trial " + " ".join(sys.argv[2:]) if len(sys.argv) > 1 else "safpick trial",
+        "command": shlex.join(["safpick", *args.argv]),
     }
     files = report.write_report(records, out, meta)
     print()
@@ -714,7 +722,7 @@ def cmd_trial(args: argparse.Namespace) -> int:
     elif not args.no_replay:
         best = _best_run(specs, records)
         print(f"replay    re-running {best.run_id} (the fastest planner's first field) with recording on")
-        again = sweep.run_one(best, str(out / "replays"))
+        again = sweep.store_replay(sweep.run_one(best, replay=True), out / "replays")
         if again["physics"] != records[specs.index(best)]["physics"]:
             print("safpick: warning: the re-run differs from the sweep's run of it", file=sys.stderr)
         print(f"wrote     {again['replay']} (open with: rerun {again['replay']})")
@@ -953,6 +961,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    args.argv = list(sys.argv[1:] if argv is None else argv)  # the command, as reports quote it
     if args.command is None:
         parser.print_help()
         return 2

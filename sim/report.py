@@ -5,12 +5,17 @@ worked by every planner, so comparisons are paired):
 
 * mean and 95% t-interval of executed time (driving + picking), heads per
   hour, executed TCP path and planning time per run;
-* for each planner against the best one (lowest mean executed time): the mean
-  paired difference, its 95% interval, and a paired t-test (the seed paper used
-  t-tests) with a Wilcoxon signed-rank test beside it, as executed times need
-  not be normal;
+* for each planner against the best one (lowest mean executed time among
+  those that picked the most heads): the mean paired difference, its 95%
+  interval, and a paired t-test (the seed paper used t-tests), Holm-adjusted
+  over the planners compared with the same best (the best is chosen on the same
+  data, and every other planner is tested against it), with a Wilcoxon
+  signed-rank test beside it, as executed times need not be normal;
 * time-aware against length-optimal sequencing: for each planner run with both
   objectives, the paired change in executed time.
+
+Runs whose physics diverged (or whose chassis did not settle) are listed and
+left out of the statistics: their times are not the robot's.
 
 ``results.csv`` has one row per run and stop, physics only (deterministic);
 ``timings.csv`` the clock measurements per run and stop (planning time, wall
@@ -47,7 +52,8 @@ def _paired(a: list[float], b: list[float]) -> dict[str, float]:
 
     d = np.asarray(a, dtype=float) - np.asarray(b, dtype=float)
     mean, half = _mean_ci(list(d))
-    if len(d) < 2 or np.allclose(d, 0):
+    # No spread in the differences (one seed, or the same change on every field): the tests are undefined.
+    if len(d) < 2 or np.ptp(d) <= 1e-9 * max(1.0, float(np.abs(d).max())):
         return {"mean": mean, "ci": half, "t_p": math.nan, "wilcoxon_p": math.nan, "n": len(d)}
     t_p = float(stats.ttest_rel(a, b).pvalue)
     try:
@@ -55,6 +61,17 @@ def _paired(a: list[float], b: list[float]) -> dict[str, float]:
     except ValueError:
         w_p = math.nan
     return {"mean": mean, "ci": half, "t_p": t_p, "wilcoxon_p": w_p, "n": len(d)}
+
+
+def holm(p_values: dict[str, float]) -> dict[str, float]:
+    """Holm-Bonferroni adjusted p-values (family-wise error); undefined (nan) ones stay out of the family."""
+    defined = sorted((p, name) for name, p in p_values.items() if not math.isnan(p))
+    adjusted = dict.fromkeys(p_values, math.nan)
+    running = 0.0
+    for rank, (p, name) in enumerate(defined):
+        running = max(running, min(1.0, (len(defined) - rank) * p))
+        adjusted[name] = running
+    return adjusted
 
 
 def _stop_columns() -> list[str]:
@@ -138,10 +155,14 @@ def problems(records: list[dict]) -> list[str]:
     return lines
 
 
+def _completed(record: dict) -> bool:
+    return not any(s["diverged"] for s in record["physics"]["stops"])
+
+
 def summarise(records: list[dict]) -> dict:
-    """The statistics behind the summary, per (scenario, objective)."""
+    """The statistics behind the summary, per (scenario, objective), over the runs the physics completed."""
     groups: dict[tuple[str, str], dict[str, dict[int, dict]]] = defaultdict(lambda: defaultdict(dict))
-    for r in records:
+    for r in filter(_completed, records):
         k = r["key"]
         totals = {**r["physics"]["totals"], "planning_time_s": r["clock"]["planning_time_s"]}
         groups[(k["scenario"], k["objective"])][k["planner"]][k["seed"]] = totals
@@ -154,6 +175,7 @@ def summarise(records: list[dict]) -> dict:
                 "seeds": len(runs),
                 "picked": float(np.mean([t["picked"] for t in runs])),
                 "heads": float(np.mean([t["heads"] for t in runs])),
+                "reachable": float(np.mean([t["heads"] - t["unreachable"] for t in runs])),
                 **{
                     name: _mean_ci([t[name] for t in runs])
                     for name in (
@@ -174,6 +196,13 @@ def summarise(records: list[dict]) -> dict:
                 [by_seed[s]["executed_time_s"] for s in seeds],
                 [by_planner[best][s]["executed_time_s"] for s in seeds],
             )
+            table[planner]["vs_best"]["picked_diff"] = float(
+                np.mean([by_seed[s]["picked"] - by_planner[best][s]["picked"] for s in seeds])
+            )
+        adjusted = holm({p: row["vs_best"]["t_p"] for p, row in table.items() if p != best})
+        for planner, p_holm in adjusted.items():
+            table[planner]["vs_best"]["t_p_holm"] = p_holm
+        table[best]["vs_best"]["t_p_holm"] = math.nan
         out[(scenario, objective)] = {"best": best, "planners": table}
     time_aware = {}
     for (scenario, objective), by_planner in groups.items():
@@ -187,10 +216,20 @@ def summarise(records: list[dict]) -> dict:
             length = [by_seed[s]["executed_time_s"] for s in seeds]
             fast = [timed[planner][s]["executed_time_s"] for s in seeds]
             change = _paired(fast, length)
-            change["reduction_pct"] = 100 * (1 - float(np.mean(fast)) / float(np.mean(length)))
+            mean_length = float(np.mean(length))
+            reduction = 100 * (1 - float(np.mean(fast)) / mean_length) if mean_length else math.nan
+            change["reduction_pct"] = reduction
             change["length_objective"] = objective
+            change["picked_diff"] = float(
+                np.mean([timed[planner][s]["picked"] - by_seed[s]["picked"] for s in seeds])
+            )
             time_aware[(scenario, planner, objective)] = change
     return {"groups": out, "time_aware": time_aware, "problems": problems(records)}
+
+
+def _picked_note(picked_diff: float) -> str:
+    """A mark on a time difference that compares unequal work (a missed head saves its pick time)."""
+    return "" if abs(picked_diff) < 0.05 else f" ({picked_diff:+.1f} picked)"
 
 
 def _fmt(mean_ci: tuple[float, float], digits: int = 1) -> str:
@@ -206,6 +245,10 @@ def _p(value: float) -> str:
     return f"{value:.2g}" if value >= 1e-4 else "<1e-4"
 
 
+def _pct(value: float) -> str:
+    return "–" if math.isnan(value) else f"{value:.2f}%"
+
+
 def markdown(stats: dict, meta: dict) -> str:
     lines = [
         "# Virtual field trial",
@@ -214,8 +257,13 @@ def markdown(stats: dict, meta: dict) -> str:
         f"row length {meta['row_length']}; rows {meta['rows']}.",
         "Executed time is the robot's (driving + picking, in the physics); planning time is this "
         "computer's clock and is not included in it. ± is the 95% t-interval over seeds; "
-        "differences are paired by seed (same field), with a paired t-test and a Wilcoxon signed-rank test. "
-        "The best planner is the fastest of those that picked the most heads.",
+        "differences are paired by seed (same field), with a paired t-test (raw, and Holm-adjusted over "
+        "the planners compared with the same best) and a Wilcoxon signed-rank test (with fewer than 6 seeds "
+        "its smallest possible p is above 0.05). The best planner is the fastest of those that picked the "
+        "most heads; a difference marked '(-1.0 picked)' compares unequal work, as a missed head saves its "
+        "pick time. Reachable heads pass the reach test at some stop; the others are reported unreachable.",
+        "",
+        f"Command: `{meta['command']}`",
         "",
     ]
     for (scenario, objective), group in stats["groups"].items():
@@ -223,24 +271,27 @@ def markdown(stats: dict, meta: dict) -> str:
         lines += [
             f"## {scenario}, objective `{objective}`",
             "",
-            f"| planner | seeds | picked / heads | executed time (s) | heads per hour | TCP path (m) | "
-            f"planning (s/run) | vs {best} (s) | t-test p | Wilcoxon p |",
-            "|---|---|---|---|---|---|---|---|---|---|",
+            f"| planner | seeds | picked / reachable | executed time (s) | heads per hour | TCP path (m) | "
+            f"planning (s/run) | vs {best} (s) | t-test p | Holm p | Wilcoxon p |",
+            "|---|---|---|---|---|---|---|---|---|---|---|",
         ]
         ranked = sorted(group["planners"].items(), key=lambda kv: kv[1]["executed_time_s"][0])
         for planner, row in ranked:
             diff = row["vs_best"]
-            vs = "best" if planner == best else _fmt((diff["mean"], diff["ci"]), 2)
+            is_best = planner == best
+            vs = "best"
+            if not is_best:
+                vs = _fmt((diff["mean"], diff["ci"]), 2) + _picked_note(diff["picked_diff"])
             lines.append(
-                f"| {planner} | {row['seeds']} | {row['picked']:.1f} / {row['heads']:.1f} | "
+                f"| {planner} | {row['seeds']} | {row['picked']:.1f} / {row['reachable']:.1f} | "
                 f"{_fmt(row['executed_time_s'])} | {_fmt(row['heads_per_hour'], 0)} | "
                 f"{_fmt(row['path_length_m'], 2)} | {_fmt(row['planning_time_s'], 3)} | {vs} | "
-                f"{_p(diff['t_p']) if planner != best else '–'} | "
-                f"{_p(diff['wilcoxon_p']) if planner != best else '–'} |"
+                f"{'–' if is_best else _p(diff['t_p'])} | {'–' if is_best else _p(diff['t_p_holm'])} | "
+                f"{'–' if is_best else _p(diff['wilcoxon_p'])} |"
             )
         lines.append("")
     if stats["problems"]:
-        lines += ["## Runs the physics did not complete", ""]
+        lines += ["## Runs the physics did not complete (left out of the statistics)", ""]
         lines += [f"- {line}" for line in stats["problems"]]
         lines.append("")
     if stats["time_aware"]:
@@ -255,8 +306,9 @@ def markdown(stats: dict, meta: dict) -> str:
         ]
         for (scenario, planner, objective), c in stats["time_aware"].items():
             lines.append(
-                f"| {scenario} | {planner} | {objective} | {_fmt((c['mean'], c['ci']), 2)} | "
-                f"{c['reduction_pct']:.2f}% | {_p(c['t_p'])} | {_p(c['wilcoxon_p'])} |"
+                f"| {scenario} | {planner} | {objective} | "
+                f"{_fmt((c['mean'], c['ci']), 2)}{_picked_note(c['picked_diff'])} | "
+                f"{_pct(c['reduction_pct'])} | {_p(c['t_p'])} | {_p(c['wilcoxon_p'])} |"
             )
         lines.append("")
     return "\n".join(lines)
@@ -281,7 +333,8 @@ def plot(records: list[dict], out: Path) -> list[Path]:
     for r in records:
         field_key = (r["key"]["scenario"], r["key"]["seed"])
         t = r["physics"]["totals"]["executed_time_s"]
-        best[field_key] = min(best.get(field_key, math.inf), t)
+        if t > 0:  # a field with no reachable head takes no time: nothing to compare
+            best[field_key] = min(best.get(field_key, math.inf), t)
     fig, axes = plt.subplots(
         1, len(scenarios), figsize=(max(6.5, 0.9 * len(planners) * len(scenarios) + 2), 4.8), squeeze=False
     )
@@ -295,6 +348,7 @@ def plot(records: list[dict], out: Path) -> list[Path]:
                     if r["key"]["planner"] == p
                     and r["key"]["scenario"] == scenario
                     and r["key"]["objective"] == objective
+                    and (scenario, r["key"]["seed"]) in best
                 ]
                 if not rel:
                     continue
@@ -311,12 +365,11 @@ def plot(records: list[dict], out: Path) -> list[Path]:
         ax.set_xticks(range(len(planners)), planners, rotation=30, ha="right", fontsize=7)
         ax.set_title(scenario, fontsize=9)
         ax.set_ylabel("executed time above the best run on the same field (%)")
-        ax.legend(title="objective", fontsize=7, title_fontsize=7)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(title="objective", fontsize=7, title_fontsize=7)
         ax.grid(axis="y", alpha=0.3)
     fig.tight_layout()
-    written.append(out / "executed_time.png")
-    fig.savefig(written[-1], dpi=110)
-    plt.close(fig)
+    written.append(_save_figure(fig, out / "executed_time.png"))
 
     fig, ax = plt.subplots(figsize=(7, 5))
     for p in planners:
@@ -334,9 +387,7 @@ def plot(records: list[dict], out: Path) -> list[Path]:
     ax.legend(fontsize=7, markerscale=2)
     ax.grid(alpha=0.3)
     fig.tight_layout()
-    written.append(out / "time_vs_length.png")
-    fig.savefig(written[-1], dpi=110)
-    plt.close(fig)
+    written.append(_save_figure(fig, out / "time_vs_length.png"))
 
     # Per-stop breakdown for the first scenario, objective and seed: picking and driving per stop.
     first = records[0]["key"]
@@ -361,10 +412,19 @@ def plot(records: list[dict], out: Path) -> list[Path]:
     ax.legend(fontsize=7)
     ax.grid(axis="y", alpha=0.3)
     fig.tight_layout()
-    written.append(out / "per_stop.png")
-    fig.savefig(written[-1], dpi=110)
-    plt.close(fig)
+    written.append(_save_figure(fig, out / "per_stop.png"))
     return written
+
+
+def _save_figure(fig, path: Path) -> Path:
+    """Save whole or not at all: to a temporary name, then renamed."""
+    import matplotlib.pyplot as plt
+
+    tmp = path.with_name(f".{path.stem}.tmp{path.suffix}")
+    fig.savefig(tmp, dpi=110)
+    plt.close(fig)
+    tmp.replace(path)
+    return path
 
 
 def _json_safe(value: object) -> object:

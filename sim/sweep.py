@@ -14,6 +14,12 @@ A worker that dies (killed, out of memory) takes its runs with it: the local
 pool is rebuilt and the unfinished runs resubmitted, Ray retries the task
 itself; after ``MAX_RETRIES`` the sweep stops with the run named.
 
+Workers need the package, not the files: a run carries its scenario's TOML
+text and returns its replay's bytes, so on a Ray cluster scenario files are
+read and replays written on the machine that started the sweep. A resumed run
+must come from the same scenario text (its SHA-256 is in the run file); a
+changed scenario is refused, not mixed in. Changed code is not detected.
+
 Run seed ``s`` samples the field (the scenario's seed is replaced by ``s``) and
 seeds the planner, so runs with the same scenario and seed share their field
 and planners are compared on the same heads (paired).
@@ -26,6 +32,7 @@ import hashlib
 import json
 import os
 import re
+import tempfile
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
@@ -66,6 +73,8 @@ class RunSpec:
     """Overrides the scenario's ``field.row_length`` (m)."""
     rows: int | None = None
     """Overrides the scenario's ``trial.rows``."""
+    scenario_text: str | None = dataclasses.field(default=None, compare=False, repr=False)
+    """The scenario's TOML, read where the sweep starts (a Ray worker need not have the file)."""
 
     @property
     def run_id(self) -> str:
@@ -82,6 +91,12 @@ class RunSpec:
         if self.rows is not None:
             raw += f"__rows{self.rows}"
         return re.sub(r"[^A-Za-z0-9_.=,+-]", "_", raw.replace("[", "(").replace("]", ")"))
+
+    @property
+    def scenario_sha256(self) -> str | None:
+        if self.scenario_text is None:
+            return None
+        return hashlib.sha256(self.scenario_text.encode()).hexdigest()
 
     def key(self) -> dict[str, object]:
         return {
@@ -127,10 +142,13 @@ def expand(
     row_length: float | None = None,
     rows: int | None = None,
 ) -> list[RunSpec]:
-    """Every combination, in a fixed order (scenario, seed, objective, planner)."""
-    planners, objectives = list(planners), list(objectives)
+    """Every combination in a fixed order (scenario, seed, objective, planner); reads the scenario files."""
+    from sim import scenario as scenario_mod
+
+    planners, objectives, scenarios = list(planners), list(objectives), list(scenarios)
+    texts = {sc: _read_scenario(scenario_mod.resolve_path(sc)) for sc in dict.fromkeys(scenarios)}
     return [
-        RunSpec(sc, p, obj, seed, row_length, rows)
+        RunSpec(sc, p, obj, seed, row_length, rows, texts[sc])
         for sc in scenarios
         for seed in seeds
         for obj in objectives
@@ -138,11 +156,24 @@ def expand(
     ]
 
 
+def _read_scenario(path: Path) -> str:
+    from sim.scenario import ScenarioError
+
+    try:
+        return path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ScenarioError(f"{path}: cannot read: {exc}") from None
+
+
 def load_scenario_for(spec: RunSpec):
     """The scenario a run works: its seed, and the sweep's overrides of row length and rows."""
     from sim import scenario as scenario_mod
 
-    sc = scenario_mod.load(spec.scenario).with_seed(spec.seed)
+    if spec.scenario_text is None:
+        sc = scenario_mod.load(spec.scenario)
+    else:
+        sc = scenario_mod.loads(spec.scenario_text, source=spec.scenario)
+    sc = sc.with_seed(spec.seed)
     if spec.row_length is not None:
         if sc.is_explicit:
             raise ValueError(f"{spec.scenario}: a fixed head list has no row length to override")
@@ -159,6 +190,13 @@ def check(specs: list[RunSpec]) -> None:
 
     if not specs:
         raise ValueError("the sweep has no runs")
+    seen: set[str] = set()
+    for spec in specs:
+        if spec.run_id in seen:
+            raise ValueError(
+                f"the sweep names run {spec.run_id} twice: a scenario, planner or objective is listed twice"
+            )
+        seen.add(spec.run_id)
     for sc in sorted({s.scenario for s in specs}):
         loaded = load_scenario_for(next(s for s in specs if s.scenario == sc))
         if loaded.is_explicit:
@@ -175,8 +213,16 @@ def check(specs: list[RunSpec]) -> None:
             raise ValueError(f"unknown objective '{obj}' (known: {', '.join(OBJECTIVES)})")
 
 
-def run_one(spec: RunSpec, replay_dir: str | None = None) -> dict[str, object]:
-    """One trial, as the JSON-able record a run file holds; a plain module function, so it pickles."""
+REPLAY_BYTES = "replay_rrd"
+"""Key of a record's replay bytes on the way back from a worker; :func:`store_replay` takes it out."""
+
+
+def run_one(spec: RunSpec, replay: bool = False) -> dict[str, object]:
+    """One trial, as the JSON-able record a run file holds; a plain module function, so it pickles.
+
+    With ``replay`` the record also carries the Rerun replay's bytes under
+    :data:`REPLAY_BYTES`, for the process that started the sweep to store.
+    """
     _limit_threads()
     from sim.trial import StopOutcome, run_trial
 
@@ -187,19 +233,21 @@ def run_one(spec: RunSpec, replay_dir: str | None = None) -> dict[str, object]:
         spec.planner.params,
         seed=spec.seed,
         objective=spec.objective,
-        keep_runs=replay_dir is not None,
+        keep_runs=replay,
     )
-    replay = None
-    if replay_dir is not None:
+    replay_bytes = None
+    if replay:
         from sim.record import record_trial
 
-        replay = str(record_trial(Path(replay_dir) / f"{spec.run_id}.rrd", sc, result))
+        with tempfile.TemporaryDirectory(prefix="safpick-replay-") as tmp:
+            replay_bytes = record_trial(Path(tmp) / f"{spec.run_id}.rrd", sc, result).read_bytes()
     clock = set(StopOutcome.WALL_CLOCK)
     totals = result.totals()
     stops = [dataclasses.asdict(s) for s in result.stops]
-    return {
+    record = {
         "run_id": spec.run_id,
         "key": spec.key(),
+        "scenario_sha256": spec.scenario_sha256,
         "planner_params": spec.planner.params,
         "overrides": {"row_length": spec.row_length, "rows": spec.rows},
         "row_length": sc.field.row_length,
@@ -214,8 +262,24 @@ def run_one(spec: RunSpec, replay_dir: str | None = None) -> dict[str, object]:
             "planning_time_s": totals["planning_time_s"],
             "stops": [{k: s[k] for k in sorted(clock)} for s in stops],
         },
-        "replay": replay,
+        "replay": None,
     }
+    if replay_bytes is not None:
+        record[REPLAY_BYTES] = replay_bytes
+    return record
+
+
+def store_replay(record: dict, replay_dir: Path) -> dict:
+    """Write a worker's replay bytes to ``replay_dir/<run id>.rrd`` (atomically); the record names it."""
+    data = record.pop(REPLAY_BYTES, None)
+    if data is not None:
+        path = Path(replay_dir) / f"{record['run_id']}.rrd"
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_name(f".{path.name}.tmp")
+        tmp.write_bytes(data)
+        tmp.replace(path)
+        record["replay"] = str(path)
+    return record
 
 
 def _limit_threads() -> None:
@@ -247,9 +311,16 @@ def finished_runs(out: Path) -> dict[str, dict]:
 
 
 def _matches(spec: RunSpec, record: dict) -> bool:
-    """A stored run is this spec's: same key, parameters and overrides."""
+    """A stored run is this spec's: same scenario text, key, parameters and overrides.
+
+    The scenario is compared by content (the run id already names its file), so
+    ``a.toml`` and ``./a.toml`` are one scenario and an edited file is another.
+    """
+    key = {k: v for k, v in spec.key().items() if k != "scenario"}
+    stored = {k: v for k, v in (record.get("key") or {}).items() if k != "scenario"}
     return (
-        record.get("key") == spec.key()
+        stored == key
+        and record.get("scenario_sha256") == spec.scenario_sha256
         and record.get("planner_params") == spec.planner.params
         and record.get("overrides") == {"row_length": spec.row_length, "rows": spec.rows}
     )
@@ -267,7 +338,7 @@ def run_sweep(
     ray_address: str | None = None,
     replay: bool = False,
     on_done: Callable[[RunSpec, dict, bool], None] | None = None,
-    runner: Callable[[RunSpec, str | None], dict] = run_one,
+    runner: Callable[[RunSpec, bool], dict] = run_one,
 ) -> list[dict]:
     """Run every spec not finished in ``out``; returns all run records in ``specs`` order.
 
@@ -275,12 +346,12 @@ def run_sweep(
     ``runner`` is the function a worker calls (tests swap in one that dies).
     """
     out = Path(out)
-    (out / RUNS_DIR).mkdir(parents=True, exist_ok=True)
     ids = [s.run_id for s in specs]
     if len(set(ids)) != len(ids):
         raise ValueError("the sweep names the same run twice")
+    (out / RUNS_DIR).mkdir(parents=True, exist_ok=True)
     done = finished_runs(out)
-    replay_dir = str(out / "replays") if replay else None
+    replay_dir = out / "replays"
     records: dict[str, dict] = {}
     for spec in specs:
         record = done.get(spec.run_id)
@@ -288,8 +359,8 @@ def run_sweep(
             continue
         if not _matches(spec, record):
             raise SweepError(
-                f"{out / RUNS_DIR / spec.run_id}.json holds a different run (another sweep's settings); "
-                "use another --out folder"
+                f"{out / RUNS_DIR / spec.run_id}.json holds a different run (another sweep's settings, or "
+                "the scenario file changed since); use another --out folder"
             )
         if replay and not (record.get("replay") and Path(str(record["replay"])).exists()):
             continue  # redo it to write the replay
@@ -299,6 +370,7 @@ def run_sweep(
     pending = [s for s in specs if s.run_id not in records]
 
     def finish(spec: RunSpec, record: dict) -> None:
+        store_replay(record, replay_dir)
         write_json_atomically(out / RUNS_DIR / f"{spec.run_id}.json", record)
         records[spec.run_id] = record
         if on_done:
@@ -306,21 +378,21 @@ def run_sweep(
 
     if pending:
         if ray_address is not None:
-            _run_on_ray(pending, ray_address, replay_dir, finish, runner)
+            _run_on_ray(pending, ray_address, replay, finish, runner)
         elif workers <= 1:
             for spec in pending:
-                finish(spec, runner(spec, replay_dir))
+                finish(spec, runner(spec, replay))
         else:
-            _run_on_pool(pending, workers, replay_dir, finish, runner)
+            _run_on_pool(pending, workers, replay, finish, runner)
     return [records[i] for i in ids]
 
 
-def _started_marker(spec: RunSpec, runner: Callable, replay_dir: str | None, markers: str) -> dict:
+def _started_marker(spec: RunSpec, runner: Callable, replay: bool, markers: str) -> dict:
     """Run ``runner`` in a pool worker, leaving ``<run id>.<pid>`` in ``markers`` while it runs."""
     marker = Path(markers) / f"{spec.run_id}.{os.getpid()}"
     marker.touch()
     try:
-        return runner(spec, replay_dir)
+        return runner(spec, replay)
     finally:
         marker.unlink(missing_ok=True)
 
@@ -328,13 +400,12 @@ def _started_marker(spec: RunSpec, runner: Callable, replay_dir: str | None, mar
 def _run_on_pool(
     pending: list[RunSpec],
     workers: int,
-    replay_dir: str | None,
+    replay: bool,
     finish: Callable[[RunSpec, dict], None],
     runner: Callable,
 ) -> None:
     import multiprocessing
     import signal
-    import tempfile
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
     from concurrent.futures.process import BrokenProcessPool
 
@@ -342,17 +413,19 @@ def _run_on_pool(
     deaths = dict.fromkeys(order, 0)
     todo = list(pending)
     context = multiprocessing.get_context("spawn")  # no inherited threads or MuJoCo state
+    fruitless = 0  # pool breaks in a row with no run finished: a pool that cannot get anything done
     with tempfile.TemporaryDirectory(prefix="safpick-workers-") as markers:
         while todo:
             pool = ProcessPoolExecutor(max_workers=min(workers, len(todo)), mp_context=context)
             futures = {
-                pool.submit(_started_marker, spec, runner, replay_dir, markers): spec
+                pool.submit(_started_marker, spec, runner, replay, markers): spec
                 for spec in sorted(todo, key=lambda s: order[s.run_id])
             }
             processes = dict(pool._processes or {})  # pid -> Process: to tell which worker died
             todo = []
             failure: SweepError | None = None
             broken = False
+            finished_before = len(order) - len(futures)
             try:
                 while futures and not broken and failure is None:
                     finished, _ = wait(futures, return_when=FIRST_COMPLETED)
@@ -393,13 +466,21 @@ def _run_on_pool(
                     deaths[run_id] += 1
                     if deaths[run_id] > MAX_RETRIES:
                         raise SweepError(f"run {run_id}: its worker died {deaths[run_id]} times")
+                # Deaths not charged to a run (a worker killed between runs, or by SIGTERM) still count.
+                progressed = len(order) - len(todo) > finished_before
+                fruitless = 0 if progressed else fruitless + 1
+                if fruitless > MAX_RETRIES:
+                    raise SweepError(
+                        f"the worker pool broke {fruitless} times in a row with no run finishing "
+                        f"({len(todo)} run(s) left)"
+                    )
             todo.sort(key=lambda s: order[s.run_id])
 
 
 def _run_on_ray(
     pending: list[RunSpec],
     address: str,
-    replay_dir: str | None,
+    replay: bool,
     finish: Callable[[RunSpec, dict], None],
     runner: Callable,
 ) -> None:
@@ -417,7 +498,7 @@ def _run_on_ray(
             ray.init(address=address, log_to_driver=False)
     try:
         remote = ray.remote(max_retries=MAX_RETRIES, num_cpus=1)(runner)
-        refs = {remote.remote(spec, replay_dir): spec for spec in pending}
+        refs = {remote.remote(spec, replay): spec for spec in pending}
         try:
             while refs:
                 ready, _ = ray.wait(list(refs), num_returns=1)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
+import signal
 import subprocess
 import sys
 from collections import Counter
@@ -163,6 +164,15 @@ def test_a_run_that_always_kills_its_worker_stops_the_sweep_by_name(tmp_path):
         sweep.run_sweep(_specs(seeds=(0,)), tmp_path, workers=2, runner=always_dying_runner)
 
 
+def terminated_runner(spec, replay):
+    os.kill(os.getpid(), signal.SIGTERM)  # looks like the pool's own shutdown: no run is charged
+
+
+def test_a_pool_that_keeps_breaking_without_finishing_a_run_stops_the_sweep(tmp_path):
+    with pytest.raises(sweep.SweepError, match="broke 4 times in a row"):
+        sweep.run_sweep(_specs(seeds=(0,)), tmp_path, workers=2, runner=terminated_runner)
+
+
 def test_trial_command_writes_the_report_and_replays(tmp_path, capsys, monkeypatch):
     monkeypatch.setenv("PATH", str(Path(sys.executable).parent) + ":" + os.environ["PATH"])
     out = tmp_path / "trial"
@@ -212,6 +222,8 @@ def test_trial_command_writes_the_report_and_replays(tmp_path, capsys, monkeypat
         (["--seeds", "0"], "--seeds must be >= 1"),
         (["--objectives", "euclidean,fast"], "unknown objective 'fast'"),
         (["paper-25"], "fixed head list"),
+        (["--planners", "lkh,lkh[]"], "listed twice"),
+        (["field-yuhong1", "field-yuhong1"], "listed twice"),
     ],
 )
 def test_bad_trial_input_is_one_line_before_any_work(args, fragment, tmp_path, capsys):
@@ -248,3 +260,28 @@ def test_a_resume_refuses_runs_of_another_sweep_and_redoes_damaged_files(tmp_pat
         specs, tmp_path, workers=1, runner=lambda spec, d: calls.append(1) or sweep.run_one(spec, d)
     )
     assert calls == [1] and json.loads(run_file.read_text())["run_id"] == specs[0].run_id
+
+
+def test_a_resume_refuses_runs_of_an_edited_scenario_file_but_not_another_spelling_of_its_path(
+    tmp_path, monkeypatch
+):
+    monkeypatch.chdir(tmp_path)
+    text = (Path(__file__).parent.parent / "scenarios" / "field-yuhong1.toml").read_text()
+    Path("field.toml").write_text(text)
+    planners = [sweep.PlannerSpec("nearest-neighbour")]
+    out = tmp_path / "out"
+    sweep.run_sweep(sweep.expand(["field.toml"], planners, ["euclidean"], [0], row_length=0.5), out)
+    calls = []
+
+    def counting(spec, replay):
+        calls.append(spec.run_id)
+        return sweep.run_one(spec, replay)
+
+    again = sweep.expand(["./field.toml"], planners, ["euclidean"], [0], row_length=0.5)
+    sweep.run_sweep(again, out, runner=counting)
+    assert calls == []  # the same file, spelt differently: resumed
+    Path("field.toml").write_text(text.replace("stop_overlap = 0.10", "stop_overlap = 0.12"))
+    edited = sweep.expand(["field.toml"], planners, ["euclidean"], [0], row_length=0.5)
+    with pytest.raises(sweep.SweepError, match="scenario file changed"):
+        sweep.run_sweep(edited, out, runner=counting)
+    assert calls == []

@@ -1,0 +1,135 @@
+"""A sweep's report: the statistics and the summary's honesty about unequal or undefined comparisons."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from sim import report
+from sim.trial import StopOutcome
+
+
+def _record(
+    planner: str, seed: int, picking: float, picked: int = 40, diverged: str = "", objective="euclidean"
+):
+    """A one-stop run record as sweep.run_one writes it, with the numbers a test chooses."""
+    stop = StopOutcome(
+        row=0,
+        stop=0,
+        chassis_x=0.25,
+        heads=42,
+        picked=picked,
+        missed=42 - picked,
+        skipped=0,
+        tour_length_m=9.0,
+        tour_cost=9.0,
+        predicted_time_s=picking,
+        picking_time_s=picking,
+        driving_time_s=0.0,
+        planning_time_s=0.01,
+        path_length_m=9.1,
+        collateral_contacts=3,
+        energy_j=100.0,
+        drive_energy_j=0.0,
+        max_tracking_error_mm=0.3,
+        diverged=diverged,
+    )
+    fields = dataclasses.asdict(stop)
+    totals = {
+        "heads": 50,
+        "picked": picked,
+        "missed": 42 - picked,
+        "unreachable": 8,
+        "picking_time_s": picking,
+        "driving_time_s": 0.0,
+        "executed_time_s": picking,
+        "heads_per_hour": 3600 * picked / picking if picking else 0.0,
+        "path_length_m": 9.1,
+        "tour_length_m": 9.0,
+        "predicted_time_s": picking,
+        "collateral_contacts": 3,
+        "energy_j": 100.0,
+    }
+    return {
+        "run_id": f"f__{planner}__{objective}__seed{seed}",
+        "key": {"scenario": "f", "planner": planner, "objective": objective, "seed": seed},
+        "physics": {
+            "totals": totals,
+            "stops": [{k: v for k, v in fields.items() if k != "planning_time_s"}],
+            "heads": [],
+        },
+        "clock": {"wall_time_s": 1.0, "planning_time_s": 0.01, "stops": [{"planning_time_s": 0.01}]},
+    }
+
+
+def test_holm_adjusts_in_order_and_keeps_the_adjusted_values_monotone():
+    adjusted = report.holm({"a": 0.01, "b": 0.04, "c": 0.03, "d": math.nan})
+    # Sorted 0.01, 0.03, 0.04 times 3, 2, 1, then made non-decreasing.
+    assert adjusted["a"] == pytest.approx(0.03)
+    assert adjusted["c"] == pytest.approx(0.06)
+    assert adjusted["b"] == pytest.approx(0.06)
+    assert math.isnan(adjusted["d"])
+    assert report.holm({"a": 0.6, "b": 0.7}) == {"a": 1.0, "b": 1.0}
+
+
+def test_paired_tests_match_scipy_and_are_undefined_without_spread():
+    a, b = [10.0, 11.5, 12.2, 9.8, 10.9], [9.0, 10.1, 11.9, 9.1, 10.2]
+    paired = report._paired(a, b)
+    assert paired["t_p"] == pytest.approx(stats.ttest_rel(a, b).pvalue)
+    assert paired["wilcoxon_p"] == pytest.approx(stats.wilcoxon(np.subtract(a, b)).pvalue)
+    half = stats.t.ppf(0.975, 4) * np.std(np.subtract(a, b), ddof=1) / math.sqrt(5)
+    assert paired["ci"] == pytest.approx(half)
+    # The same change on every field: a t-test would say p = 0; the summary says undefined instead.
+    constant = report._paired([10.0, 11.0, 12.0], [9.0, 10.0, 11.0])
+    assert constant["mean"] == pytest.approx(1.0) and math.isnan(constant["t_p"])
+
+
+def test_the_summary_marks_unequal_work_and_leaves_out_runs_the_physics_did_not_complete():
+    records = []
+    for seed in range(4):
+        records.append(_record("slow", seed, 60.0 + seed + 0.1 * seed**2))
+        records.append(_record("fast", seed, 55.0 + seed + 0.2 * seed))
+        records.append(_record("misser", seed, 50.0 + seed, picked=38))  # quicker because it missed heads
+    records.append(_record("fast", 4, 30.0, diverged="physics diverged at t = 3 s"))
+    records.append(_record("slow", 4, 64.0))
+    summary = report.summarise(records)
+    group = summary["groups"][("f", "euclidean")]
+    assert group["best"] == "fast"  # the misser is quicker but picked fewer
+    assert group["planners"]["fast"]["seeds"] == 4  # the diverged run is not in the statistics
+    assert group["planners"]["misser"]["vs_best"]["picked_diff"] == pytest.approx(-2.0)
+    assert group["planners"]["fast"]["reachable"] == pytest.approx(42.0)
+    text = report.markdown(
+        summary,
+        {
+            "runs": 14,
+            "scenarios": ["f"],
+            "seeds": "0..4",
+            "row_length": "3 m",
+            "rows": "1",
+            "command": "safpick trial f",
+        },
+    )
+    misser = next(line for line in text.splitlines() if line.startswith("| misser |"))
+    assert "(-2.0 picked)" in misser
+    assert "physics diverged" in text and "left out of the statistics" in text
+    assert "`safpick trial f`" in text
+
+
+def test_a_field_with_no_reachable_head_does_not_break_the_report(tmp_path):
+    records = [_record(p, s, 0.0, picked=0) for p in ("a", "b") for s in (0, 1)]
+    meta = {
+        "runs": 4,
+        "scenarios": ["f"],
+        "seeds": "0..1",
+        "row_length": "0.1 m",
+        "rows": "1",
+        "command": "x",
+    }
+    files = report.write_report(records, tmp_path, meta)
+    assert files["summary"].read_text().startswith("# Virtual field trial")
+    assert (tmp_path / "executed_time.png").stat().st_size > 0
+    assert not list(tmp_path.glob(".*"))
