@@ -64,13 +64,18 @@ def _check_output(path: str | None) -> None:
     target = Path(path)
     if target.is_dir():
         raise UserError(f"{path}: is a directory; give a file name")
-    parent = target.parent
-    while not parent.exists() and parent != parent.parent:
-        parent = parent.parent
-    if not parent.is_dir():
-        raise UserError(f"{path}: {parent} is a file, not a folder")
-    if not os.access(parent, os.W_OK):
-        raise UserError(f"{path}: cannot write there (no permission in {parent})")
+    _check_folder(target.parent, path)
+
+
+def _check_folder(folder: Path, label: str) -> None:
+    """Refuse a folder that cannot be created or written: its nearest existing ancestor decides."""
+    existing = folder
+    while not existing.exists() and existing != existing.parent:
+        existing = existing.parent
+    if not existing.is_dir():
+        raise UserError(f"{label}: {existing} is a file, not a folder")
+    if not os.access(existing, os.W_OK):
+        raise UserError(f"{label}: cannot write there (no permission in {existing})")
 
 
 def _write_mjcf(cell, path: Path) -> None:
@@ -627,15 +632,7 @@ def cmd_trial(args: argparse.Namespace) -> int:
     if args.row_length is not None and not (math.isfinite(args.row_length) and args.row_length > 0):
         raise UserError(f"--row-length must be a positive number of metres, got {args.row_length}")
     out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise UserError(f"--out {args.out}: is a file, not a folder")
-    writable = out
-    while not writable.exists() and writable != writable.parent:
-        writable = writable.parent
-    if not writable.is_dir():
-        raise UserError(f"--out {args.out}: {writable} is a file, not a folder")
-    if not os.access(writable, os.W_OK):
-        raise UserError(f"--out {args.out}: cannot write there (no permission in {writable})")
+    _check_folder(out, f"--out {args.out}")
     scenarios = args.scenarios or [DEFAULT_SCENARIO]
     for name in scenarios:
         _load_scenario(name, None)  # a missing or bad file fails here, before any work
@@ -652,6 +649,10 @@ def cmd_trial(args: argparse.Namespace) -> int:
         sweep.check(specs)
     except ValueError as exc:
         raise UserError(str(exc)) from None
+    try:  # the input is good: the one thing left that can fail before the work is the folder itself
+        (out / sweep.RUNS_DIR).mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise UserError(f"--out {args.out}: cannot create it ({exc.strerror})") from None
     workers = args.workers or os.cpu_count() or 1
     where = f"Ray at {args.ray}" if args.ray else f"{min(workers, len(specs))} worker(s)"
     print(
