@@ -335,11 +335,15 @@ def plot(records: list[dict], out: Path) -> list[Path]:
         t = r["physics"]["totals"]["executed_time_s"]
         if t > 0:  # a field with no reachable head takes no time: nothing to compare
             best[field_key] = min(best.get(field_key, math.inf), t)
+    # One panel per scenario, stacked, so a dozen planners stay readable.
     fig, axes = plt.subplots(
-        1, len(scenarios), figsize=(max(6.5, 0.9 * len(planners) * len(scenarios) + 2), 4.8), squeeze=False
+        len(scenarios),
+        1,
+        figsize=(max(6.5, 0.55 * len(planners) * len(objectives) + 2), 3.4 * len(scenarios) + 0.6),
+        squeeze=False,
     )
     width = 0.8 / len(objectives)
-    for ax, scenario in zip(axes[0], scenarios, strict=True):
+    for ax, scenario in zip(axes[:, 0], scenarios, strict=True):
         for j, objective in enumerate(objectives):
             for k, p in enumerate(planners):
                 rel = [
@@ -364,7 +368,7 @@ def plot(records: list[dict], out: Path) -> list[Path]:
                 )
         ax.set_xticks(range(len(planners)), planners, rotation=30, ha="right", fontsize=7)
         ax.set_title(scenario, fontsize=9)
-        ax.set_ylabel("executed time above the best run on the same field (%)")
+        ax.set_ylabel("executed time above the best\nrun on the same field (%)", fontsize=8)
         if ax.get_legend_handles_labels()[0]:
             ax.legend(title="objective", fontsize=7, title_fontsize=7)
         ax.grid(axis="y", alpha=0.3)
