@@ -234,11 +234,20 @@ def plan_motion(
     )
 
 
+def pick_cycle_time(motion: MotionConfig, control_dt: float | None = None) -> float:
+    """One head's approach, dwell and retreat (s): the same for every head and every order."""
+    approach = on_control_grid(
+        rest_to_rest_duration(motion.approach_distance, approach_limits(motion)), control_dt
+    )
+    return 2.0 * float(approach) + float(on_control_grid(motion.dwell_time, control_dt))
+
+
 def time_cost_matrix(
     heads: NDArray[np.float64],
     home: NDArray[np.float64],
     motion: MotionConfig,
     control_dt: float | None = None,
+    include_pick: bool = True,
 ) -> NDArray[np.float64]:
     """Predicted motion time (s) between picks, home as node 0: shape (N + 1, N + 1).
 
@@ -248,6 +257,10 @@ def time_cost_matrix(
     ``T`` is then exactly the planned duration of the whole sequence
     (:attr:`MotionPlan.duration`), on the same control grid if ``control_dt`` is
     given. Computed for all pairs at once.
+
+    ``include_pick=False`` leaves out the pick cycle, which every order pays
+    once per head (:func:`pick_cycle_time`): the transfers alone, a symmetric
+    matrix whose tour cost plus ``N`` pick cycles is the planned duration.
     """
     heads = np.asarray(heads, dtype=np.float64).reshape(-1, 3)
     points = np.vstack([home, heads + np.array([0.0, 0.0, motion.approach_distance])])
@@ -263,13 +276,31 @@ def time_cost_matrix(
         apex = np.maximum(z[:, None], z[None, :]) + motion.arch_clearance
         flat = np.linalg.norm(points[:, None, :2] - points[None, :, :2], axis=-1)
         transfer = timed(apex - z[:, None]) + timed(flat) + timed(apex - z[None, :])
-    approach = on_control_grid(
-        rest_to_rest_duration(motion.approach_distance, approach_limits(motion)), control_dt
-    )
-    pick = 2.0 * float(approach) + float(on_control_grid(motion.dwell_time, control_dt))
+    pick = pick_cycle_time(motion, control_dt) if include_pick else 0.0
     matrix = transfer + pick
     matrix[:, 0] = transfer[:, 0]  # returning home picks nothing
     np.fill_diagonal(matrix, 0.0)
+    return matrix
+
+
+def planning_time_matrix(
+    heads: NDArray[np.float64], home: NDArray[np.float64], motion: MotionConfig
+) -> NDArray[np.float64]:
+    """The time objective as planners get it: transfers less the shortest transfer (s), home as node 0.
+
+    Every closed tour from home through the N heads pays the pick cycle N times
+    and has N + 1 transfers, so dropping the cycle and subtracting the shortest
+    transfer from every transfer ranks all tours exactly as the full
+    :func:`time_cost_matrix` does (a tour's full cost is its cost here plus
+    ``N * pick_cycle_time + (N + 1) * shortest``). What is left is the part an
+    order changes, which heuristics that read the scale of a cost need: ACO's
+    ``eta = 1 / c`` over raw transfer times, all of which include the arch's
+    lift and descent, barely tells a neighbour from a far head.
+    """
+    matrix = time_cost_matrix(heads, home, motion, include_pick=False)
+    off_diagonal = ~np.eye(len(matrix), dtype=bool)
+    if off_diagonal.any():
+        matrix[off_diagonal] -= matrix[off_diagonal].min()
     return matrix
 
 

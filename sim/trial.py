@@ -31,7 +31,7 @@ from sim.cell import Cell, build_cell, make_field, make_stops, stop_window
 from sim.execute import ExecutionResult, Executor, execute_sequence
 from sim.field import Field, Stop
 from sim.instance import home_tcp, stop_problem
-from sim.motion import Limits, time_cost_matrix
+from sim.motion import Limits, planning_time_matrix
 from sim.scenario import Scenario
 
 OBJECTIVES = ("euclidean", "squared", "time")
@@ -82,7 +82,7 @@ def planning_instance(
     )
     instance = problem.instance
     if objective == "time":
-        matrix = time_cost_matrix(instance.points, home_tcp(scenario), scenario.motion)
+        matrix = planning_time_matrix(instance.points, home_tcp(scenario), scenario.motion)
         instance = PickInstance(
             instance.points,
             home=instance.home,
@@ -183,7 +183,7 @@ class StopOutcome:
     tour_length_m: float
     """Planned closed tour from home through the heads, straight-line length (m)."""
     tour_cost: float
-    """The planner's objective value (m, m^2 or predicted s)."""
+    """The planner's objective value: m, m^2, or for ``time`` s (see motion.planning_time_matrix)."""
     predicted_time_s: float
     picking_time_s: float
     """Executed in the physics, from arrival at the stop to the arm back home."""

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import planner as planner_pkg
 from sim import scenario as scenario_mod
 from sim.cell import build_cell
 from sim.cli import main
@@ -140,6 +141,29 @@ def test_time_objective_is_never_slower_than_length_on_the_prediction():
     by_time = run_stop(sc, 0, "exact", objective="time")
     by_length = run_stop(sc, 0, "exact", objective="euclidean")
     assert by_time.execution.predicted_time_s <= by_length.execution.predicted_time_s + 1e-9
+
+
+def test_aco_plans_faster_sequences_on_the_time_objective_than_on_length():
+    # ACO's heuristic 1 / c reads the scale of a cost: over raw times, which all include the pick
+    # cycle and the arch's lift and descent, it did worse on time than on length (see planning_time_matrix).
+    from sim.cell import make_field, make_stops
+    from sim.instance import home_tcp
+    from sim.motion import time_cost_matrix
+    from sim.trial import planning_instance
+
+    sc = scenario_mod.load("field-yuhong1")
+    field_ = make_field(sc)
+    stop = make_stops(sc, field_)[2]
+    by_time, _ = planning_instance(sc, field_, stop, "time")
+    by_length, _ = planning_instance(sc, field_, stop, "euclidean", with_home=True)
+    duration = time_cost_matrix(by_time.points, home_tcp(sc), sc.motion)
+
+    def predicted(instance) -> float:
+        order = planner_pkg.get("aco").solve(instance, seed=0).tour.order
+        cycle = np.concatenate([[0], order + 1])
+        return float(duration[cycle, np.roll(cycle, -1)].sum())
+
+    assert predicted(by_time) < predicted(by_length)
 
 
 def _entities(rrd: Path) -> set[str]:

@@ -12,7 +12,9 @@ from sim.excite import random_workspace_points
 from sim.motion import (
     Limits,
     joint_reference,
+    pick_cycle_time,
     plan_motion,
+    planning_time_matrix,
     rest_to_rest_duration,
     time_cost_matrix,
     transfer_limits,
@@ -71,6 +73,30 @@ def test_transfers_are_symmetric_and_the_pick_is_charged_to_its_head(transfer):
     np.fill_diagonal(transfer_part, 0.0)
     assert np.allclose(transfer_part, transfer_part.T, atol=1e-12)
     assert np.all(transfer_part[~np.eye(21, dtype=bool)] > 0)
+
+
+@pytest.mark.parametrize("transfer", ["direct", "arch"])
+def test_the_planning_matrix_ranks_every_tour_as_the_full_time_matrix_does(transfer):
+    motion = dataclasses.replace(MotionConfig(), transfer=transfer)
+    geometry = DeltaGeometry()
+    rng = np.random.default_rng(4)
+    heads = random_workspace_points(geometry, 15, rng)
+    home = np.array([0.0, 0.0, geometry.workspace_top])
+    full = time_cost_matrix(heads, home, motion)
+    reduced = planning_time_matrix(heads, home, motion)
+    off = ~np.eye(16, dtype=bool)
+    assert np.allclose(reduced, reduced.T, atol=1e-12) and reduced[off].min() == 0.0
+    offsets = []
+    for _ in range(20):
+        cycle = np.concatenate([[0], rng.permutation(15) + 1])
+        edges = (cycle, np.roll(cycle, -1))
+        offsets.append(full[edges].sum() - reduced[edges].sum())
+    # The same constant for every tour: N pick cycles and N + 1 times the shortest transfer.
+    assert np.ptp(offsets) < 1e-9
+    transfers = full.copy()
+    transfers[:, 1:] -= pick_cycle_time(motion)
+    np.fill_diagonal(transfers, 0.0)
+    assert offsets[0] == pytest.approx(15 * pick_cycle_time(motion) + 16 * transfers[off].min(), abs=1e-9)
 
 
 def test_segments_are_straight_and_approach_is_vertical():
