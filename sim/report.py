@@ -413,7 +413,7 @@ def plot(records: list[dict], out: Path) -> list[Path]:
     ax.set_xlabel("row.stop (grey: driving)")
     ax.set_ylabel("time at the stop (s)")
     ax.set_title(f"{first['scenario']}, {first['objective']}, seed {first['seed']}", fontsize=9)
-    ax.legend(fontsize=7)
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.0, 1.0))  # beside the bars, not on them
     ax.grid(axis="y", alpha=0.3)
     fig.tight_layout()
     written.append(_save_figure(fig, out / "per_stop.png"))
