@@ -14,8 +14,9 @@ worked by every planner, so comparisons are paired):
 * time-aware against length-optimal sequencing: for each planner run with both
   objectives, the paired change in executed time.
 
-Runs whose physics diverged (or whose chassis did not settle) are listed and
-left out of the statistics: their times are not the robot's.
+Runs whose physics diverged (or whose chassis did not settle) are listed, and
+their fields (scenario, objective, seed) are left out of the statistics for
+every planner: their times are not the robot's, and what remains stays paired.
 
 ``results.csv`` has one row per run and stop, physics only (deterministic);
 ``timings.csv`` the clock measurements per run and stop (planning time, wall
@@ -159,10 +160,21 @@ def _completed(record: dict) -> bool:
     return not any(s["diverged"] for s in record["physics"]["stops"])
 
 
+def _field_of(record: dict) -> tuple[str, str, int]:
+    k = record["key"]
+    return k["scenario"], k["objective"], k["seed"]
+
+
+def comparable(records: list[dict]) -> list[dict]:
+    """The runs the statistics use: none on a field where some planner's physics did not complete."""
+    broken = {_field_of(r) for r in records if not _completed(r)}
+    return [r for r in records if _field_of(r) not in broken]
+
+
 def summarise(records: list[dict]) -> dict:
-    """The statistics behind the summary, per (scenario, objective), over the runs the physics completed."""
+    """The statistics behind the summary, per (scenario, objective), over :func:`comparable` runs."""
     groups: dict[tuple[str, str], dict[str, dict[int, dict]]] = defaultdict(lambda: defaultdict(dict))
-    for r in filter(_completed, records):
+    for r in comparable(records):
         k = r["key"]
         totals = {**r["physics"]["totals"], "planning_time_s": r["clock"]["planning_time_s"]}
         groups[(k["scenario"], k["objective"])][k["planner"]][k["seed"]] = totals
@@ -196,8 +208,10 @@ def summarise(records: list[dict]) -> dict:
                 [by_seed[s]["executed_time_s"] for s in seeds],
                 [by_planner[best][s]["executed_time_s"] for s in seeds],
             )
-            table[planner]["vs_best"]["picked_diff"] = float(
-                np.mean([by_seed[s]["picked"] - by_planner[best][s]["picked"] for s in seeds])
+            table[planner]["vs_best"]["picked_diff"] = (
+                float(np.mean([by_seed[s]["picked"] - by_planner[best][s]["picked"] for s in seeds]))
+                if seeds
+                else math.nan
             )
         adjusted = holm({p: row["vs_best"]["t_p"] for p, row in table.items() if p != best})
         for planner, p_holm in adjusted.items():
@@ -213,6 +227,8 @@ def summarise(records: list[dict]) -> dict:
             if planner not in timed:
                 continue
             seeds = sorted(set(by_seed) & set(timed[planner]))
+            if not seeds:
+                continue
             length = [by_seed[s]["executed_time_s"] for s in seeds]
             fast = [timed[planner][s]["executed_time_s"] for s in seeds]
             change = _paired(fast, length)
@@ -229,7 +245,7 @@ def summarise(records: list[dict]) -> dict:
 
 def _picked_note(picked_diff: float) -> str:
     """A mark on a time difference that compares unequal work (a missed head saves its pick time)."""
-    return "" if abs(picked_diff) < 0.05 else f" ({picked_diff:+.1f} picked)"
+    return "" if math.isnan(picked_diff) or abs(picked_diff) < 0.05 else f" ({picked_diff:+.1f} picked)"
 
 
 def _fmt(mean_ci: tuple[float, float], digits: int = 1) -> str:
@@ -291,7 +307,12 @@ def markdown(stats: dict, meta: dict) -> str:
             )
         lines.append("")
     if stats["problems"]:
-        lines += ["## Runs the physics did not complete (left out of the statistics)", ""]
+        lines += [
+            "## Runs the physics did not complete",
+            "",
+            "Their fields (scenario, objective, seed) are left out of the statistics for every planner.",
+            "",
+        ]
         lines += [f"- {line}" for line in stats["problems"]]
         lines.append("")
     if stats["time_aware"]:
@@ -330,7 +351,8 @@ def plot(records: list[dict], out: Path) -> list[Path]:
     scenarios = list(dict.fromkeys(r["key"]["scenario"] for r in records))
     objectives = list(dict.fromkeys(r["key"]["objective"] for r in records))
     best: dict[tuple[str, int], float] = {}
-    for r in records:
+    usable = comparable(records)
+    for r in usable:
         field_key = (r["key"]["scenario"], r["key"]["seed"])
         t = r["physics"]["totals"]["executed_time_s"]
         if t > 0:  # a field with no reachable head takes no time: nothing to compare
@@ -348,7 +370,7 @@ def plot(records: list[dict], out: Path) -> list[Path]:
             for k, p in enumerate(planners):
                 rel = [
                     100 * (r["physics"]["totals"]["executed_time_s"] / best[(scenario, r["key"]["seed"])] - 1)
-                    for r in records
+                    for r in usable
                     if r["key"]["planner"] == p
                     and r["key"]["scenario"] == scenario
                     and r["key"]["objective"] == objective

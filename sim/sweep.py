@@ -172,7 +172,9 @@ def load_scenario_for(spec: RunSpec):
     if spec.scenario_text is None:
         sc = scenario_mod.load(spec.scenario)
     else:
-        sc = scenario_mod.loads(spec.scenario_text, source=spec.scenario)
+        # The path names an unnamed scenario after its file; the file itself is not read here.
+        path = Path(spec.scenario) if spec.scenario.endswith(".toml") else None
+        sc = scenario_mod.loads(spec.scenario_text, source=spec.scenario, path=path)
     sc = sc.with_seed(spec.seed)
     if spec.row_length is not None:
         if sc.is_explicit:
@@ -357,6 +359,11 @@ def run_sweep(
         record = done.get(spec.run_id)
         if record is None:
             continue
+        if "scenario_sha256" not in record:
+            raise SweepError(
+                f"{out / RUNS_DIR / spec.run_id}.json was written by an older safpick that did not record "
+                "its scenario's SHA-256; use another --out folder"
+            )
         if not _matches(spec, record):
             raise SweepError(
                 f"{out / RUNS_DIR / spec.run_id}.json holds a different run (another sweep's settings, or "

@@ -99,7 +99,8 @@ def test_the_summary_marks_unequal_work_and_leaves_out_runs_the_physics_did_not_
     summary = report.summarise(records)
     group = summary["groups"][("f", "euclidean")]
     assert group["best"] == "fast"  # the misser is quicker but picked fewer
-    assert group["planners"]["fast"]["seeds"] == 4  # the diverged run is not in the statistics
+    # The diverged run's field is left out for every planner, so the comparison stays paired.
+    assert group["planners"]["fast"]["seeds"] == group["planners"]["slow"]["seeds"] == 4
     assert group["planners"]["misser"]["vs_best"]["picked_diff"] == pytest.approx(-2.0)
     assert group["planners"]["fast"]["reachable"] == pytest.approx(42.0)
     text = report.markdown(

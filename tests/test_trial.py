@@ -285,3 +285,13 @@ def test_a_resume_refuses_runs_of_an_edited_scenario_file_but_not_another_spelli
     with pytest.raises(sweep.SweepError, match="scenario file changed"):
         sweep.run_sweep(edited, out, runner=counting)
     assert calls == []
+
+
+def test_a_sweep_names_an_unnamed_scenario_file_after_the_file(tmp_path):
+    text = (Path(__file__).parent.parent / "scenarios" / "field-yuhong1.toml").read_text()
+    unnamed = "\n".join(line for line in text.splitlines() if not line.startswith("name"))
+    path = tmp_path / "my-field.toml"
+    path.write_text(unnamed)
+    spec = sweep.expand([str(path)], [sweep.PlannerSpec("lkh")], ["euclidean"], [0])[0]
+    path.unlink()  # a worker elsewhere has only the text the run carries
+    assert sweep.load_scenario_for(spec).name == "my-field"
