@@ -180,12 +180,12 @@ class _Recorder:
         self.touch_prev: NDArray | None = None
         self.touch_onsets: NDArray | None = None
 
-    def take_stats(self) -> dict[str, float]:
-        """The scalar statistics so far, then zeroed (the trace is kept): the drive's apart from the picks."""
-        stats = {"track_max": self.track_max, "energy": self.energy}
+    def take_energy(self) -> float:
+        """The shoulder work so far; then every scalar statistic restarts (the trace is kept)."""
+        energy = self.energy
         self.path = self.track_sq = self.track_max = self.loop_max = self.torque_sq = self.energy = 0.0
         self.samples = 0
-        return stats
+        return energy
 
     def add(self, t0: float, dt: float, states: NDArray, sensors: NDArray, ref_tcp: NDArray) -> None:
         """Sensors of step k read the state at its start, t0 + k dt; states[k] is after it."""
@@ -277,7 +277,6 @@ class Executor:
         """Steps spent driving; picking time is the rest."""
         self.drive_arm_energy = 0.0
         """Shoulder work while the arm held home during drives (J)."""
-        self.drive_max_tracking = 0.0
         self.drive_collateral = 0
 
     # -- low level --------------------------------------------------------------------------
@@ -392,9 +391,7 @@ class Executor:
         finally:
             self.drive_steps += self.steps - before
             # The picks' statistics start after the drive; the drive's are kept apart.
-            stats = self.recorder.take_stats()
-            self.drive_arm_energy += stats["energy"]
-            self.drive_max_tracking = max(self.drive_max_tracking, stats["track_max"])
+            self.drive_arm_energy += self.recorder.take_energy()
             self.drive_collateral += self.collateral
             self.collateral = 0
 
@@ -435,13 +432,13 @@ class Executor:
     def mark_picked_heads(self, heads: NDArray[np.int64]) -> None:
         """Heads already picked (at earlier stops) are gone: grey and without collisions."""
         for head in heads:
-            geom = int(self.cell.handles.head_geoms[int(head)])
-            if geom >= 0:
-                self.model.geom_rgba[geom] = PICKED_RGBA
-                self.model.geom_contype[geom] = 0
+            self._grey_out(int(self.cell.handles.head_geoms[int(head)]))
 
     def _mark_picked(self, point: int) -> None:
-        geom = self._head_geom(point)
+        self._grey_out(self._head_geom(point))
+
+    def _grey_out(self, geom: int) -> None:
+        """A picked head stays visible, greyed, and no longer collides."""
         if geom >= 0:
             self.model.geom_rgba[geom] = PICKED_RGBA
             self.model.geom_contype[geom] = 0

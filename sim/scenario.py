@@ -249,6 +249,12 @@ def shipped_names() -> list[str]:
 
 
 def load(name_or_path: str | Path) -> Scenario:
+    path, text = read(name_or_path)
+    return loads(text, source=str(path), path=path)
+
+
+def read(name_or_path: str | Path) -> tuple[Path, str]:
+    """A scenario file's path and TOML text, with one-line errors for a missing or unreadable file."""
     path = resolve_path(name_or_path)
     try:
         text = path.read_text(encoding="utf-8")
@@ -260,7 +266,7 @@ def load(name_or_path: str | Path) -> Scenario:
         raise ScenarioError(f"{path}: cannot read ({exc.strerror})") from None
     except UnicodeDecodeError as exc:
         raise ScenarioError(f"{path}: not UTF-8 text (byte {exc.start})") from None
-    return loads(text, source=str(path), path=path)
+    return path, text
 
 
 _TOP_TABLES = ("scenario", "field", "robot", "motion", "sim", "trial")

@@ -74,7 +74,14 @@ class RunSpec:
     rows: int | None = None
     """Overrides the scenario's ``trial.rows``."""
     scenario_text: str | None = dataclasses.field(default=None, compare=False, repr=False)
-    """The scenario's TOML, read where the sweep starts (a Ray worker need not have the file)."""
+    """The scenario's TOML, read where the sweep starts (a Ray worker need not have the file);
+    read from ``scenario`` when not given."""
+
+    def __post_init__(self) -> None:
+        if self.scenario_text is None:
+            from sim import scenario as scenario_mod
+
+            object.__setattr__(self, "scenario_text", scenario_mod.read(self.scenario)[1])
 
     @property
     def run_id(self) -> str:
@@ -93,9 +100,7 @@ class RunSpec:
         return re.sub(r"[^A-Za-z0-9_.=,+-]", "_", raw.replace("[", "(").replace("]", ")"))
 
     @property
-    def scenario_sha256(self) -> str | None:
-        if self.scenario_text is None:
-            return None
+    def scenario_sha256(self) -> str:
         return hashlib.sha256(self.scenario_text.encode()).hexdigest()
 
     def key(self) -> dict[str, object]:
@@ -146,7 +151,7 @@ def expand(
     from sim import scenario as scenario_mod
 
     planners, objectives, scenarios = list(planners), list(objectives), list(scenarios)
-    texts = {sc: _read_scenario(scenario_mod.resolve_path(sc)) for sc in dict.fromkeys(scenarios)}
+    texts = {sc: scenario_mod.read(sc)[1] for sc in dict.fromkeys(scenarios)}  # each file once
     return [
         RunSpec(sc, p, obj, seed, row_length, rows, texts[sc])
         for sc in scenarios
@@ -156,26 +161,13 @@ def expand(
     ]
 
 
-def _read_scenario(path: Path) -> str:
-    from sim.scenario import ScenarioError
-
-    try:
-        return path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ScenarioError(f"{path}: cannot read: {exc}") from None
-
-
 def load_scenario_for(spec: RunSpec):
     """The scenario a run works: its seed, and the sweep's overrides of row length and rows."""
     from sim import scenario as scenario_mod
 
-    if spec.scenario_text is None:
-        sc = scenario_mod.load(spec.scenario)
-    else:
-        # The path names an unnamed scenario after its file; the file itself is not read here.
-        path = Path(spec.scenario) if spec.scenario.endswith(".toml") else None
-        sc = scenario_mod.loads(spec.scenario_text, source=spec.scenario, path=path)
-    sc = sc.with_seed(spec.seed)
+    # The path names an unnamed scenario after its file; the file itself is not read here.
+    path = Path(spec.scenario) if spec.scenario.endswith(".toml") else None
+    sc = scenario_mod.loads(spec.scenario_text, source=spec.scenario, path=path).with_seed(spec.seed)
     if spec.row_length is not None:
         if sc.is_explicit:
             raise ValueError(f"{spec.scenario}: a fixed head list has no row length to override")
@@ -192,13 +184,7 @@ def check(specs: list[RunSpec]) -> None:
 
     if not specs:
         raise ValueError("the sweep has no runs")
-    seen: set[str] = set()
-    for spec in specs:
-        if spec.run_id in seen:
-            raise ValueError(
-                f"the sweep names run {spec.run_id} twice: a scenario, planner or objective is listed twice"
-            )
-        seen.add(spec.run_id)
+    _check_unique(specs)
     for sc in sorted({s.scenario for s in specs}):
         loaded = load_scenario_for(next(s for s in specs if s.scenario == sc))
         if loaded.is_explicit:
@@ -217,6 +203,16 @@ def check(specs: list[RunSpec]) -> None:
 
 REPLAY_BYTES = "replay_rrd"
 """Key of a record's replay bytes on the way back from a worker; :func:`store_replay` takes it out."""
+
+
+def _check_unique(specs: list[RunSpec]) -> None:
+    seen: set[str] = set()
+    for spec in specs:
+        if spec.run_id in seen:
+            raise ValueError(
+                f"the sweep names run {spec.run_id} twice: a scenario, planner or objective is listed twice"
+            )
+        seen.add(spec.run_id)
 
 
 def run_one(spec: RunSpec, replay: bool = False) -> dict[str, object]:
@@ -348,9 +344,8 @@ def run_sweep(
     ``runner`` is the function a worker calls (tests swap in one that dies).
     """
     out = Path(out)
+    _check_unique(specs)
     ids = [s.run_id for s in specs]
-    if len(set(ids)) != len(ids):
-        raise ValueError("the sweep names the same run twice")
     (out / RUNS_DIR).mkdir(parents=True, exist_ok=True)
     done = finished_runs(out)
     replay_dir = out / "replays"
@@ -420,7 +415,7 @@ def _run_on_pool(
     deaths = dict.fromkeys(order, 0)
     todo = list(pending)
     context = multiprocessing.get_context("spawn")  # no inherited threads or MuJoCo state
-    fruitless = 0  # pool breaks in a row with no run finished: a pool that cannot get anything done
+    fruitless = 0  # breaks in a row that finished nothing and were charged to no run
     with tempfile.TemporaryDirectory(prefix="safpick-workers-") as markers:
         while todo:
             pool = ProcessPoolExecutor(max_workers=min(workers, len(todo)), mp_context=context)
@@ -464,6 +459,7 @@ def _run_on_pool(
                 raise failure
             if broken:
                 # Charge the runs whose worker died on its own; the executor terminated the others.
+                charged = False
                 for marker in Path(markers).iterdir():
                     run_id, _, pid = marker.name.rpartition(".")
                     marker.unlink()
@@ -471,11 +467,13 @@ def _run_on_pool(
                     if process is None or process.exitcode in (0, -signal.SIGTERM):
                         continue
                     deaths[run_id] += 1
+                    charged = True
                     if deaths[run_id] > MAX_RETRIES:
                         raise SweepError(f"run {run_id}: its worker died {deaths[run_id]} times")
-                # Deaths not charged to a run (a worker killed between runs, or by SIGTERM) still count.
+                # A break no run is charged with (a worker killed between runs, or by SIGTERM), and
+                # after which nothing finished, counts here, or such a pool would rebuild forever.
                 progressed = len(order) - len(todo) > finished_before
-                fruitless = 0 if progressed else fruitless + 1
+                fruitless = 0 if progressed or charged else fruitless + 1
                 if fruitless > MAX_RETRIES:
                     raise SweepError(
                         f"the worker pool broke {fruitless} times in a row with no run finishing "

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 import planner as planner_pkg
+from planner.types import cycle_cost
 from sim import scenario as scenario_mod
 from sim.cell import build_cell
 from sim.cli import main
@@ -160,8 +161,7 @@ def test_aco_plans_faster_sequences_on_the_time_objective_than_on_length():
 
     def predicted(instance) -> float:
         order = planner_pkg.get("aco").solve(instance, seed=0).tour.order
-        cycle = np.concatenate([[0], order + 1])
-        return float(duration[cycle, np.roll(cycle, -1)].sum())
+        return cycle_cost(duration, np.concatenate([[0], order + 1]))
 
     assert predicted(by_time) < predicted(by_length)
 

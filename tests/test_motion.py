@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from ruckig import InputParameter, Ruckig, Trajectory
 
+from planner.types import cycle_cost
 from sim.excite import random_workspace_points
 from sim.motion import (
     Limits,
@@ -89,8 +90,7 @@ def test_the_planning_matrix_ranks_every_tour_as_the_full_time_matrix_does(trans
     offsets = []
     for _ in range(20):
         cycle = np.concatenate([[0], rng.permutation(15) + 1])
-        edges = (cycle, np.roll(cycle, -1))
-        offsets.append(full[edges].sum() - reduced[edges].sum())
+        offsets.append(cycle_cost(full, cycle) - cycle_cost(reduced, cycle))
     # The same constant for every tour: N pick cycles and N + 1 times the shortest transfer.
     assert np.ptp(offsets) < 1e-9
     transfers = full.copy()
