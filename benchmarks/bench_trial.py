@@ -66,13 +66,6 @@ def speed(row_length: float, stop_overlap: float | None = None) -> dict:
     }
 
 
-def pick_cycle_time(scenario_name: str) -> float:
-    """Approach, dwell and retreat of one head (s, control grid): the part of a pick no order changes."""
-    sc = scenario_mod.load(scenario_name)
-    segments = motion.pick_segments(np.zeros(3), sc.motion, 0)
-    return float(sum(motion.on_control_grid(s.duration, sc.sim.control_dt) for s in segments))
-
-
 def transfer_time(record: dict, cycle: float) -> float:
     """Executed picking time less each executed pick's cycle: the transfers, which an order can change."""
     stops = record["physics"]["stops"]
@@ -97,7 +90,8 @@ def time_aware(seeds: int, workers: int) -> tuple[dict, list[dict]]:
             r for r in records if r["key"]["scenario"] == scenario and r["key"]["objective"] == "euclidean"
         ]
         timed = [r for r in records if r["key"]["scenario"] == scenario and r["key"]["objective"] == "time"]
-        cycle = pick_cycle_time(scenario)
+        sc = scenario_mod.load(scenario)
+        cycle = motion.pick_cycle_time(sc.motion, sc.sim.control_dt)  # the part of a pick no order changes
         length_transfer = np.array([transfer_time(r, cycle) for r in length])
         timed_transfer = np.array([transfer_time(r, cycle) for r in timed])
         out[scenario] = {
@@ -138,10 +132,12 @@ def prediction(records: list[dict]) -> dict:
             if s["predicted_time_s"] > 0
         ]
     )
+    tracking = max(s["max_tracking_error_mm"] for r in records for s in r["physics"]["stops"])
     return {
         "stops": len(errors),
         "mean_pct": 100 * float(errors.mean()),
         "max_abs_pct": 100 * float(np.abs(errors).max()),
+        "max_tracking_error_mm": tracking,
     }
 
 
@@ -205,7 +201,8 @@ def main() -> int:
         )
     print(
         f"\nMotion model against the physics over {accuracy['stops']} stops: mean "
-        f"{accuracy['mean_pct']:+.3f}%, max |error| {accuracy['max_abs_pct']:.3f}%"
+        f"{accuracy['mean_pct']:+.3f}%, max |error| {accuracy['max_abs_pct']:.3f}%; "
+        f"largest tracking error {accuracy['max_tracking_error_mm']:.2f} mm"
     )
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)

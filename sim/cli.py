@@ -14,6 +14,7 @@ import os
 import shlex
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 import numpy as np
@@ -634,8 +635,6 @@ def cmd_trial(args: argparse.Namespace) -> int:
     out = Path(args.out)
     _check_folder(out, f"--out {args.out}")
     scenarios = args.scenarios or [DEFAULT_SCENARIO]
-    for name in scenarios:
-        _load_scenario(name, None)  # a missing or bad file fails here, before any work
     texts = _split_planners(args.planners)
     if texts == ["all"]:
         texts = planner.available()
@@ -645,6 +644,7 @@ def cmd_trial(args: argparse.Namespace) -> int:
         specs_planners = [sweep.parse_planner(t) for t in texts]
         objectives = [o.strip() for o in args.objectives.split(",") if o.strip()]
         seeds = range(args.first_seed, args.first_seed + args.seeds)
+        # A missing or bad scenario file fails here (reading, then loading), before any work.
         specs = sweep.expand(scenarios, specs_planners, objectives, seeds, args.row_length, args.rows)
         sweep.check(specs)
     except ValueError as exc:
@@ -683,6 +683,7 @@ def cmd_trial(args: argparse.Namespace) -> int:
             flush=True,
         )
 
+    started = time.perf_counter()
     try:
         records = sweep.run_sweep(
             specs, out, workers=workers, ray_address=args.ray, replay=args.rerun, on_done=on_done
@@ -702,15 +703,18 @@ def cmd_trial(args: argparse.Namespace) -> int:
         bar.close()
     if resumed:
         print(f"resumed   {resumed} run(s) were already done in {out}/runs")
-    loaded = {s.scenario: sweep.load_scenario_for(s) for s in specs}
+    print(f"done      {len(specs) - resumed} run(s) in {time.perf_counter() - started:.0f} s wall")
+    # Any run of a scenario will do (they share its file and the overrides): each is loaded once.
+    run_of = {s.scenario: s for s in specs}
+    loaded = [sweep.load_scenario_for(run_of[name]) for name in scenarios]
     meta = {
         "runs": len(records),
         "scenarios": scenarios,
         "planners": [p.label for p in specs_planners],
         "objectives": objectives,
         "seeds": f"{args.first_seed}..{args.first_seed + args.seeds - 1}",
-        "row_length": ", ".join(f"{sc.field.row_length:g} m" for sc in loaded.values()),
-        "rows": ", ".join(str(sc.trial.rows) for sc in loaded.values()),
+        "row_length": ", ".join(f"{sc.field.row_length:g} m" for sc in loaded),
+        "rows": ", ".join(str(sc.trial.rows) for sc in loaded),
         "command": shlex.join(["safpick", *args.argv]),
     }
     files = report.write_report(records, out, meta)
@@ -732,17 +736,21 @@ def cmd_trial(args: argparse.Namespace) -> int:
 
 def _best_run(specs, records):
     """The first seed of the fastest (planner, objective) of the first scenario, of those picking the most."""
+    from sim.report import fastest
+
     first = specs[0].scenario
     runs: dict[tuple[str, str], list[dict]] = {}
     for spec, record in zip(specs, records, strict=True):
         if spec.scenario == first:
             runs.setdefault((spec.planner.label, spec.objective), []).append(record["physics"]["totals"])
-    picked = {k: np.mean([t["picked"] for t in v]) for k, v in runs.items()}
-    most = max(picked.values())
-    label, objective = min(
-        (k for k in runs if picked[k] >= most - 0.5),
-        key=lambda k: np.mean([t["executed_time_s"] for t in runs[k]]),
-    )
+    table = {
+        k: {
+            "picked": float(np.mean([t["picked"] for t in v])),
+            "executed_time_s": (float(np.mean([t["executed_time_s"] for t in v])), math.nan),
+        }
+        for k, v in runs.items()
+    }
+    label, objective = fastest(table)
     return next(
         s for s in specs if s.scenario == first and s.planner.label == label and s.objective == objective
     )

@@ -75,6 +75,19 @@ def holm(p_values: dict[str, float]) -> dict[str, float]:
     return adjusted
 
 
+def _paired_runs(runs: dict[int, dict], baseline: dict[int, dict]) -> tuple[dict, list[int]]:
+    """``runs`` against ``baseline`` (run totals by seed) on their common seeds, which it returns too:
+    executed time paired (:func:`_paired`), and the mean difference in heads picked (nan without one)."""
+    seeds = sorted(set(runs) & set(baseline))
+    change = _paired(
+        [runs[s]["executed_time_s"] for s in seeds], [baseline[s]["executed_time_s"] for s in seeds]
+    )
+    change["picked_diff"] = (
+        float(np.mean([runs[s]["picked"] - baseline[s]["picked"] for s in seeds])) if seeds else math.nan
+    )
+    return change, seeds
+
+
 def _stop_columns() -> list[str]:
     import dataclasses
 
@@ -131,8 +144,11 @@ def _csv_value(value: object) -> object:
     return value
 
 
-def _fastest(table: dict[str, dict]) -> str:
-    """Lowest mean executed time among the planners that picked the most heads (a miss saves time)."""
+def fastest(table: dict) -> object:
+    """Lowest mean executed time among the table's planners that picked the most heads (a miss saves time).
+
+    ``table`` maps a planner (or any key) to ``{"picked": mean, "executed_time_s": (mean, ci)}``.
+    """
     most = max(row["picked"] for row in table.values())
     return min(
         (p for p in table if table[p]["picked"] >= most - 0.5), key=lambda p: table[p]["executed_time_s"][0]
@@ -201,18 +217,9 @@ def summarise(records: list[dict]) -> dict:
                     )
                 },
             }
-        best = _fastest(table)
+        best = fastest(table)
         for planner, by_seed in by_planner.items():
-            seeds = sorted(set(by_seed) & set(by_planner[best]))
-            table[planner]["vs_best"] = _paired(
-                [by_seed[s]["executed_time_s"] for s in seeds],
-                [by_planner[best][s]["executed_time_s"] for s in seeds],
-            )
-            table[planner]["vs_best"]["picked_diff"] = (
-                float(np.mean([by_seed[s]["picked"] - by_planner[best][s]["picked"] for s in seeds]))
-                if seeds
-                else math.nan
-            )
+            table[planner]["vs_best"] = _paired_runs(by_seed, by_planner[best])[0]
         adjusted = holm({p: row["vs_best"]["t_p"] for p, row in table.items() if p != best})
         for planner, p_holm in adjusted.items():
             table[planner]["vs_best"]["t_p_holm"] = p_holm
@@ -226,19 +233,12 @@ def summarise(records: list[dict]) -> dict:
         for planner, by_seed in by_planner.items():
             if planner not in timed:
                 continue
-            seeds = sorted(set(by_seed) & set(timed[planner]))
+            change, seeds = _paired_runs(timed[planner], by_seed)
             if not seeds:
                 continue
-            length = [by_seed[s]["executed_time_s"] for s in seeds]
-            fast = [timed[planner][s]["executed_time_s"] for s in seeds]
-            change = _paired(fast, length)
-            mean_length = float(np.mean(length))
-            reduction = 100 * (1 - float(np.mean(fast)) / mean_length) if mean_length else math.nan
-            change["reduction_pct"] = reduction
+            mean_length = float(np.mean([by_seed[s]["executed_time_s"] for s in seeds]))
+            change["reduction_pct"] = -100 * change["mean"] / mean_length if mean_length else math.nan
             change["length_objective"] = objective
-            change["picked_diff"] = float(
-                np.mean([timed[planner][s]["picked"] - by_seed[s]["picked"] for s in seeds])
-            )
             time_aware[(scenario, planner, objective)] = change
     return {"groups": out, "time_aware": time_aware, "problems": problems(records)}
 
@@ -287,9 +287,10 @@ def markdown(stats: dict, meta: dict) -> str:
         lines += [
             f"## {scenario}, objective `{objective}`",
             "",
-            f"| planner | seeds | picked / reachable | executed time (s) | heads per hour | TCP path (m) | "
-            f"planning (s/run) | vs {best} (s) | t-test p | Holm p | Wilcoxon p |",
-            "|---|---|---|---|---|---|---|---|---|---|---|",
+            "| planner | seeds | picked / reachable | executed time (s) | heads per hour | "
+            f"planned tour (m) | TCP path (m) | planning (s/run) | vs {best} (s) | "
+            "t-test p | Holm p | Wilcoxon p |",
+            "|---|---|---|---|---|---|---|---|---|---|---|---|",
         ]
         ranked = sorted(group["planners"].items(), key=lambda kv: kv[1]["executed_time_s"][0])
         for planner, row in ranked:
@@ -301,7 +302,8 @@ def markdown(stats: dict, meta: dict) -> str:
             lines.append(
                 f"| {planner} | {row['seeds']} | {row['picked']:.1f} / {row['reachable']:.1f} | "
                 f"{_fmt(row['executed_time_s'])} | {_fmt(row['heads_per_hour'], 0)} | "
-                f"{_fmt(row['path_length_m'], 2)} | {_fmt(row['planning_time_s'], 3)} | {vs} | "
+                f"{_fmt(row['tour_length_m'], 2)} | {_fmt(row['path_length_m'], 2)} | "
+                f"{_fmt(row['planning_time_s'], 3)} | {vs} | "
                 f"{'–' if is_best else _p(diff['t_p'])} | {'–' if is_best else _p(diff['t_p_holm'])} | "
                 f"{'–' if is_best else _p(diff['wilcoxon_p'])} |"
             )
