@@ -38,6 +38,7 @@ from planner.local_search import local_search  # noqa: E402
 from planner.ptrnet.infer import CHECKPOINTS, PtrNetPlanner, load_actor, unit_cube  # noqa: E402
 from planner.ptrnet.prune import parameter_report  # noqa: E402
 from planner.ptrnet.train import load_model  # noqa: E402
+from planner.types import closed_tour_length  # noqa: E402
 
 DEFAULT_MODELS = [
     *(CHECKPOINTS / "ablation" / v / "model.pt" for v in ("baseline", "dema", "dema-prune", "full")),
@@ -103,11 +104,6 @@ CHUNK = 8
 """Instances decoded together in the batched quality pass (CHUNK x samples tours per forward)."""
 
 
-def _closed_cost(points: np.ndarray, order: np.ndarray) -> float:
-    ring = points[np.r_[order, order[:1]]]
-    return float(np.linalg.norm(np.diff(ring, axis=0), axis=1).sum())
-
-
 @torch.no_grad()
 def _batched_quality(model: Path, instances: list[np.ndarray], samples: int) -> dict[str, list[float]]:
     """Tour lengths of greedy, best-of-``samples`` and polished decoding, decoded in batches.
@@ -121,7 +117,7 @@ def _batched_quality(model: Path, instances: list[np.ndarray], samples: int) -> 
     unit = torch.from_numpy(np.stack([unit_cube(p) for p in instances])).float()
     greedy_tours, _ = actor(unit, decode="greedy")
     costs = {mode: [] for mode in MODES}
-    costs["greedy"] = [_closed_cost(p, t) for p, t in zip(instances, greedy_tours.numpy(), strict=True)]
+    costs["greedy"] = [closed_tour_length(p, t) for p, t in zip(instances, greedy_tours.numpy(), strict=True)]
     generator = torch.Generator().manual_seed(0)
     for first in range(0, len(instances), CHUNK):
         chunk = instances[first : first + CHUNK]
@@ -129,13 +125,13 @@ def _batched_quality(model: Path, instances: list[np.ndarray], samples: int) -> 
         tours, _ = actor(x, decode="sample", generator=generator)
         tours = tours.numpy().reshape(len(chunk), samples, -1)
         for points, drawn in zip(chunk, tours, strict=True):
-            lengths = [_closed_cost(points, t) for t in drawn]
+            lengths = [closed_tour_length(points, t) for t in drawn]
             best = drawn[int(np.argmin(lengths))]
             costs["sample"].append(min(lengths))
             matrix = np.linalg.norm(points[:, None] - points[None], axis=-1)
             cycle = np.roll(best, -int(np.flatnonzero(best == 0)[0]))
             polished, _ = local_search(matrix, cycle)
-            costs["sample+2opt"].append(_closed_cost(points, polished))
+            costs["sample+2opt"].append(closed_tour_length(points, polished))
     return costs
 
 

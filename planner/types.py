@@ -182,6 +182,15 @@ class PickInstance:
         return float(np.max(c[cycle, np.roll(cycle, -1)]))
 
 
+def closed_tour_length(
+    points: NDArray[np.float64], order: ArrayLike, home: NDArray[np.float64] | None = None
+) -> float:
+    """Straight-line length of the closed tour through ``points[order]`` (from and back to ``home``)."""
+    nodes = np.asarray(points, dtype=np.float64)[np.asarray(order, dtype=np.int64)]
+    ring = np.vstack([home, nodes, home]) if home is not None else np.vstack([nodes, nodes[:1]])
+    return float(np.sum(np.linalg.norm(np.diff(ring, axis=0), axis=1)))
+
+
 def cycle_cost(matrix: NDArray[np.float64], cycle: NDArray[np.int64]) -> float:
     """Sum of ``matrix[a, b]`` over consecutive nodes of the closed ``cycle``."""
     cycle = np.asarray(cycle, dtype=np.int64)

@@ -146,6 +146,48 @@ def _blueprint() -> rrb.Blueprint:
     )
 
 
+def _send_body_poses(rec, cell: Cell, trace: dict, bodies, offset: float = 0.0, shift=None) -> None:
+    """The robot bodies' poses over the trace, ``offset`` s later and moved by ``shift`` (world)."""
+    pos, quat = _body_poses(cell, trace["qpos"], bodies)
+    if shift is not None:
+        pos = pos + shift
+    pose_times = rr.TimeColumn(TIMELINE, duration=offset + trace["qpos_time"])
+    for k, b in enumerate(bodies):
+        rec.send_columns(
+            f"{ROBOT}/{cell.model.body(b).name}",
+            indexes=[pose_times],
+            columns=rr.Transform3D.columns(translation=pos[:, k], quaternion=quat[:, k]),
+        )
+
+
+def _crop_strips(field_, shift=None) -> list:
+    """Stems of the worked row and branches to its heads, as line strips (moved by ``shift``)."""
+    shift = np.zeros(3) if shift is None else shift
+    strips = []
+    for p in range(field_.n_plants):
+        if field_.plant_row[p] == 0:
+            base = field_.plant_positions[p] + shift
+            strips.append([base, base + np.array([0.0, 0.0, field_.plant_heights[p]])])
+    for h in field_.worked_row_heads():
+        root = field_.branch_roots[h]
+        if np.all(np.isfinite(root)):
+            strips.append([root + shift, field_.head_positions[h] + shift])
+    return strips
+
+
+def _send_plots(rec, cell: Cell, trace: dict, times) -> None:
+    """Shoulder angles, tracking error and loop-closure gap over the trace."""
+    shoulders = trace["qpos"][:, cell.handles.shoulder_qpos]
+    for arm in range(3):
+        rec.send_columns(
+            f"{JOINTS}/shoulder_{arm}", indexes=[times], columns=rr.Scalars.columns(scalars=shoulders[:, arm])
+        )
+    rec.send_columns(
+        TRACKING, indexes=[times], columns=rr.Scalars.columns(scalars=1e3 * trace["tracking_error"])
+    )
+    rec.send_columns(LOOP, indexes=[times], columns=rr.Scalars.columns(scalars=1e3 * trace["loop_gap"]))
+
+
 def record_run(
     path: Path | str,
     cell: Cell,
@@ -170,28 +212,12 @@ def record_run(
 
     # Geometry and body motion.
     bodies = _log_robot_geometry(rec, cell)
-    pos, quat = _body_poses(cell, trace["qpos"], bodies)
     times = rr.TimeColumn(TIMELINE, duration=trace["time"])
-    pose_times = rr.TimeColumn(TIMELINE, duration=trace["qpos_time"])
-    for k, b in enumerate(bodies):
-        rec.send_columns(
-            f"{ROBOT}/{cell.model.body(b).name}",
-            indexes=[pose_times],
-            columns=rr.Transform3D.columns(translation=pos[:, k], quaternion=quat[:, k]),
-        )
+    _send_body_poses(rec, cell, trace, bodies)
 
-    # The crop: stems and branches static, heads coloured by state over time.
-    field_ = cell.field
-    strips = []
-    for p in range(field_.n_plants):
-        if field_.plant_row[p] == 0:
-            base = field_.plant_positions[p]
-            strips.append([base, base + np.array([0.0, 0.0, field_.plant_heights[p]])])
-    for h in field_.worked_row_heads():
-        root = field_.branch_roots[h]
-        if np.all(np.isfinite(root)):
-            strips.append([root, field_.head_positions[h]])
-    # An explicit head list has no plants: the entity is still there, empty.
+    # The crop: stems and branches static, heads coloured by state over time. An explicit head
+    # list has no plants: the entity is still there, empty.
+    strips = _crop_strips(cell.field)
     rec.log(f"{CROP}/stems", rr.LineStrips3D(strips, colors=(70, 140, 50), radii=0.003), static=True)
     heads = np.asarray(points_world, dtype=np.float64)
     state = np.array(["waiting"] * len(heads), dtype=object)
@@ -229,16 +255,7 @@ def record_run(
     rec.log(TCP_TRACE, rr.LineStrips3D([tcp_world], colors=(230, 40, 40), radii=0.0015), static=True)
     rec.send_columns(TCP_NOW, indexes=[times], columns=rr.Points3D.columns(positions=tcp_world))
 
-    # Plots.
-    shoulders = trace["qpos"][:, cell.handles.shoulder_qpos]
-    for arm in range(3):
-        rec.send_columns(
-            f"{JOINTS}/shoulder_{arm}", indexes=[times], columns=rr.Scalars.columns(scalars=shoulders[:, arm])
-        )
-    rec.send_columns(
-        TRACKING, indexes=[times], columns=rr.Scalars.columns(scalars=1e3 * trace["tracking_error"])
-    )
-    rec.send_columns(LOOP, indexes=[times], columns=rr.Scalars.columns(scalars=1e3 * trace["loop_gap"]))
+    _send_plots(rec, cell, trace, times)
     rec.flush()
     rec.disconnect()
     return path
@@ -274,14 +291,8 @@ def record_trial(path: Path | str, scenario, result) -> Path:
     for row in range(scenario.trial.rows):
         field_ = row_field(scenario, row)
         shift = np.array([0.0, row * spacing, 0.0])
-        for p in range(field_.n_plants):
-            if field_.plant_row[p] == 0:
-                base = field_.plant_positions[p] + shift
-                strips.append([base, base + np.array([0.0, 0.0, field_.plant_heights[p]])])
+        strips += _crop_strips(field_, shift)
         for h in field_.worked_row_heads():
-            root = field_.branch_roots[h]
-            if np.all(np.isfinite(root)):
-                strips.append([root + shift, field_.head_positions[h] + shift])
             head_xyz.append(field_.head_positions[h] + shift)
             head_key.append(row * HEAD_KEY + int(h))
     rec.log(f"{CROP}/stems", rr.LineStrips3D(strips, colors=(70, 140, 50), radii=0.003), static=True)
@@ -313,30 +324,13 @@ def record_trial(path: Path | str, scenario, result) -> Path:
             continue
         shift = np.array([0.0, row * spacing, 0.0])
         times = rr.TimeColumn(TIMELINE, duration=offset + trace["time"])
-        pose_times = rr.TimeColumn(TIMELINE, duration=offset + trace["qpos_time"])
-        pos, quat = _body_poses(cell, trace["qpos"], bodies)
-        for k, b in enumerate(bodies):
-            rec.send_columns(
-                f"{ROBOT}/{cell.model.body(b).name}",
-                indexes=[pose_times],
-                columns=rr.Transform3D.columns(translation=pos[:, k] + shift, quaternion=quat[:, k]),
-            )
+        _send_body_poses(rec, cell, trace, bodies, offset, shift)
         chassis = trace["qpos"][:, cell.handles.chassis_qpos]
         arm_base = np.column_stack([chassis, np.zeros_like(chassis), np.full_like(chassis, mount)])
         tcp_world = trace["tcp"] + arm_base + shift
         tcp_world_all.append(tcp_world)
         rec.send_columns(TCP_NOW, indexes=[times], columns=rr.Points3D.columns(positions=tcp_world))
-        shoulders = trace["qpos"][:, cell.handles.shoulder_qpos]
-        for arm in range(3):
-            rec.send_columns(
-                f"{JOINTS}/shoulder_{arm}",
-                indexes=[times],
-                columns=rr.Scalars.columns(scalars=shoulders[:, arm]),
-            )
-        rec.send_columns(
-            TRACKING, indexes=[times], columns=rr.Scalars.columns(scalars=1e3 * trace["tracking_error"])
-        )
-        rec.send_columns(LOOP, indexes=[times], columns=rr.Scalars.columns(scalars=1e3 * trace["loop_gap"]))
+        _send_plots(rec, cell, trace, times)
         if execution is None:
             continue
         base = np.array([execution.chassis_x, 0.0, mount]) + shift

@@ -27,6 +27,7 @@ import numpy as np
 
 import planner as planner_pkg
 from planner import PickInstance, PlanResult, ProgressCallback
+from planner.types import closed_tour_length
 from sim.cell import Cell, build_cell, make_field, make_stops, stop_window
 from sim.execute import ExecutionResult, Executor, execute_sequence
 from sim.field import Field, Stop
@@ -258,15 +259,6 @@ def row_field(scenario: Scenario, row: int) -> Field:
     return sample_field(scenario.field, np.random.default_rng([scenario.seed, row]))
 
 
-def _tour_length(instance: PickInstance, order: np.ndarray) -> float:
-    nodes = instance.points[order]
-    if instance.home is not None:
-        nodes = np.vstack([instance.home, nodes, instance.home])
-    else:
-        nodes = np.vstack([nodes, nodes[:1]])
-    return float(np.sum(np.linalg.norm(np.diff(nodes, axis=0), axis=1)))
-
-
 def run_trial(
     scenario: Scenario,
     planner: str,
@@ -419,7 +411,7 @@ def _work_stop(
             picked=execution.picked,
             missed=execution.missed,
             skipped=len(execution.unreachable),
-            tour_length_m=_tour_length(instance, plan.tour.order),
+            tour_length_m=closed_tour_length(instance.points, plan.tour.order, instance.home),
             tour_cost=plan.cost,
             predicted_time_s=execution.predicted_time_s,
             picking_time_s=execution.executed_time_s,

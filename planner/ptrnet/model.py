@@ -112,8 +112,20 @@ class PointerActor(nn.Module):
         enc, (h_n, c_n) = self.encoder(emb)
         return enc, (h_n[0], c_n[0]), emb
 
-    def scores(self, ref: torch.Tensor, query: torch.Tensor, distance: torch.Tensor | None) -> torch.Tensor:
-        """Per-head additive scores (B, heads, N) from projected references (B, N, h)."""
+    def head_projection(self) -> torch.Tensor:
+        """Each head's ``v_h`` as one (h x heads) block-diagonal matrix: a plain matmul is about 40%
+        faster here than the equivalent einsum's batched products. Built once per forward pass."""
+        return torch.block_diag(*self.v.unsqueeze(-1).unbind(0))
+
+    def scores(
+        self,
+        ref: torch.Tensor,
+        query: torch.Tensor,
+        distance: torch.Tensor | None,
+        v_block: torch.Tensor | None = None,
+    ) -> torch.Tensor:
+        """Per-head additive scores (B, heads, N) from projected references (B, N, h);
+        ``v_block`` is :meth:`head_projection`, passed in by a decoding loop that reuses it."""
         b, n, h = ref.shape
         if distance is not None and self.config.attention == "dema" and self.config.distance_encoding:
             # psi(d) = W_d d + b_d (Eq. 17), folded into the query and one fused multiply-add.
@@ -121,9 +133,8 @@ class PointerActor(nn.Module):
             inner = torch.addcmul(inner, distance[..., None], self.psi.weight[:, 0])
         else:
             inner = ref + query[:, None, :]
-        # Each head's v_h^T over its slice, as one (h x heads) block-diagonal matrix product: a
-        # plain matmul is about 40% faster here than the equivalent einsum's batched products.
-        v_block = torch.block_diag(*self.v.unsqueeze(-1).unbind(0))
+        if v_block is None:
+            v_block = self.head_projection()
         return (torch.tanh(inner).reshape(b * n, h) @ v_block).view(b, n, self.heads).transpose(1, 2)
 
     def forward(
@@ -151,6 +162,7 @@ class PointerActor(nn.Module):
         tours, logps, all_logp = [], [], []
         rows = torch.arange(b, device=points.device)
         pair = torch.cdist(points, points) if dema else None
+        v_block = self.head_projection()
         for _ in range(n):
             hx, cx = self.decoder(decoder_in, (hx, cx))
             distance = (
@@ -158,7 +170,7 @@ class PointerActor(nn.Module):
                 if (dema and current is not None)
                 else (torch.zeros(b, n, device=points.device) if dema else None)
             )
-            score = self.scores(ref, self.w_query(hx), distance)
+            score = self.scores(ref, self.w_query(hx), distance, v_block)
             score = score.masked_fill(visited[:, None, :], float("-inf"))
             if dema:
                 beta = self._beta(distance, visited, current)
