@@ -32,7 +32,7 @@ import mujoco
 import numpy as np
 
 from sim import names
-from sim.robot import DeltaGeometry, elbow_positions, ik, platform_offsets, shoulder_positions
+from sim.robot import DeltaGeometry, elbow_positions, home_angles, platform_offsets, shoulder_positions
 
 CROP_BIT = 2
 """Set in crop geoms' contype and in arm geoms' conaffinity: arm-crop pairs only."""
@@ -105,18 +105,6 @@ class ChassisGeometry:
             )
         if self.track > self.width:
             raise ValueError(f"ChassisGeometry.track ({self.track}) must not exceed width ({self.width})")
-
-
-def home_angles(geometry: DeltaGeometry) -> np.ndarray:
-    """Shoulder angles with the TCP at the top centre of the workspace cylinder."""
-    home = np.array([[0.0, 0.0, geometry.workspace_top]])
-    angles, ok = ik(geometry, home)
-    if not ok[0]:
-        raise ValueError(
-            "DeltaGeometry: the home pose (top centre of the workspace) is not reachable; "
-            "check workspace_top against the arm's dimensions"
-        )
-    return angles[0]
 
 
 def _quat_from_z(direction: np.ndarray) -> np.ndarray:
@@ -280,7 +268,7 @@ def build_arm_spec(
     shoulders = shoulder_positions(geometry)
     elbows = elbow_positions(geometry, theta_home)[0]
     attach = platform_offsets(geometry)
-    tcp_home = np.array([0.0, 0.0, geometry.workspace_top])
+    tcp_home = geometry.home_tcp
     platform_home = tcp_home + np.array([0.0, 0.0, geometry.tcp_offset])
     half_w = geometry.rod_spacing / 2
 

@@ -55,7 +55,7 @@ def random_smooth_reference(
 ) -> JointReference:
     """Minimum-jerk moves between random workspace points, ``segment_time`` s each."""
     n_segments = max(1, int(np.ceil(duration / segment_time)))
-    first = np.array([0.0, 0.0, geometry.workspace_top]) if start is None else np.asarray(start)
+    first = geometry.home_tcp if start is None else np.asarray(start)
     waypoints = np.vstack([first, random_workspace_points(geometry, n_segments, rng)])
     # Each sample is held for one control step, so n samples last exactly n * dt.
     t = np.arange(max(1, round(duration / dt))) * dt

@@ -4,6 +4,12 @@ Points are the reachable heads at the stop in the arm frame (metres). Field
 scenarios start and end at the arm's home pose (TCP at the top centre of the
 workspace); the paper's scenarios are closed tours without home, as the paper
 scores them (Tables 7-8).
+
+The objective says what a planner minimises: straight-line length
+(``euclidean``), squared length (the paper's Eq. 6), or the motion model's
+predicted time (``time``: a cost matrix, always from and back to home, since
+the arm's moves start there). ``plan``, ``run`` and ``trial`` all build their
+instance here.
 """
 
 from __future__ import annotations
@@ -15,7 +21,10 @@ from numpy.typing import NDArray
 
 from planner import PickInstance
 from sim.field import Field, Stop, heads_in_arm_frame
+from sim.motion import planning_time_matrix
 from sim.scenario import Scenario
+
+OBJECTIVES = ("euclidean", "squared", "time")
 
 
 @dataclass(frozen=True)
@@ -24,10 +33,13 @@ class StopProblem:
     heads: NDArray[np.int64]
     """Field head index of each instance point."""
     stop: Stop
+    objective: str
+    """One of :data:`OBJECTIVES` (the instance's own objective is ``matrix`` for ``time``)."""
 
 
-def home_tcp(scenario: Scenario) -> NDArray[np.float64]:
-    return np.array([0.0, 0.0, scenario.robot.workspace_top])
+def check_objective(objective: str) -> None:
+    if objective not in OBJECTIVES:
+        raise ValueError(f"unknown objective '{objective}' (known: {', '.join(OBJECTIVES)})")
 
 
 def stop_problem(
@@ -39,23 +51,28 @@ def stop_problem(
     heads: NDArray[np.int64] | None = None,
     chassis_x: float | None = None,
 ) -> StopProblem:
-    """The picks at ``stop``; ``with_home`` None means home for field scenarios only.
+    """The picks at ``stop``; ``with_home`` None means home for field scenarios only (always for ``time``).
 
     A trial passes the ``heads`` still to pick (default: every reachable one) and
     the measured ``chassis_x`` (default: the stop's nominal position).
     """
+    check_objective(objective)
     heads = np.asarray(stop.reachable if heads is None else heads, dtype=np.int64)
     if len(heads) == 0:
         raise ValueError(f"stop {stop.index} has no reachable heads to sequence")
-    if with_home is None:
+    if objective == "time":
+        with_home = True
+    elif with_home is None:
         with_home = scenario.paper_mapping is None
     x = stop.chassis_x if chassis_x is None else chassis_x
     points = heads_in_arm_frame(field_, x, scenario.chassis.mount_height)[heads]
-    instance = PickInstance(
-        points,
-        home=home_tcp(scenario) if with_home else None,
-        closed=True,
-        objective=objective,
-        name=f"{scenario.name}/stop{stop.index}",
-    )
-    return StopProblem(instance=instance, heads=heads, stop=stop)
+    home = scenario.robot.home_tcp if with_home else None
+    name = f"{scenario.name}/stop{stop.index}"
+    if objective == "time":
+        matrix = planning_time_matrix(points, home, scenario.motion)
+        instance = PickInstance(
+            points, home=home, objective="matrix", cost_matrix=matrix, name=name + "/time"
+        )
+    else:
+        instance = PickInstance(points, home=home, closed=True, objective=objective, name=name)
+    return StopProblem(instance=instance, heads=heads, stop=stop, objective=objective)

@@ -143,6 +143,13 @@ class DeltaGeometry:
                 raise ValueError(f"DeltaGeometry.{name} must lie in [0, 1), got {value!r}")
 
     @property
+    def home_tcp(self) -> NDArray[np.float64]:
+        """The arm's home pose: TCP at the top centre of the workspace cylinder (arm frame, m).
+
+        Every move starts and ends here: the picks of a stop, the drive between stops."""
+        return np.array([0.0, 0.0, self.workspace_top])
+
+    @property
     def workspace_bottom(self) -> float:
         """z of the bottom face of the workspace cylinder (m)."""
         return self.workspace_top - self.workspace_height
@@ -413,3 +420,14 @@ def workspace_grid(geometry: DeltaGeometry, spacing: float = 0.01) -> NDArray[np
         axis=1,
     )
     return np.concatenate([pts, rim])
+
+
+def home_angles(geometry: DeltaGeometry) -> NDArray[np.float64]:
+    """Shoulder angles of the home pose (:attr:`DeltaGeometry.home_tcp`)."""
+    angles, ok = ik(geometry, geometry.home_tcp[None])
+    if not ok[0]:
+        raise ValueError(
+            "DeltaGeometry: the home pose (top centre of the workspace) is not reachable; "
+            "check workspace_top against the arm's dimensions"
+        )
+    return angles[0]

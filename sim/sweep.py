@@ -180,7 +180,7 @@ def load_scenario_for(spec: RunSpec):
 def check(specs: list[RunSpec]) -> None:
     """Fail before any work: scenarios load, planners exist with valid parameters, objectives known."""
     import planner as planner_pkg
-    from sim.trial import OBJECTIVES
+    from sim.instance import OBJECTIVES
 
     if not specs:
         raise ValueError("the sweep has no runs")

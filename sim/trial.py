@@ -31,11 +31,9 @@ from planner.types import closed_tour_length
 from sim.cell import Cell, build_cell, make_field, make_stops, stop_window
 from sim.execute import ExecutionResult, Executor, execute_sequence
 from sim.field import Field, Stop
-from sim.instance import home_tcp, stop_problem
-from sim.motion import Limits, planning_time_matrix
+from sim.instance import stop_problem
+from sim.motion import Limits
 from sim.scenario import Scenario
-
-OBJECTIVES = ("euclidean", "squared", "time")
 
 
 @dataclass(frozen=True)
@@ -59,41 +57,6 @@ class StopRun:
         return self.execution.executed_time_s / self.wall_time_s if self.wall_time_s else float("nan")
 
 
-def planning_instance(
-    scenario: Scenario,
-    field_: Field,
-    stop: Stop,
-    objective: str,
-    with_home: bool | None = None,
-    heads: np.ndarray | None = None,
-    chassis_x: float | None = None,
-) -> tuple[PickInstance, np.ndarray]:
-    """The instance to plan on: geometric objectives as they are, ``time`` over the motion model."""
-    if objective not in OBJECTIVES:
-        raise ValueError(f"objective must be one of {OBJECTIVES}, got {objective!r}")
-    geometric = "euclidean" if objective == "time" else objective
-    problem = stop_problem(
-        scenario,
-        field_,
-        stop,
-        geometric,
-        with_home=True if objective == "time" else with_home,
-        heads=heads,
-        chassis_x=chassis_x,
-    )
-    instance = problem.instance
-    if objective == "time":
-        matrix = planning_time_matrix(instance.points, home_tcp(scenario), scenario.motion)
-        instance = PickInstance(
-            instance.points,
-            home=instance.home,
-            objective="matrix",
-            cost_matrix=matrix,
-            name=instance.name + "/time",
-        )
-    return instance, problem.heads
-
-
 def run_stop(
     scenario: Scenario,
     stop_index: int,
@@ -114,7 +77,8 @@ def run_stop(
         raise ValueError(f"stop {stop_index}: the scenario has stops 0..{len(stops) - 1}")
     stop = stops[stop_index]
     solver = planner_pkg.get(planner, **(params or {}))
-    instance, heads = planning_instance(scenario, field_, stop, objective, with_home=True)
+    problem = stop_problem(scenario, field_, stop, objective, with_home=True)
+    instance, heads = problem.instance, problem.heads
     window = None if scenario.is_explicit else stop_window(scenario, stop)
     cell = build_cell(scenario, field_, crop_window=window, context=False, touch_sensors=True)
     plan = solver.solve(instance, seed=seed, callback=callback)
@@ -387,9 +351,10 @@ def _work_stop(
     )
     execution = None
     if len(eligible) and not problem:
-        instance, heads = planning_instance(
+        problem = stop_problem(
             scenario, field_, stop, objective, with_home=True, heads=eligible, chassis_x=x_now
         )
+        instance, heads = problem.instance, problem.heads
         plan = solver.solve(instance, seed=seed)
         execution = execute_sequence(
             cell,

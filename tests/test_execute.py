@@ -148,16 +148,15 @@ def test_aco_plans_faster_sequences_on_the_time_objective_than_on_length():
     # ACO's heuristic 1 / c reads the scale of a cost: over raw times, which all include the pick
     # cycle and the arch's lift and descent, it did worse on time than on length (see planning_time_matrix).
     from sim.cell import make_field, make_stops
-    from sim.instance import home_tcp
+    from sim.instance import stop_problem
     from sim.motion import time_cost_matrix
-    from sim.trial import planning_instance
 
     sc = scenario_mod.load("field-yuhong1")
     field_ = make_field(sc)
     stop = make_stops(sc, field_)[2]
-    by_time, _ = planning_instance(sc, field_, stop, "time")
-    by_length, _ = planning_instance(sc, field_, stop, "euclidean", with_home=True)
-    duration = time_cost_matrix(by_time.points, home_tcp(sc), sc.motion)
+    by_time = stop_problem(sc, field_, stop, "time").instance
+    by_length = stop_problem(sc, field_, stop, "euclidean", with_home=True).instance
+    duration = time_cost_matrix(by_time.points, sc.robot.home_tcp, sc.motion)
 
     def predicted(instance) -> float:
         order = planner_pkg.get("aco").solve(instance, seed=0).tour.order
