@@ -296,6 +296,17 @@ class UnitCubeMapping:
 
 
 @dataclass(frozen=True)
+class UnreachableHead:
+    """A head that no pick can reach, and why (a :class:`Reach` description)."""
+
+    head: int
+    """Field head index (-1 for a bare point with no field head)."""
+    reason: str
+    point: int = -1
+    """Index into the sequenced points, or -1 for a head ruled out before sequencing (at the stop)."""
+
+
+@dataclass(frozen=True)
 class Stop:
     """One chassis stop: where the arm base is and what it can reach there."""
 
@@ -308,8 +319,8 @@ class Stop:
     """Subset of ``in_workspace`` that passes every reach test."""
     unreachable: dict[str, int]
     """Count per :class:`Reach` reason name for heads in the cylinder's footprint that fail."""
-    unreachable_heads: list[dict[str, object]] = field(default_factory=list)
-    """The same heads one by one: ``{"point": -1, "head": index, "reason": text}``."""
+    unreachable_heads: list[UnreachableHead] = field(default_factory=list)
+    """The same heads one by one."""
 
 
 def stop_positions(row_length: float, workspace_radius: float, overlap: float) -> NDArray:
@@ -360,7 +371,7 @@ def plan_stops(
         inside = in_workspace(geometry, pts) if len(pts) else np.zeros(0, dtype=bool)
         counts = {Reach(code).name: int(np.sum(reason == code)) for code in np.unique(reason) if code != 0}
         failing = [
-            {"point": -1, "head": int(h), "reason": Reach(int(r)).description}
+            UnreachableHead(head=int(h), reason=Reach(int(r)).description)
             for h, r in zip(idx, reason, strict=True)
             if r != Reach.OK
         ]
