@@ -1,0 +1,132 @@
+"""Whole-or-nothing file writes: a reader, or a resumed run, never sees half a file.
+
+Every writer goes through a temporary file in the target's own folder (a rename
+is only atomic within one file system), fsyncs it, renames it onto the target
+and fsyncs the folder so the rename itself survives a power cut. A bottom-layer
+utility: it imports nothing from ``sim``.
+"""
+
+from __future__ import annotations
+
+import errno
+import json
+import os
+import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+
+__all__ = ["atomic_path", "write_atomically", "write_json_atomically"]
+
+# Errors meaning "this platform or file system cannot fsync a folder", not "the disk failed".
+_NO_FOLDER_FSYNC = {errno.EINVAL, errno.ENOTSUP, errno.EOPNOTSUPP, errno.EBADF, errno.EISDIR}
+
+
+def write_atomically(path: Path | str, data: str | bytes) -> Path:
+    """Write ``data`` (text as UTF-8) to ``path`` whole or not at all; returns the path.
+
+    Creates the parent folder. On failure the temporary file is removed and the
+    ``OSError`` propagates: the caller decides how to report it.
+    """
+    path = Path(path)
+    payload = data.encode("utf-8") if isinstance(data, str) else data
+    fd, tmp = _make_temp(path, suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as handle:
+            handle.write(payload)
+            handle.flush()
+            os.fsync(handle.fileno())
+        _commit(Path(tmp), path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def write_json_atomically(path: Path | str, payload: object) -> Path:
+    """``payload`` as the sweep's run-file JSON (indent 1, sorted keys, final newline)."""
+    return write_atomically(path, json.dumps(payload, indent=1, sort_keys=True) + "\n")
+
+
+@contextmanager
+def atomic_path(path: Path | str) -> Iterator[Path]:
+    """A temporary path beside ``path`` for writers that want a file name, renamed on success.
+
+    The temporary name ends in the target's suffix, since some writers (matplotlib's
+    ``savefig``) pick the format from it. On an exception the temporary file is
+    removed and the exception re-raised; ``path`` is left as it was.
+    """
+    path = Path(path)
+    fd, tmp = _make_temp(path, suffix=f".tmp{path.suffix}")
+    os.close(fd)
+    tmp_path = Path(tmp)
+    try:
+        yield tmp_path
+        _fsync_file(tmp_path)
+        _commit(tmp_path, path)
+    except BaseException:
+        tmp_path.unlink(missing_ok=True)
+        raise
+
+
+def _make_temp(path: Path, suffix: str) -> tuple[int, str]:
+    """A fresh hidden file beside ``path`` (its folder created): ``.<name>.<random><suffix>``."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    return tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=suffix)
+
+
+def _commit(tmp: Path, path: Path) -> None:
+    """Give ``tmp`` the mode a plain ``open()`` would, rename it onto ``path``, fsync the folder."""
+    os.chmod(tmp, _open_mode(path))
+    os.replace(tmp, path)
+    _fsync_folder(path.parent)
+
+
+def _open_mode(path: Path) -> int:
+    """The mode ``open(path, "w")`` leaves: an existing file keeps its own, a new one 0o666 less umask.
+
+    mkstemp makes its files private (0600), which would surprise anyone sharing the results.
+    """
+    try:
+        if path.is_file():
+            return path.stat().st_mode & 0o7777
+    except OSError:
+        pass
+    return 0o666 & ~_umask()
+
+
+def _umask() -> int:
+    """The process umask, read without changing it where Linux allows (os.umask alone must set it)."""
+    try:
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("Umask:"):
+                return int(line.split()[1], 8)
+    except (OSError, ValueError, IndexError):
+        pass
+    umask = os.umask(0o022)
+    os.umask(umask)
+    return umask
+
+
+def _fsync_file(path: Path) -> None:
+    """Flush a file another writer closed (it may not have fsynced) to the disk."""
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def _fsync_folder(folder: Path) -> None:
+    """Make a rename in ``folder`` durable; skipped silently where the platform cannot."""
+    try:
+        fd = os.open(folder, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0))
+    except OSError:  # e.g. Windows cannot open a folder
+        return
+    try:
+        os.fsync(fd)
+    except OSError as exc:
+        if exc.errno not in _NO_FOLDER_FSYNC:
+            raise
+    finally:
+        os.close(fd)
