@@ -33,6 +33,8 @@ from pathlib import Path
 
 import numpy as np
 
+from sim.atomic import atomic_path, write_atomically, write_json_atomically
+
 KEY_FIELDS = ("scenario", "planner", "objective", "seed")
 
 
@@ -448,10 +450,11 @@ def _save_figure(fig, path: Path) -> Path:
     """Save whole or not at all: to a temporary name, then renamed."""
     import matplotlib.pyplot as plt
 
-    tmp = path.with_name(f".{path.stem}.tmp{path.suffix}")
-    fig.savefig(tmp, dpi=110)
-    plt.close(fig)
-    tmp.replace(path)
+    try:
+        with atomic_path(path) as tmp:
+            fig.savefig(tmp, dpi=110)
+    finally:
+        plt.close(fig)
     return path
 
 
@@ -467,8 +470,6 @@ def _json_safe(value: object) -> object:
 
 def write_report(records: list[dict], out: Path, meta: dict) -> dict[str, Path]:
     """Every file of the report, each written atomically; returns them by kind."""
-    from sim.sweep import write_json_atomically
-
     out = Path(out)
     stats = summarise(records)
     files = {
@@ -477,16 +478,10 @@ def write_report(records: list[dict], out: Path, meta: dict) -> dict[str, Path]:
         "json": out / "results.json",
         "summary": out / "summary.md",
     }
-    _write_text(files["csv"], to_csv(csv_rows(records)))
-    _write_text(files["timings"], to_csv(timing_rows(records)))
+    write_atomically(files["csv"], to_csv(csv_rows(records)))
+    write_atomically(files["timings"], to_csv(timing_rows(records)))
     write_json_atomically(files["json"], _json_safe({"meta": meta, "summary": stats, "runs": records}))
-    _write_text(files["summary"], markdown(stats, meta))
+    write_atomically(files["summary"], markdown(stats, meta))
     for k, png in enumerate(plot(records, out)):
         files[f"plot{k}"] = png
     return files
-
-
-def _write_text(path: Path, text: str) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(text)
-    tmp.replace(path)

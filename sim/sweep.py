@@ -37,6 +37,8 @@ from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
+from sim.atomic import write_atomically, write_json_atomically
+
 RUNS_DIR = "runs"
 MAX_RETRIES = 3
 
@@ -271,11 +273,7 @@ def store_replay(record: dict, replay_dir: Path) -> dict:
     """Write a worker's replay bytes to ``replay_dir/<run id>.rrd`` (atomically); the record names it."""
     data = record.pop(REPLAY_BYTES, None)
     if data is not None:
-        path = Path(replay_dir) / f"{record['run_id']}.rrd"
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_name(f".{path.name}.tmp")
-        tmp.write_bytes(data)
-        tmp.replace(path)
+        path = write_atomically(Path(replay_dir) / f"{record['run_id']}.rrd", data)
         record["replay"] = str(path)
     return record
 
@@ -283,17 +281,9 @@ def store_replay(record: dict, replay_dir: Path) -> dict:
 def _limit_threads() -> None:
     """One thread per worker for the numerical libraries: workers already fill the cores."""
     os.environ.setdefault("OMP_NUM_THREADS", "1")
-    import sys
+    from planner.ptrnet import limit_threads
 
-    if "torch" in sys.modules:
-        sys.modules["torch"].set_num_threads(1)
-
-
-def write_json_atomically(path: Path, payload: object) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(json.dumps(payload, indent=1, sort_keys=True) + "\n")
-    tmp.replace(path)
+    limit_threads(1)
 
 
 def finished_runs(out: Path) -> dict[str, dict]:
