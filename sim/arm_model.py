@@ -107,6 +107,69 @@ class ChassisGeometry:
             raise ValueError(f"ChassisGeometry.track ({self.track}) must not exceed width ({self.width})")
 
 
+# The names a scenario's [sim] table may give, and the MuJoCo options they stand for.
+_INTEGRATORS = {
+    "euler": mujoco.mjtIntegrator.mjINT_EULER,
+    "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT,
+    "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
+    "rk4": mujoco.mjtIntegrator.mjINT_RK4,
+}
+_SOLVERS = {
+    "newton": mujoco.mjtSolver.mjSOL_NEWTON,
+    "cg": mujoco.mjtSolver.mjSOL_CG,
+    "pgs": mujoco.mjtSolver.mjSOL_PGS,
+}
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """Physics timing and solver: the ``[sim]`` table of a scenario file.
+
+    Kept beside the spec builder because :meth:`apply` writes it into a spec's options.
+    ``control_dt`` (the executor's control period) must be a whole number of timesteps.
+    """
+
+    timestep: float = 0.002
+    """Physics step (s). 2 ms meets the settling and loop-closure checks (tests/test_physics.py)
+    and keeps a stop cell with crop contacts above 50x real time (benchmarks/bench_cell.py)."""
+    control_dt: float = 0.002
+    integrator: str = "implicitfast"
+    solver: str = "newton"
+    iterations: int = 50
+    ls_iterations: int = 20
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.timestep) and 0 < self.timestep <= 0.01):
+            raise ValueError(f"sim.timestep must lie in (0, 0.01] s, got {self.timestep!r}")
+        if not (math.isfinite(self.control_dt) and self.control_dt > 0):
+            raise ValueError(f"sim.control_dt must be positive, got {self.control_dt!r}")
+        ratio = self.control_dt / self.timestep
+        if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+            raise ValueError(
+                f"sim.control_dt ({self.control_dt}) must be a whole multiple of sim.timestep "
+                f"({self.timestep})"
+            )
+        if self.integrator not in _INTEGRATORS:
+            raise ValueError(f"sim.integrator must be one of {tuple(_INTEGRATORS)}, got {self.integrator!r}")
+        if self.solver not in _SOLVERS:
+            raise ValueError(f"sim.solver must be one of {tuple(_SOLVERS)}, got {self.solver!r}")
+        for key in ("iterations", "ls_iterations"):
+            if getattr(self, key) < 1:
+                raise ValueError(f"sim.{key} must be >= 1, got {getattr(self, key)!r}")
+
+    @property
+    def n_substeps(self) -> int:
+        return round(self.control_dt / self.timestep)
+
+    def apply(self, spec: mujoco.MjSpec) -> None:
+        """Set the spec's timestep, integrator and solver options (``control_dt`` is the executor's)."""
+        spec.option.timestep = self.timestep
+        spec.option.integrator = _INTEGRATORS[self.integrator]
+        spec.option.solver = _SOLVERS[self.solver]
+        spec.option.iterations = self.iterations
+        spec.option.ls_iterations = self.ls_iterations
+
+
 def _quat_from_z(direction: np.ndarray) -> np.ndarray:
     """Unit quaternion (wxyz) turning +z onto ``direction``."""
     d = direction / np.linalg.norm(direction)

@@ -26,6 +26,7 @@ from sim.field import (
     BRANCH_RADIUS,
     HEAD_RADIUS,
     STEM_RADIUS,
+    ExplicitFieldConfig,
     Field,
     Stop,
     explicit_field,
@@ -33,7 +34,7 @@ from sim.field import (
     sample_field,
     stop_positions,
 )
-from sim.scenario import ExplicitFieldConfig, Scenario
+from sim.scenario import Scenario
 
 HEAD_RGBA = (0.95, 0.35, 0.05, 1.0)
 OCCLUDED_HEAD_RGBA = (0.75, 0.30, 0.10, 1.0)
@@ -52,18 +53,6 @@ CROP_CONTACT = {
     "condim": 1,
     "solref": [-100.0, -10.0],
     "solimp": [0.0001, 0.0001, 0.001, 0.5, 2.0],
-}
-
-_INTEGRATORS = {
-    "euler": mujoco.mjtIntegrator.mjINT_EULER,
-    "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT,
-    "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
-    "rk4": mujoco.mjtIntegrator.mjINT_RK4,
-}
-_SOLVERS = {
-    "newton": mujoco.mjtSolver.mjSOL_NEWTON,
-    "cg": mujoco.mjtSolver.mjSOL_CG,
-    "pgs": mujoco.mjtSolver.mjSOL_PGS,
 }
 
 
@@ -357,11 +346,7 @@ def build_cell(
     field_ = field_ if field_ is not None else make_field(scenario)
     spec = build_arm_spec(scenario.robot, scenario.dynamics, scenario.chassis)
     spec.modelname = f"safpick_{scenario.name}"
-    spec.option.timestep = scenario.sim.timestep
-    spec.option.integrator = _INTEGRATORS[scenario.sim.integrator]
-    spec.option.solver = _SOLVERS[scenario.sim.solver]
-    spec.option.iterations = scenario.sim.iterations
-    spec.option.ls_iterations = scenario.sim.ls_iterations
+    scenario.sim.apply(spec)
     _add_environment(spec)
     _add_crop(spec, field_, crop_window, context)
     if touch_sensors:

@@ -117,6 +117,40 @@ class SampledFieldConfig:
 
 
 @dataclass(frozen=True)
+class ExplicitFieldConfig:
+    """Heads given one by one, for a single stop with the chassis at x = 0.
+
+    ``frame = "arm"``: metres in the arm frame (sim.robot). ``frame = "unit_cube"``:
+    the seed paper's normalised coordinates, mapped into the workspace by
+    :class:`UnitCubeMapping` with ``mapping_scale`` metres per unit.
+    """
+
+    points: tuple[tuple[float, float, float], ...] = ()
+    frame: str = "arm"
+    mapping_scale: float = 0.30
+
+    def __post_init__(self) -> None:
+        if self.frame not in ("arm", "unit_cube"):
+            raise ValueError(f"field.frame must be 'arm' or 'unit_cube', got {self.frame!r}")
+        if len(self.points) == 0:
+            raise ValueError("field.points must hold at least one [x, y, z] point")
+        for i, point in enumerate(self.points):
+            if len(point) != 3:
+                raise ValueError(f"field.points[{i}] must be [x, y, z], got {list(point)!r}")
+            if not all(isinstance(c, int | float) and math.isfinite(c) for c in point):
+                raise ValueError(f"field.points[{i}] must be finite numbers, got {list(point)!r}")
+        if not (math.isfinite(self.mapping_scale) and self.mapping_scale > 0):
+            raise ValueError(f"field.mapping_scale must be positive, got {self.mapping_scale!r}")
+
+    def mapping(self, geometry: DeltaGeometry) -> UnitCubeMapping:
+        return UnitCubeMapping.for_workspace(geometry, self.mapping_scale)
+
+    def arm_points(self, geometry: DeltaGeometry) -> np.ndarray:
+        pts = np.asarray(self.points, dtype=np.float64)
+        return self.mapping(geometry).to_arm(pts) if self.frame == "unit_cube" else pts
+
+
+@dataclass(frozen=True)
 class Field:
     """Rows, plants and heads in the world frame. Arrays are read-only.
 

@@ -34,6 +34,7 @@ Jacobian, for the split-PD servos' feedforward.
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -41,7 +42,56 @@ from numpy.typing import NDArray
 from ruckig import InputParameter, Result, Ruckig, Trajectory
 
 from sim.robot import DeltaGeometry, ik, jacobian
-from sim.scenario import MotionConfig
+
+
+@dataclass(frozen=True)
+class MotionConfig:
+    """How a pick moves: the ``[motion]`` table of a scenario file."""
+
+    transfer: str = "arch"
+    """'direct' (straight to the next approach point) or 'arch' (lift, traverse, descend)."""
+    arch_clearance: float = 0.04
+    """Arch apex above the higher of the two approach points (m)."""
+    approach_distance: float = 0.03
+    """Straight approach and retreat along the nozzle axis (m)."""
+    dwell_time: float = 0.25
+    """Suction dwell at the capitulum (s)."""
+    pick_tolerance: float = 0.003
+    """TCP distance to the capitulum that counts as on target during the dwell (m)."""
+    tcp_max_speed: float = 0.55
+    """Transfer speed limit of the TCP (m/s); keeps the shoulders under 5 rad/s (module docstring)."""
+    tcp_max_acceleration: float = 4.5
+    """Transfer acceleration limit (m/s^2)."""
+    tcp_max_jerk: float = 120.0
+    """Transfer jerk limit (m/s^3)."""
+    approach_speed: float = 0.25
+    """Speed limit of the approach and retreat along the nozzle axis (m/s): gentle near the flower."""
+    approach_acceleration: float = 3.0
+    approach_jerk: float = 60.0
+    settle_timeout: float = 0.5
+    """Longest wait for the TCP to come within pick_tolerance before a dwell (s); then the pick fails."""
+
+    def __post_init__(self) -> None:
+        if self.transfer not in ("direct", "arch"):
+            raise ValueError(f"motion.transfer must be 'direct' or 'arch', got {self.transfer!r}")
+        for key in (
+            "tcp_max_speed",
+            "tcp_max_acceleration",
+            "tcp_max_jerk",
+            "approach_speed",
+            "approach_acceleration",
+            "approach_jerk",
+            "settle_timeout",
+        ):
+            value = getattr(self, key)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"motion.{key} must be positive, got {value!r}")
+        for key in ("arch_clearance", "approach_distance", "dwell_time"):
+            value = getattr(self, key)
+            if not (math.isfinite(value) and value >= 0):
+                raise ValueError(f"motion.{key} must be >= 0, got {value!r}")
+        if not (math.isfinite(self.pick_tolerance) and self.pick_tolerance > 0):
+            raise ValueError(f"motion.pick_tolerance must be positive, got {self.pick_tolerance!r}")
 
 
 @dataclass(frozen=True)

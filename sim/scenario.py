@@ -3,14 +3,18 @@
 Tables (every key optional; defaults are the documented physical defaults)::
 
     [scenario]        name, description, seed
-    [field]           kind = "sampled" (SampledFieldConfig keys) or "explicit"
-                      (points, frame = "arm" | "unit_cube", mapping_scale)
-    [robot]           DeltaGeometry keys (SI units, angles in rad)
-    [robot.dynamics]  ArmDynamics keys
-    [robot.chassis]   ChassisGeometry keys
-    [motion]          MotionConfig keys
-    [sim]             SimConfig keys
-    [trial]           TrialConfig keys
+    [field]           kind = "sampled" (sim.field.SampledFieldConfig keys) or "explicit"
+                      (sim.field.ExplicitFieldConfig: points, frame = "arm" | "unit_cube",
+                      mapping_scale)
+    [robot]           sim.robot.DeltaGeometry keys (SI units, angles in rad)
+    [robot.dynamics]  sim.arm_model.ArmDynamics keys
+    [robot.chassis]   sim.arm_model.ChassisGeometry keys
+    [motion]          sim.motion.MotionConfig keys
+    [sim]             sim.arm_model.SimConfig keys
+    [trial]           sim.rows.TrialConfig keys
+
+Each config is defined and validated by the module that uses it; this module
+only reads the file and composes them into a :class:`Scenario`.
 
 Unknown tables and keys, wrong types and bad values are rejected with a
 :class:`ScenarioError` whose one-line message names the file, the key and the
@@ -20,7 +24,6 @@ value (PyVRP's ``SolveParams.from_file`` does the same).
 from __future__ import annotations
 
 import dataclasses
-import math
 import tomllib
 import typing
 from dataclasses import dataclass, field
@@ -28,9 +31,11 @@ from pathlib import Path
 
 import numpy as np
 
-from sim.arm_model import ArmDynamics, ChassisGeometry
-from sim.field import SampledFieldConfig, UnitCubeMapping
+from sim.arm_model import ArmDynamics, ChassisGeometry, SimConfig
+from sim.field import ExplicitFieldConfig, SampledFieldConfig, UnitCubeMapping
+from sim.motion import MotionConfig, motion_envelope
 from sim.robot import DeltaGeometry, Reach, check_reach, workspace_grid
+from sim.rows import TrialConfig
 
 SCENARIO_DIR = Path(__file__).resolve().parent.parent / "scenarios"
 DEFAULT_SCENARIO = "field-yuhong1"
@@ -38,169 +43,6 @@ DEFAULT_SCENARIO = "field-yuhong1"
 
 class ScenarioError(ValueError):
     """A scenario file or value is wrong; the message is one line meant for the user."""
-
-
-@dataclass(frozen=True)
-class ExplicitFieldConfig:
-    """Heads given one by one, for a single stop with the chassis at x = 0.
-
-    ``frame = "arm"``: metres in the arm frame (sim.robot). ``frame = "unit_cube"``:
-    the seed paper's normalised coordinates, mapped into the workspace by
-    :class:`sim.field.UnitCubeMapping` with ``mapping_scale`` metres per unit.
-    """
-
-    points: tuple[tuple[float, float, float], ...] = ()
-    frame: str = "arm"
-    mapping_scale: float = 0.30
-
-    def __post_init__(self) -> None:
-        if self.frame not in ("arm", "unit_cube"):
-            raise ValueError(f"field.frame must be 'arm' or 'unit_cube', got {self.frame!r}")
-        if len(self.points) == 0:
-            raise ValueError("field.points must hold at least one [x, y, z] point")
-        for i, point in enumerate(self.points):
-            if len(point) != 3:
-                raise ValueError(f"field.points[{i}] must be [x, y, z], got {list(point)!r}")
-            if not all(isinstance(c, int | float) and math.isfinite(c) for c in point):
-                raise ValueError(f"field.points[{i}] must be finite numbers, got {list(point)!r}")
-        if not (math.isfinite(self.mapping_scale) and self.mapping_scale > 0):
-            raise ValueError(f"field.mapping_scale must be positive, got {self.mapping_scale!r}")
-
-    def mapping(self, geometry: DeltaGeometry) -> UnitCubeMapping:
-        return UnitCubeMapping.for_workspace(geometry, self.mapping_scale)
-
-    def arm_points(self, geometry: DeltaGeometry) -> np.ndarray:
-        pts = np.asarray(self.points, dtype=np.float64)
-        return self.mapping(geometry).to_arm(pts) if self.frame == "unit_cube" else pts
-
-
-@dataclass(frozen=True)
-class MotionConfig:
-    """How a pick moves (used by the motion model; validated here)."""
-
-    transfer: str = "arch"
-    """'direct' (straight to the next approach point) or 'arch' (lift, traverse, descend)."""
-    arch_clearance: float = 0.04
-    """Arch apex above the higher of the two approach points (m)."""
-    approach_distance: float = 0.03
-    """Straight approach and retreat along the nozzle axis (m)."""
-    dwell_time: float = 0.25
-    """Suction dwell at the capitulum (s)."""
-    pick_tolerance: float = 0.003
-    """TCP distance to the capitulum that counts as on target during the dwell (m)."""
-    tcp_max_speed: float = 0.55
-    """Transfer speed limit of the TCP (m/s); keeps the shoulders under 5 rad/s (sim/motion.py)."""
-    tcp_max_acceleration: float = 4.5
-    """Transfer acceleration limit (m/s^2)."""
-    tcp_max_jerk: float = 120.0
-    """Transfer jerk limit (m/s^3)."""
-    approach_speed: float = 0.25
-    """Speed limit of the approach and retreat along the nozzle axis (m/s): gentle near the flower."""
-    approach_acceleration: float = 3.0
-    approach_jerk: float = 60.0
-    settle_timeout: float = 0.5
-    """Longest wait for the TCP to come within pick_tolerance before a dwell (s); then the pick fails."""
-
-    def __post_init__(self) -> None:
-        if self.transfer not in ("direct", "arch"):
-            raise ValueError(f"motion.transfer must be 'direct' or 'arch', got {self.transfer!r}")
-        for key in (
-            "tcp_max_speed",
-            "tcp_max_acceleration",
-            "tcp_max_jerk",
-            "approach_speed",
-            "approach_acceleration",
-            "approach_jerk",
-            "settle_timeout",
-        ):
-            value = getattr(self, key)
-            if not (math.isfinite(value) and value > 0):
-                raise ValueError(f"motion.{key} must be positive, got {value!r}")
-        for key in ("arch_clearance", "approach_distance", "dwell_time"):
-            value = getattr(self, key)
-            if not (math.isfinite(value) and value >= 0):
-                raise ValueError(f"motion.{key} must be >= 0, got {value!r}")
-        if not (math.isfinite(self.pick_tolerance) and self.pick_tolerance > 0):
-            raise ValueError(f"motion.pick_tolerance must be positive, got {self.pick_tolerance!r}")
-
-
-_INTEGRATORS = ("euler", "implicit", "implicitfast", "rk4")
-_SOLVERS = ("newton", "cg", "pgs")
-
-
-@dataclass(frozen=True)
-class SimConfig:
-    """Physics timing and solver. ``control_dt`` must be a whole number of timesteps."""
-
-    timestep: float = 0.002
-    """Physics step (s). 2 ms meets the settling and loop-closure checks (tests/test_physics.py)
-    and keeps a stop cell with crop contacts above 50x real time (benchmarks/bench_cell.py)."""
-    control_dt: float = 0.002
-    integrator: str = "implicitfast"
-    solver: str = "newton"
-    iterations: int = 50
-    ls_iterations: int = 20
-
-    def __post_init__(self) -> None:
-        if not (math.isfinite(self.timestep) and 0 < self.timestep <= 0.01):
-            raise ValueError(f"sim.timestep must lie in (0, 0.01] s, got {self.timestep!r}")
-        if not (math.isfinite(self.control_dt) and self.control_dt > 0):
-            raise ValueError(f"sim.control_dt must be positive, got {self.control_dt!r}")
-        ratio = self.control_dt / self.timestep
-        if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
-            raise ValueError(
-                f"sim.control_dt ({self.control_dt}) must be a whole multiple of sim.timestep "
-                f"({self.timestep})"
-            )
-        if self.integrator not in _INTEGRATORS:
-            raise ValueError(f"sim.integrator must be one of {_INTEGRATORS}, got {self.integrator!r}")
-        if self.solver not in _SOLVERS:
-            raise ValueError(f"sim.solver must be one of {_SOLVERS}, got {self.solver!r}")
-        for key in ("iterations", "ls_iterations"):
-            if getattr(self, key) < 1:
-                raise ValueError(f"sim.{key} must be >= 1, got {getattr(self, key)!r}")
-
-    @property
-    def n_substeps(self) -> int:
-        return round(self.control_dt / self.timestep)
-
-
-@dataclass(frozen=True)
-class TrialConfig:
-    """Where the chassis stops along the worked row."""
-
-    stop_overlap: float = 0.10
-    """Overlap of consecutive workspace discs along the row (m)."""
-    rows: int = 1
-    """Rows worked in a trial; each is sampled independently from the field settings."""
-    drive_speed: float = 0.40
-    """Chassis speed limit between stops (m/s). ASSUMED: a slow field crawl; the paper gives none."""
-    drive_acceleration: float = 0.50
-    """Chassis acceleration limit (m/s^2), ASSUMED, gentle for a 260 kg chassis on soil."""
-    drive_jerk: float = 2.0
-    """Chassis jerk limit (m/s^3), ASSUMED."""
-    arrive_tolerance: float = 0.001
-    """The chassis has arrived when within this distance of the stop (m) ..."""
-    arrive_speed: float = 0.005
-    """... and slower than this (m/s); picking then starts from the measured position."""
-    arrive_timeout: float = 3.0
-    """Longest wait for the chassis to settle after its profile ends (s)."""
-    row_change_time: float = 30.0
-    """Headland turn from one row's end to the next row's start (s), ASSUMED; added to driving time."""
-
-    def __post_init__(self) -> None:
-        if not (math.isfinite(self.stop_overlap) and self.stop_overlap >= 0):
-            raise ValueError(f"trial.stop_overlap must be >= 0, got {self.stop_overlap!r}")
-        if not (isinstance(self.rows, int) and not isinstance(self.rows, bool) and self.rows >= 1):
-            raise ValueError(f"trial.rows must be an integer >= 1, got {self.rows!r}")
-        for key in ("drive_speed", "drive_acceleration", "drive_jerk", "arrive_tolerance", "arrive_speed"):
-            value = getattr(self, key)
-            if not (math.isfinite(value) and value > 0):
-                raise ValueError(f"trial.{key} must be positive, got {value!r}")
-        for key in ("arrive_timeout", "row_change_time"):
-            value = getattr(self, key)
-            if not (math.isfinite(value) and value >= 0):
-                raise ValueError(f"trial.{key} must be >= 0, got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -347,8 +189,6 @@ def _check_workspace(robot: DeltaGeometry, motion: MotionConfig, source: str) ->
     ``arch_clearance`` above those, so the checked cylinder is taller than the
     workspace by both.
     """
-    from sim.motion import motion_envelope  # sim.motion imports this module's MotionConfig
-
     envelope = motion_envelope(robot, motion)
     headroom = envelope.workspace_top - robot.workspace_top
     grid = workspace_grid(envelope, spacing=0.03)

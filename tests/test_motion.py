@@ -12,6 +12,7 @@ from planner.types import cycle_cost
 from sim.excite import random_workspace_points
 from sim.motion import (
     Limits,
+    MotionConfig,
     joint_reference,
     pick_cycle_time,
     plan_motion,
@@ -21,7 +22,6 @@ from sim.motion import (
     transfer_limits,
 )
 from sim.robot import DeltaGeometry
-from sim.scenario import MotionConfig
 
 
 def ruckig_duration(distance: float, limits: Limits) -> float:

@@ -17,7 +17,7 @@ from sim.excite import (
     random_smooth_reference,
     random_workspace_points,
 )
-from sim.field import explicit_field
+from sim.field import ExplicitFieldConfig, explicit_field
 from sim.robot import DeltaGeometry, ik
 
 SCENE_FILES = sorted(ASSET_DIR.rglob("*.xml"))
@@ -28,9 +28,7 @@ def _bare_cell(timestep: float = 0.001) -> Cell:
     model = mujoco.MjModel.from_xml_path(str(ASSET_DIR / "delta_arm" / "scene.xml"))
     model.opt.timestep = timestep
     field = explicit_field(np.zeros((0, 3)))
-    sc = scenario_mod.Scenario(
-        name="bare", field=scenario_mod.ExplicitFieldConfig(points=((0.0, 0.0, -0.7),))
-    )
+    sc = scenario_mod.Scenario(name="bare", field=ExplicitFieldConfig(points=((0.0, 0.0, -0.7),)))
     return Cell(
         scenario=sc,
         field=field,
