@@ -11,6 +11,7 @@ from __future__ import annotations
 import errno
 import json
 import os
+import shutil
 import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -30,7 +31,7 @@ def write_atomically(path: Path | str, data: str | bytes) -> Path:
     """
     path = Path(path)
     payload = data.encode("utf-8") if isinstance(data, str) else data
-    fd, tmp = _make_temp(path, suffix=".tmp")
+    fd, tmp = _make_temp(path)
     try:
         with os.fdopen(fd, "wb") as handle:
             handle.write(payload)
@@ -50,29 +51,37 @@ def write_json_atomically(path: Path | str, payload: object) -> Path:
 
 @contextmanager
 def atomic_path(path: Path | str) -> Iterator[Path]:
-    """A temporary path beside ``path`` for writers that want a file name, renamed on success.
+    """A temporary path for writers that want a file name, renamed onto ``path`` on success.
 
-    The temporary name ends in the target's suffix, since some writers (matplotlib's
-    ``savefig``) pick the format from it. On an exception the temporary file is
-    removed and the exception re-raised; ``path`` is left as it was.
+    The path is ``<folder>/.<name>.<random>/<name>``: a fresh hidden folder beside
+    the target holding a file of the target's very name, so writers that pick
+    the format from the suffix (matplotlib's ``savefig``) or record the file name
+    in the file (``torch.save`` names its zip archive's root after it) write the
+    same bytes as they would to ``path`` itself. A writer that leaves no file
+    there (a replay with nothing to record) commits nothing. On an exception
+    the temporary folder is removed and the exception re-raised; in both cases
+    ``path`` is left as it was.
     """
     path = Path(path)
-    fd, tmp = _make_temp(path, suffix=f".tmp{path.suffix}")
-    os.close(fd)
-    tmp_path = Path(tmp)
-    try:
-        yield tmp_path
-        _fsync_file(tmp_path)
-        _commit(tmp_path, path)
-    except BaseException:
-        tmp_path.unlink(missing_ok=True)
-        raise
-
-
-def _make_temp(path: Path, suffix: str) -> tuple[int, str]:
-    """A fresh hidden file beside ``path`` (its folder created): ``.<name>.<random><suffix>``."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    return tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=suffix)
+    folder = Path(tempfile.mkdtemp(dir=path.parent, prefix=f".{path.name}."))
+    tmp = folder / path.name
+    try:
+        yield tmp
+        if tmp.exists():
+            _fsync_file(tmp)
+            _commit(tmp, path)
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)
+
+
+def _make_temp(path: Path) -> tuple[int, str]:
+    """A fresh hidden file beside ``path`` (its folder created): ``.<name>.<random>.tmp``.
+
+    Not ending in the target's suffix, so a ``*.json`` glob over the folder never sees it.
+    """
+    path.parent.mkdir(parents=True, exist_ok=True)
+    return tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
 
 
 def _commit(tmp: Path, path: Path) -> None:

@@ -90,6 +90,11 @@ def test_a_failing_writer_leaves_the_target_and_no_temp_file(tmp_path):
         raise RuntimeError("writer broke")
     assert path.read_text() == "before"
     assert [p.name for p in tmp_path.iterdir()] == ["a.txt"]
+    with pytest.raises(IsADirectoryError), atomic_path(tmp_path / "sub") as tmp:
+        (tmp_path / "sub").mkdir()  # the target turns out to be a folder: the rename fails
+        tmp.write_text("x")
+    assert (tmp_path / "sub").is_dir() and not any((tmp_path / "sub").iterdir())
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.txt", "sub"]
 
 
 def test_a_failing_write_leaves_nothing_behind(tmp_path):
@@ -104,15 +109,32 @@ def test_a_failing_write_leaves_nothing_behind(tmp_path):
     assert [p.name for p in tmp_path.iterdir()] == ["folder"]
 
 
-def test_the_temp_path_keeps_the_suffix(tmp_path):
+def test_the_temp_path_has_the_targets_name_beside_it(tmp_path):
     with atomic_path(tmp_path / "plot.png") as tmp:
-        assert tmp.suffix == ".png"
-        assert tmp.parent == tmp_path
+        assert tmp.name == "plot.png"  # matplotlib reads the format from the suffix
+        assert tmp.parent.parent == tmp_path  # same file system: the rename is atomic
+        assert not tmp.exists()
         tmp.write_bytes(b"png")
     assert (tmp_path / "plot.png").read_bytes() == b"png"
+    assert [p.name for p in tmp_path.iterdir()] == ["plot.png"]
 
 
-def test_a_writer_that_never_wrote_still_commits_an_empty_file(tmp_path):
-    with atomic_path(tmp_path / "empty.txt"):
+def test_a_torch_checkpoint_is_the_same_bytes_as_saved_directly(tmp_path):
+    torch = pytest.importorskip("torch")
+    direct, atomic = tmp_path / "a" / "latest.pt", tmp_path / "b" / "latest.pt"
+    direct.parent.mkdir()
+    torch.save({"w": torch.arange(4)}, direct)
+    with atomic_path(atomic) as tmp:
+        torch.save({"w": torch.arange(4)}, tmp)
+    assert atomic.read_bytes() == direct.read_bytes()
+
+
+def test_a_writer_that_wrote_nothing_commits_nothing(tmp_path):
+    path = tmp_path / "replay.rrd"
+    with atomic_path(path):
         pass
-    assert (tmp_path / "empty.txt").read_bytes() == b""
+    assert list(tmp_path.iterdir()) == []
+    path.write_bytes(b"old")
+    with atomic_path(path):
+        pass
+    assert path.read_bytes() == b"old"
