@@ -1,0 +1,86 @@
+"""The import contracts in pyproject.toml hold, cover every sim module, and catch a broken import.
+
+The contracts (``[tool.importlinter]``) are checked by import-linter's
+``lint-imports``, run from the venv beside this interpreter, so a broken one
+fails here with the linter's own report.
+"""
+
+from __future__ import annotations
+
+import re
+import shutil
+import subprocess
+import sys
+import tomllib
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parent.parent
+PYPROJECT = REPO / "pyproject.toml"
+LINT_IMPORTS = Path(sys.executable).parent / "lint-imports"
+
+
+def lint_imports(root: Path) -> subprocess.CompletedProcess[str]:
+    """Check pyproject.toml's contracts against the packages under ``root``.
+
+    lint-imports imports the root packages from its working directory first, so
+    ``root`` may be the repository or a copy of its packages. No cache: nothing
+    is written beside the code and every run sees the files as they are.
+    """
+    return subprocess.run(
+        [str(LINT_IMPORTS), "--no-cache", "--no-logo", str(PYPROJECT)],
+        cwd=root,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+
+
+def report(result: subprocess.CompletedProcess[str]) -> str:
+    return f"lint-imports exited {result.returncode}:\n{result.stdout}{result.stderr}"
+
+
+def contract(contract_id: str) -> dict:
+    config = tomllib.loads(PYPROJECT.read_text(encoding="utf-8"))["tool"]["importlinter"]
+    return next(c for c in config["contracts"] if c.get("id") == contract_id)
+
+
+def test_import_contracts_are_kept() -> None:
+    result = lint_imports(REPO)
+    assert result.returncode == 0, report(result)
+
+
+def test_every_sim_module_is_in_the_layers() -> None:
+    """A new module under sim/ must be given a layer; a layer must name a module that exists."""
+    layers = contract("sim-layers")["layers"]
+    declared = {name.strip().strip("()") for layer in layers for name in re.split(r"[|:]", layer)}
+    sim_dir = REPO / "sim"
+    modules = {p.stem for p in sim_dir.glob("*.py") if p.stem != "__init__"}
+    modules |= {p.parent.name for p in sim_dir.glob("*/__init__.py")}
+    assert not modules - declared, f"sim modules outside the layers contract: {sorted(modules - declared)}"
+    assert not declared - modules, f"layers naming no sim module: {sorted(declared - modules)}"
+
+
+# A forbidden import added to a copy of the packages, and the edge the report must name.
+BROKEN_IMPORTS = {
+    "upward": ("sim/robot.py", "import sim.cli", "sim.robot -> sim.cli"),
+    "sibling": ("sim/motion.py", "import sim.field", "sim.motion -> sim.field"),
+    "planner-sim": ("planner/types.py", "import sim.robot", "planner.types -> sim.robot"),
+    "torch": ("sim/field.py", "import torch", "sim.field -> torch"),
+}
+
+
+@pytest.mark.parametrize(("module", "line", "edge"), BROKEN_IMPORTS.values(), ids=list(BROKEN_IMPORTS))
+def test_contracts_catch_a_forbidden_import(tmp_path: Path, module: str, line: str, edge: str) -> None:
+    for package in ("sim", "planner"):
+        for source in (REPO / package).rglob("*.py"):
+            copy = tmp_path / source.relative_to(REPO)
+            copy.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(source, copy)
+    broken = tmp_path / module
+    broken.write_text(f"{broken.read_text(encoding='utf-8')}\n{line}\n", encoding="utf-8")
+    result = lint_imports(tmp_path)
+    assert result.returncode != 0, report(result)
+    # Only the copy holds this import, so seeing it reported also shows the copy was linted.
+    assert edge in result.stdout, report(result)
