@@ -157,6 +157,20 @@ def test_overridden_geometry_builds_an_assembled_cell(tmp_path):
     _assert_steps_cleanly(cell, seed=3)
 
 
+def test_sim_table_sets_the_compiled_model_options(tmp_path):
+    path = tmp_path / "options.toml"
+    path.write_text(
+        "[field]\nkind = 'explicit'\npoints = [[0.0, 0.0, -0.8]]\n"
+        "[sim]\ntimestep = 0.001\ncontrol_dt = 0.002\nintegrator = 'rk4'\nsolver = 'cg'\n"
+        "iterations = 7\nls_iterations = 9\n"
+    )
+    opt = build_cell(scenario_mod.load(path)).model.opt
+    assert opt.timestep == 0.001
+    assert opt.integrator == mujoco.mjtIntegrator.mjINT_RK4
+    assert opt.solver == mujoco.mjtSolver.mjSOL_CG
+    assert (opt.iterations, opt.ls_iterations) == (7, 9)
+
+
 def test_unreachable_home_is_refused(tmp_path):
     path = tmp_path / "short.toml"
     path.write_text("[field]\nkind = 'explicit'\npoints = [[0.0, 0.0, -0.7]]\n[robot]\nforearm = 0.2\n")
