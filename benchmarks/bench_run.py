@@ -32,6 +32,7 @@ sys.path.insert(0, str(ROOT))
 
 from sim import scenario as scenario_mod  # noqa: E402
 from sim.cell import make_field, make_stops  # noqa: E402
+from sim.record import record_run  # noqa: E402
 from sim.trial import run_stop  # noqa: E402
 
 
@@ -41,13 +42,14 @@ def _rtf(repeats: int) -> list[dict]:
     stop = min(stops, key=lambda s: abs(len(s.in_workspace) - 40))
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
-        run_stop(sc, stop.index, "lkh", seed=0, replay=Path(tmp) / "warmup.rrd")  # imports, untimed
+        record_run(Path(tmp) / "warmup.rrd", run_stop(sc, stop.index, "lkh", seed=0, record=True))  # imports
         for recording in (False, True):
             walls, sim_times = [], []
             for k in range(repeats):
-                replay = Path(tmp) / f"run{k}.rrd" if recording else None
                 start = time.perf_counter()
-                run = run_stop(sc, stop.index, "lkh", seed=0, replay=replay)
+                run = run_stop(sc, stop.index, "lkh", seed=0, record=recording)
+                if recording:
+                    record_run(Path(tmp) / f"run{k}.rrd", run)
                 walls.append(time.perf_counter() - start)
                 sim_times.append(run.execution.executed_time_s)
             wall = statistics.median(walls)
@@ -78,7 +80,7 @@ def _prediction() -> list[dict]:
                 {
                     "scenario": name,
                     "stop": stop.index,
-                    "heads": run.instance.n,
+                    "heads": run.problem.instance.n,
                     "picked": ex.picked,
                     "predicted_time_s": ex.predicted_time_s,
                     "executed_time_s": ex.executed_time_s,

@@ -35,6 +35,7 @@ sys.path.insert(0, str(ROOT))
 from benchmarks.machine import describe  # noqa: E402
 from sim import motion, report, sweep  # noqa: E402
 from sim import scenario as scenario_mod  # noqa: E402
+from sim.results import RunRecord  # noqa: E402
 from sim.trial import run_trial  # noqa: E402
 
 FIELD_SCENARIOS = ("field-yuhong1", "field-yunhong5")
@@ -58,21 +59,20 @@ def speed(row_length: float, stop_overlap: float | None = None) -> dict:
         "row_length_m": row_length,
         "stop_overlap_m": sc.trial.stop_overlap,
         "stops": len(result.stops),
-        "heads": totals["heads"],
-        "picked": totals["picked"],
-        "executed_time_s": totals["executed_time_s"],
+        "heads": totals.heads,
+        "picked": totals.picked,
+        "executed_time_s": totals.executed_time_s,
         "wall_time_s": wall,
-        "real_time_factor": totals["executed_time_s"] / wall,
+        "real_time_factor": totals.executed_time_s / wall,
     }
 
 
-def transfer_time(record: dict, cycle: float) -> float:
+def transfer_time(record: RunRecord, cycle: float) -> float:
     """Executed picking time less each executed pick's cycle: the transfers, which an order can change."""
-    stops = record["physics"]["stops"]
-    return sum(s["picking_time_s"] - (s["heads"] - s["skipped"]) * cycle for s in stops)
+    return sum(s.picking_time_s - (s.heads - s.skipped) * cycle for s in record.stops)
 
 
-def time_aware(seeds: int, workers: int) -> tuple[dict, list[dict]]:
+def time_aware(seeds: int, workers: int) -> tuple[dict, list[RunRecord]]:
     specs = sweep.expand(FIELD_SCENARIOS, [sweep.PlannerSpec("lkh")], ["euclidean", "time"], range(seeds))
     with tempfile.TemporaryDirectory() as tmp:
         done = [0]
@@ -86,10 +86,8 @@ def time_aware(seeds: int, workers: int) -> tuple[dict, list[dict]]:
     stats = report.summarise(records)
     out = {}
     for (scenario, planner, _), change in stats["time_aware"].items():
-        length = [
-            r for r in records if r["key"]["scenario"] == scenario and r["key"]["objective"] == "euclidean"
-        ]
-        timed = [r for r in records if r["key"]["scenario"] == scenario and r["key"]["objective"] == "time"]
+        length = [r for r in records if r.key.scenario == scenario and r.key.objective == "euclidean"]
+        timed = [r for r in records if r.key.scenario == scenario and r.key.objective == "time"]
         sc = scenario_mod.load(scenario)
         cycle = motion.pick_cycle_time(sc.motion, sc.sim.control_dt)  # the part of a pick no order changes
         length_transfer = np.array([transfer_time(r, cycle) for r in length])
@@ -97,8 +95,8 @@ def time_aware(seeds: int, workers: int) -> tuple[dict, list[dict]]:
         out[scenario] = {
             "planner": planner,
             "seeds": change["n"],
-            "length_executed_s": float(np.mean([r["physics"]["totals"]["executed_time_s"] for r in length])),
-            "time_executed_s": float(np.mean([r["physics"]["totals"]["executed_time_s"] for r in timed])),
+            "length_executed_s": float(np.mean([r.totals.executed_time_s for r in length])),
+            "time_executed_s": float(np.mean([r.totals.executed_time_s for r in timed])),
             "change_s": change["mean"],
             "change_ci_s": change["ci"],
             "reduction_pct": change["reduction_pct"],
@@ -108,31 +106,31 @@ def time_aware(seeds: int, workers: int) -> tuple[dict, list[dict]]:
             "t_p": change["t_p"],
             "wilcoxon_p": change["wilcoxon_p"],
             "per_seed_change_s": [
-                b["physics"]["totals"]["executed_time_s"] - a["physics"]["totals"]["executed_time_s"]
+                b.totals.executed_time_s - a.totals.executed_time_s
                 for a, b in zip(length, timed, strict=True)
             ],
             "stops_worse": int(
                 sum(
-                    sb["picking_time_s"] > sa["picking_time_s"] + 1e-9
+                    sb.picking_time_s > sa.picking_time_s + 1e-9
                     for a, b in zip(length, timed, strict=True)
-                    for sa, sb in zip(a["physics"]["stops"], b["physics"]["stops"], strict=True)
+                    for sa, sb in zip(a.stops, b.stops, strict=True)
                 )
             ),
-            "stops": sum(len(r["physics"]["stops"]) for r in length),
+            "stops": sum(len(r.stops) for r in length),
         }
     return out, records
 
 
-def prediction(records: list[dict]) -> dict:
+def prediction(records: list[RunRecord]) -> dict:
     errors = np.array(
         [
-            s["picking_time_s"] / s["predicted_time_s"] - 1
+            s.picking_time_s / s.predicted_time_s - 1
             for r in records
-            for s in r["physics"]["stops"]
-            if s["predicted_time_s"] > 0
+            for s in r.stops
+            if s.predicted_time_s > 0
         ]
     )
-    tracking = max(s["max_tracking_error_mm"] for r in records for s in r["physics"]["stops"])
+    tracking = max(s.max_tracking_error_mm for r in records for s in r.stops)
     return {
         "stops": len(errors),
         "mean_pct": 100 * float(errors.mean()),

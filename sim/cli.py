@@ -458,51 +458,76 @@ def cmd_run(args: argparse.Namespace) -> int:
         planner.get(args.planner, **params)  # a bad planner or parameter fails before any work
     except (TypeError, ValueError) as exc:
         raise UserError(str(exc)) from None
-    replay_tmp = None
+    bar = _ProgressBar(None, f"plan {args.planner}")
     try:
-        if args.rerun:
-            target = Path(args.rerun)
-            try:
-                target.parent.mkdir(parents=True, exist_ok=True)
-                fd, name = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
-            except OSError as exc:
-                raise UserError(f"{args.rerun}: cannot write ({exc.strerror})") from None
-            os.close(fd)
-            replay_tmp = Path(name)
-        bar = _ProgressBar(None, f"plan {args.planner}")
-        try:
-            result = run_stop(
-                sc,
-                args.stop,
-                args.planner,
-                params,
-                seed=seed,
-                objective=args.objective,
-                replay=replay_tmp,
-                callback=bar,
-            )
-        except (TypeError, ValueError, RuntimeError) as exc:
-            raise UserError(str(exc)) from None
-        except OSError as exc:
-            raise UserError(f"{args.rerun or 'output'}: cannot write ({exc.strerror})") from None
-        finally:
-            bar.close()
-        if replay_tmp is not None and result.replay is not None:
-            _usual_mode(replay_tmp)
-            os.replace(replay_tmp, args.rerun)
-            replay_tmp = None
+        result = run_stop(
+            sc,
+            args.stop,
+            args.planner,
+            params,
+            seed=seed,
+            objective=args.objective,
+            record=bool(args.rerun),
+            callback=bar,
+        )
+    except (TypeError, ValueError, RuntimeError) as exc:
+        raise UserError(str(exc)) from None
     finally:
-        if replay_tmp is not None:
-            replay_tmp.unlink(missing_ok=True)
+        bar.close()
+    replay_time = _write_run_replay(args.rerun, result) if args.rerun else None
+    _print_run(result, seed, replay_time)
+    if args.rerun and replay_time is not None:
+        print(f"wrote     {args.rerun} (open with: rerun {args.rerun})")
+    elif args.rerun:
+        print("replay    not written: the run kept no trace")
     ex = result.execution
-    n = result.instance.n
+    if args.json:
+        payload = {
+            "scenario": sc.name,
+            "stop": result.stop.index,
+            "objective": args.objective,
+            "seed": seed,
+            "planner": result.planner,
+            **ex.summary(),
+            "planning_time_s": result.plan.planning_time_s,
+            "tour": [int(h) for h in result.problem.heads[result.plan.tour.order]],
+            "wall_time_s": result.wall_time_s,
+            "real_time_factor": result.real_time_factor,
+        }
+        _write_atomically(Path(args.json), json.dumps(payload, indent=2) + "\n")
+        print(f"wrote     {args.json}")
+    if ex.diverged:
+        print(f"safpick: error: the simulation diverged: {ex.diverged}", file=sys.stderr)
+        return 1
+    return 0
+
+
+def _write_run_replay(path: str, result) -> float | None:
+    """Write the stop's replay to ``path`` whole or not at all; the seconds it took (None: no trace)."""
+    from sim.atomic import atomic_path
+    from sim.record import record_run
+
+    if result.execution.trace is None:
+        return None
+    start = time.perf_counter()
+    try:
+        with atomic_path(path) as tmp:
+            record_run(tmp, result)
+    except OSError as exc:
+        raise UserError(f"{path}: cannot write ({exc.strerror})") from None
+    return time.perf_counter() - start
+
+
+def _print_run(result, seed: int, replay_time_s: float | None) -> None:
+    ex = result.execution
+    stop = result.stop
     print(
-        f"scenario  {sc.name}, stop {result.stop.index} (chassis at x = {result.stop.chassis_x:.3f} m): "
-        f"{n} heads, planner {args.planner} on {args.objective}, seed {seed}"
+        f"scenario  {result.scenario}, stop {stop.index} (chassis at x = {stop.chassis_x:.3f} m): "
+        f"{result.problem.instance.n} heads, planner {result.planner} on {result.objective}, seed {seed}"
     )
     print(
         f"time      executed {ex.executed_time_s:.3f} s, predicted {ex.predicted_time_s:.3f} s "
-        f"({100 * ex.prediction_error:+.2f}%), planning {1e3 * ex.planning_time_s:.1f} ms"
+        f"({100 * ex.prediction_error:+.2f}%), planning {1e3 * result.plan.planning_time_s:.1f} ms"
     )
     print(f"path      {ex.path_length_m:.3f} m executed TCP path ({ex.planned_path_length_m:.3f} m planned)")
     print(
@@ -511,9 +536,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     )
     for p in ex.picks:
         if not p.picked:
-            print(f"          missed head {p.head}: {p.reason}")
+            print(f"          missed head {p.head}: {p.outcome}")
     for u in ex.unreachable:
-        print(f"          unreachable head {u['head']}: {u['reason']}")
+        print(f"          unreachable head {u.head}: {u.reason}")
     print(
         f"contacts  {ex.collateral_contacts} collateral contact onsets on {len(ex.collateral_geoms)} "
         "plant parts other than the head being picked"
@@ -524,28 +549,12 @@ def cmd_run(args: argparse.Namespace) -> int:
     )
     print(f"effort    RMS shoulder torque {ex.effort_rms_nm:.2f} N m, energy {ex.energy_j:.1f} J")
     speed = f"speed     {result.wall_time_s:.2f} s wall, {result.real_time_factor:.1f}x real time"
-    if result.replay is not None:
-        total = result.wall_time_s + result.replay_time_s
+    if replay_time_s is not None:
+        total = result.wall_time_s + replay_time_s
         speed += f"; with the replay {total:.2f} s, {ex.executed_time_s / total:.1f}x"
     print(speed)
     if ex.diverged:
         print(f"diverged  {ex.diverged}")
-    if args.rerun and result.replay is not None:
-        print(f"wrote     {args.rerun} (open with: rerun {args.rerun})")
-    elif args.rerun:
-        print("replay    not written: the run kept no trace")
-    if args.json:
-        payload = {"scenario": sc.name, "stop": result.stop.index, "objective": args.objective, "seed": seed}
-        payload.update(ex.summary())
-        payload["tour"] = [int(h) for h in result.heads[result.plan.tour.order]]
-        payload["wall_time_s"] = result.wall_time_s
-        payload["real_time_factor"] = result.real_time_factor
-        _write_atomically(Path(args.json), json.dumps(payload, indent=2) + "\n")
-        print(f"wrote     {args.json}")
-    if ex.diverged:
-        print(f"safpick: error: the simulation diverged: {ex.diverged}", file=sys.stderr)
-        return 1
-    return 0
 
 
 def cmd_train(args: argparse.Namespace) -> int:
@@ -675,11 +684,10 @@ def cmd_trial(args: argparse.Namespace) -> int:
             bar.update(1)
             bar.set_postfix_str(label, refresh=False)
             return
-        totals = record["physics"]["totals"]
-        state = "already done" if was_resumed else f"{record['clock']['wall_time_s']:.1f} s wall"
+        state = "already done" if was_resumed else f"{record.wall_time_s:.1f} s wall"
         print(
-            f"run       {finished}/{len(specs)} {label}: executed {totals['executed_time_s']:.1f} s, "
-            f"{totals['picked']} picked ({state})",
+            f"run       {finished}/{len(specs)} {label}: executed {record.totals.executed_time_s:.1f} s, "
+            f"{record.totals.picked} picked ({state})",
             flush=True,
         )
 
@@ -728,9 +736,9 @@ def cmd_trial(args: argparse.Namespace) -> int:
         best = _best_run(specs, records)
         print(f"replay    re-running {best.run_id} (the fastest planner's first field) with recording on")
         again = sweep.store_replay(sweep.run_one(best, replay=True), out / "replays")
-        if again["physics"] != records[specs.index(best)]["physics"]:
+        if again.physics() != records[specs.index(best)].physics():
             print("safpick: warning: the re-run differs from the sweep's run of it", file=sys.stderr)
-        print(f"wrote     {again['replay']} (open with: rerun {again['replay']})")
+        print(f"wrote     {again.replay} (open with: rerun {again.replay})")
     return 0
 
 
@@ -739,14 +747,14 @@ def _best_run(specs, records):
     from sim.report import fastest
 
     first = specs[0].scenario
-    runs: dict[tuple[str, str], list[dict]] = {}
+    runs: dict[tuple[str, str], list] = {}
     for spec, record in zip(specs, records, strict=True):
         if spec.scenario == first:
-            runs.setdefault((spec.planner.label, spec.objective), []).append(record["physics"]["totals"])
+            runs.setdefault((spec.planner.label, spec.objective), []).append(record.totals)
     table = {
         k: {
-            "picked": float(np.mean([t["picked"] for t in v])),
-            "executed_time_s": (float(np.mean([t["executed_time_s"] for t in v])), math.nan),
+            "picked": float(np.mean([t.picked for t in v])),
+            "executed_time_s": (float(np.mean([t.executed_time_s for t in v])), math.nan),
         }
         for k, v in runs.items()
     }

@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 
 import mujoco
@@ -37,6 +38,7 @@ from mujoco import rollout
 from numpy.typing import NDArray
 
 from sim.cell import Cell
+from sim.field import UnreachableHead
 from sim.motion import (
     Limits,
     MotionPlan,
@@ -48,203 +50,107 @@ from sim.motion import (
     rest_to_rest_duration,
     sample_segment,
 )
-from sim.robot import Reach, check_reach, ik
+from sim.results import DriveResult, ExecutionResult, PickOutcome, PickRecord, Trace
+from sim.robot import Reach, check_reach, home_angles
 
 PICKED_RGBA = (0.55, 0.55, 0.55, 0.35)
 SETTLE_CHUNK_S = 0.01
 """Waits are simulated in chunks of this length while the TCP is checked."""
 
 
-@dataclass(frozen=True)
-class PickRecord:
-    """One head of the sequence and what happened to it."""
+@dataclass
+class _PhaseStats:
+    """Scalar statistics of one phase of the executor's run (a drive, or a stop's picks)."""
 
-    point: int
-    """Index into the sequenced points."""
-    head: int
-    """Field head index (-1 if the caller gave bare points)."""
-    picked: bool
-    reason: str
-    """'picked', 'did not settle within tolerance', 'left tolerance during dwell'."""
-    arrive_time_s: float
-    """When the approach ended and the TCP was within tolerance (or the wait gave up); like
-    ``done_time_s``, counted from the executor's start (in a trial, the start of the drive)."""
-    done_time_s: float
-    """When the retreat ended."""
-    max_dwell_error_mm: float
-
-
-@dataclass(frozen=True)
-class ExecutionResult:
-    planner: str
-    executed_time_s: float
-    predicted_time_s: float
-    path_length_m: float
-    """TCP path length in the physics (m)."""
-    planned_path_length_m: float
-    planned_route: NDArray[np.float64]
-    """(K, 3) the planned TCP polyline (arm frame, m), arches included."""
-    picks: list[PickRecord]
-    unreachable: list[dict[str, object]]
-    """Heads skipped before execution, with the reason."""
-    collateral_contacts: int
-    """Onsets of arm contact with crop geoms other than the capitulum being picked."""
-    collateral_geoms: list[str]
-    max_tracking_error_mm: float
-    rms_tracking_error_mm: float
-    max_loop_violation_mm: float
-    effort_rms_nm: float
-    """RMS of each shoulder's actuator torque over the run (N m). The arm's weight is
-    carried by MuJoCo's gravity compensation, outside the actuators, so it is not
-    included (assets/delta_arm/README.md)."""
-    energy_j: float
-    """Mechanical work of the shoulder actuators, sum of |torque x rate| dt (J); weight excluded."""
-    diverged: str | None = None
-    """Why and when the simulation stopped early, or None."""
-    planning_time_s: float = 0.0
-    drive_time_s: float = 0.0
-    """Driving to the stop and settling there, before the picks (trials only)."""
-    drive_energy_j: float = 0.0
-    """Mechanical work of the chassis drive, sum of |F v| dt (J).
-
-    Everything else here is the picks' alone: path, tracking, effort, energy and
-    contacts count from the end of the drive; times (``PickRecord``) from its start."""
-    chassis_x: float = 0.0
-    """Where the chassis stood while picking (m, measured)."""
-    trace: dict[str, NDArray] = field(default_factory=dict, repr=False)
-    """Sampled time series for replays: time, qpos, tcp, reference tcp, tracking error, loop gap."""
-
-    @property
-    def picked(self) -> int:
-        return sum(p.picked for p in self.picks)
-
-    @property
-    def missed(self) -> int:
-        return sum(not p.picked for p in self.picks)
-
-    @property
-    def prediction_error(self) -> float:
-        """(executed - predicted) / predicted."""
-        return self.executed_time_s / self.predicted_time_s - 1.0 if self.predicted_time_s else 0.0
-
-    def summary(self) -> dict[str, object]:
-        return {
-            "planner": self.planner,
-            "executed_time_s": self.executed_time_s,
-            "predicted_time_s": self.predicted_time_s,
-            "prediction_error": self.prediction_error,
-            "path_length_m": self.path_length_m,
-            "planned_path_length_m": self.planned_path_length_m,
-            "picked": self.picked,
-            "missed": self.missed,
-            "missed_heads": [{"head": p.head, "reason": p.reason} for p in self.picks if not p.picked],
-            "unreachable": len(self.unreachable),
-            "unreachable_heads": self.unreachable,
-            "collateral_contacts": self.collateral_contacts,
-            "collateral_geoms": self.collateral_geoms,
-            "max_tracking_error_mm": self.max_tracking_error_mm,
-            "rms_tracking_error_mm": self.rms_tracking_error_mm,
-            "max_loop_violation_mm": self.max_loop_violation_mm,
-            "effort_rms_nm": self.effort_rms_nm,
-            "energy_j": self.energy_j,
-            "planning_time_s": self.planning_time_s,
-            "drive_time_s": self.drive_time_s,
-            "drive_energy_j": self.drive_energy_j,
-            "diverged": self.diverged,
-            "pick_times_s": [p.done_time_s for p in self.picks],
-        }
+    path: float = 0.0
+    track_sq: float = 0.0
+    track_max: float = 0.0
+    samples: int = 0
+    loop_max: float = 0.0
+    torque_sq: float = 0.0
+    energy: float = 0.0
+    """Shoulder work, sum of |torque x rate| dt (J)."""
+    chassis_energy: float = 0.0
+    """Chassis drive work, sum of |F v| dt (J)."""
+    collateral: int = 0
+    collateral_geoms: set[str] = field(default_factory=set)
 
 
 class _Recorder:
-    """Accumulates sensor traces of consecutive rollouts."""
+    """Accumulates sensor statistics per phase, and the sampled trace of every rollout."""
 
     def __init__(self, cell: Cell, keep_every: int | None) -> None:
-        """Keep every ``keep_every``-th sample for the trace; None keeps none (summaries only)."""
+        """Keep every ``keep_every``-th sample for the trace; None keeps none (statistics only)."""
         self.cell = cell
         self.keep_every = keep_every
-        self.time: list[NDArray] = []
-        self.qpos_time: list[NDArray] = []
-        self.qpos: list[NDArray] = []
-        self.tcp: list[NDArray] = []
-        self.ref_tcp: list[NDArray] = []
-        self.track: list[NDArray] = []
-        self.loop: list[NDArray] = []
-        self.path = 0.0
+        self.columns: dict[str, list[NDArray]] = {f.name: [] for f in dataclasses.fields(Trace)}
         self.last_tcp: NDArray | None = None
-        self.track_sq = 0.0
-        self.track_max = 0.0
-        self.samples = 0
-        self.loop_max = 0.0
-        self.torque_sq = 0.0
-        self.energy = 0.0
-        self.touch_prev: NDArray | None = None
-        self.touch_onsets: NDArray | None = None
+        """The path runs on across phases: a phase's first step continues from the last one."""
 
-    def take_energy(self) -> float:
-        """The shoulder work so far; then every scalar statistic restarts (the trace is kept)."""
-        energy = self.energy
-        self.path = self.track_sq = self.track_max = self.loop_max = self.torque_sq = self.energy = 0.0
-        self.samples = 0
-        return energy
-
-    def add(self, t0: float, dt: float, states: NDArray, sensors: NDArray, ref_tcp: NDArray) -> None:
+    def add(
+        self, stats: _PhaseStats, t0: float, dt: float, states: NDArray, sensors: NDArray, ref_tcp: NDArray
+    ) -> None:
         """Sensors of step k read the state at its start, t0 + k dt; states[k] is after it."""
         h = self.cell.handles
         tcp = sensors[:, h.tcp_sensor]
         path_points = tcp if self.last_tcp is None else np.vstack([self.last_tcp, tcp])
-        self.path += float(np.sum(np.linalg.norm(np.diff(path_points, axis=0), axis=1)))
+        stats.path += float(np.sum(np.linalg.norm(np.diff(path_points, axis=0), axis=1)))
         self.last_tcp = tcp[-1]
         error = np.linalg.norm(tcp - ref_tcp, axis=1)
-        self.track_sq += float(np.sum(error**2))
-        self.track_max = max(self.track_max, float(error.max()))
-        self.samples += len(error)
+        stats.track_sq += float(np.sum(error**2))
+        stats.track_max = max(stats.track_max, float(error.max()))
+        stats.samples += len(error)
         gaps = np.linalg.norm(sensors[:, h.loop_gap_sensor], axis=-1).max(axis=1)
-        self.loop_max = max(self.loop_max, float(gaps.max()))
+        stats.loop_max = max(stats.loop_max, float(gaps.max()))
         torque = sensors[:, h.shoulder_force_sensor].sum(axis=2)  # (T, 3) position + velocity parts
         rate = sensors[:, h.shoulder_vel_sensor]
-        self.torque_sq += float(np.sum(torque**2))
-        self.energy += float(np.sum(np.abs(torque * rate)) * dt)
+        stats.torque_sq += float(np.sum(torque**2))
+        stats.energy += float(np.sum(np.abs(torque * rate)) * dt)
         if self.keep_every is None:
             return
         keep = slice(None, None, self.keep_every)
-        self.time.append((t0 + dt * np.arange(len(states)))[keep])
         qpos_slice = slice(1, 1 + self.cell.model.nq)  # FULLPHYSICS state: time, qpos, qvel, ...
-        self.qpos_time.append(states[keep, 0])
-        self.qpos.append(states[keep, qpos_slice])
-        self.tcp.append(tcp[keep])
-        self.ref_tcp.append(ref_tcp[keep])
-        self.track.append(error[keep])
-        self.loop.append(gaps[keep])
-
-    def trace(self) -> dict[str, NDArray]:
-        if not self.time:
-            return {}
-        return {
-            "time": np.concatenate(self.time),
-            "qpos_time": np.concatenate(self.qpos_time),
-            "qpos": np.vstack(self.qpos),
-            "tcp": np.vstack(self.tcp),
-            "reference_tcp": np.vstack(self.ref_tcp),
-            "tracking_error": np.concatenate(self.track),
-            "loop_gap": np.concatenate(self.loop),
+        kept = {
+            "time": (t0 + dt * np.arange(len(states)))[keep],
+            "qpos_time": states[keep, 0],
+            "qpos": states[keep, qpos_slice],
+            "tcp": tcp[keep],
+            "reference_tcp": ref_tcp[keep],
+            "tracking_error": error[keep],
+            "loop_gap": gaps[keep],
         }
+        for name, values in kept.items():
+            self.columns[name].append(values)
+
+    def trace(self) -> Trace | None:
+        if not self.columns["time"]:
+            return None
+        joined = {
+            name: (np.vstack(parts) if parts[0].ndim == 2 else np.concatenate(parts))
+            for name, parts in self.columns.items()
+        }
+        return Trace(**joined)
 
 
 class Executor:
-    """Plays one motion plan on a cell; see the module docstring."""
+    """The robot in the physics at one stop: drives the chassis there, then plays a picking sequence.
+
+    It works on its own copy of the cell's model (picked heads are greyed and lose their
+    collisions) and returns what it measured; it changes nothing it is given.
+    """
 
     def __init__(
         self,
         cell: Cell,
         chassis_x: float = 0.0,
         record_every: float | None = 1 / 50,
-        head_ids: NDArray[np.int64] | None = None,
         start_state: dict[str, NDArray] | None = None,
+        picked_heads: Iterable[int] = (),
     ) -> None:
         """``start_state`` (from :meth:`robot_state` of the previous stop's executor) carries the robot
-        over from another cell of the same robot, as it stood; else it starts at home at ``chassis_x``."""
+        over from another cell of the same robot, as it stood; else it starts at home at ``chassis_x``.
+        ``picked_heads`` (field indices, picked at earlier stops) are gone before anything runs."""
         self.cell = cell
-        # Picking recolours heads and switches their collisions off: work on a copy.
         self.model = copy.copy(cell.model)
         self.data = cell.make_data(chassis_x)
         if start_state is not None:
@@ -261,23 +167,17 @@ class Executor:
         self.recorder = _Recorder(cell, keep)
         self.state_spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
         self.state = np.empty(mujoco.mj_stateSize(self.model, self.state_spec))
-        self.head_ids = head_ids
         self.diverged: str | None = None
         self.steps = 0
         """Physics steps run; times are counted in steps so they do not drift with float sums."""
         h = cell.handles
         self.touch_geoms = h.touch_geoms
         self.touch_prev = np.zeros(len(h.touch_geoms), dtype=bool)
-        self.collateral = 0
-        self.collateral_names: set[str] = set()
         self.target_geom = -1
-        self.drive_energy = 0.0
-        """Chassis drive work (J)."""
-        self.drive_steps = 0
-        """Steps spent driving; picking time is the rest."""
-        self.drive_arm_energy = 0.0
-        """Shoulder work while the arm held home during drives (J)."""
-        self.drive_collateral = 0
+        """The capitulum being picked: touching it is not collateral."""
+        self.stats = _PhaseStats()
+        for head in picked_heads:
+            self._grey_out(int(h.head_geoms[int(head)]))
 
     # -- low level --------------------------------------------------------------------------
 
@@ -305,23 +205,26 @@ class Executor:
         states, sensors = states[0], sensors[0]
         warned = [mujoco.mjtWarning(i).name for i, w in enumerate(self.data.warning) if w.number]
         if not np.all(np.isfinite(states)) or warned:
-            # MuJoCo resets the data when it detects divergence, so the time column
-            # stops rising (or turns non-finite) at the step that failed.
-            times = states[:, 0]
-            ok = np.isfinite(times) & (
-                np.abs(times - (t0 + self.dt * np.arange(1, len(times) + 1))) < 0.5 * self.dt
-            )
-            bad = int(np.argmin(ok)) if not ok.all() else len(states) - 1
-            why = ", ".join(warned) if warned else "non-finite state"
-            self.diverged = f"{why} at t = {t0 + bad * self.dt:.3f} s"
+            self.diverged = self._divergence(states, t0, warned)
             return None
         mujoco.mj_setState(self.model, self.data, states[-1], self.state_spec)
         self._chassis_work(states, control)
         self.steps += len(control)
         self.data.ctrl[:] = control[-1]
-        self.recorder.add(t0, self.dt, states, sensors, ref_steps)
+        self.recorder.add(self.stats, t0, self.dt, states, sensors, ref_steps)
         self._count_touches(sensors)
         return sensors[:, h.tcp_sensor]
+
+    def _divergence(self, states: NDArray, t0: float, warned: list[str]) -> str:
+        """Why and when a rollout failed: MuJoCo resets the data when it detects divergence, so the
+        time column stops rising (or turns non-finite) at the step that failed."""
+        times = states[:, 0]
+        ok = np.isfinite(times) & (
+            np.abs(times - (t0 + self.dt * np.arange(1, len(times) + 1))) < 0.5 * self.dt
+        )
+        bad = int(np.argmin(ok)) if not ok.all() else len(states) - 1
+        why = ", ".join(warned) if warned else "non-finite state"
+        return f"{why} at t = {t0 + bad * self.dt:.3f} s"
 
     def _chassis_work(self, states: NDArray, control: NDArray) -> None:
         """Drive work, sum of |F v| dt, with F the position servo's force recomputed from the state."""
@@ -332,7 +235,7 @@ class Executor:
         kp, kv = self.model.actuator_gainprm[act, 0], -self.model.actuator_biasprm[act, 2]
         low, high = self.model.actuator_forcerange[act]
         force = np.clip(kp * (control[:, act] - x) - kv * v, low, high)
-        self.drive_energy += float(np.sum(np.abs(force * v)) * self.dt)
+        self.stats.chassis_energy += float(np.sum(np.abs(force * v)) * self.dt)
 
     def _count_touches(self, sensors: NDArray) -> None:
         if len(self.touch_geoms) == 0:
@@ -342,9 +245,9 @@ class Executor:
         onsets = touching & ~before
         onsets[:, self.touch_geoms == self.target_geom] = False
         if onsets.any():
-            self.collateral += int(onsets.sum())
+            self.stats.collateral += int(onsets.sum())
             for g in self.touch_geoms[onsets.any(axis=0)]:
-                self.collateral_names.add(self.model.geom(int(g)).name)
+                self.stats.collateral_geoms.add(self.model.geom(int(g)).name)
         self.touch_prev = touching[-1]
 
     def _hold(self, q: NDArray, tcp: NDArray, seconds: float) -> NDArray | None:
@@ -366,6 +269,15 @@ class Executor:
                 return True
         return False
 
+    def _next_phase(self) -> _PhaseStats:
+        """The statistics of the phase that ends; the next starts from zero (the trace runs on)."""
+        finished, self.stats = self.stats, _PhaseStats()
+        return finished
+
+    @property
+    def chassis_x(self) -> float:
+        return float(self.data.qpos[self.cell.handles.chassis_qpos])
+
     def robot_state(self) -> dict[str, NDArray]:
         """Positions, velocities, controls and warm start: what the next stop's executor starts from."""
         return {
@@ -373,35 +285,46 @@ class Executor:
             for name in ("qpos", "qvel", "act", "ctrl", "qacc_warmstart")
         }
 
+    def trace(self) -> Trace | None:
+        """Everything recorded so far (None when the executor keeps no trace)."""
+        return self.recorder.trace()
+
     # -- the drive between stops ------------------------------------------------------------
 
-    def drive(self, target_x: float, limits: Limits, tolerance: float, speed: float, timeout: float) -> bool:
-        """Drive the chassis to ``target_x`` with the arm held at home; True once it has settled there.
+    def drive(self, target_x: float) -> DriveResult:
+        """Drive the chassis to ``target_x`` with the arm held at home, as the scenario's trial settings say.
 
         The chassis follows a jerk-limited rest-to-rest profile (ruckig, as the
-        arm's moves). Its drive is a position servo with damping ``kv``; the
+        arm's moves) within ``trial.drive_speed``, ``drive_acceleration`` and
+        ``drive_jerk``. Its drive is a position servo with damping ``kv``; the
         command leads the profile by ``kv / kp`` times its speed, so the servo's
         damping term tracks the profile's speed instead of braking against it.
-        The chassis has arrived when it is within ``tolerance`` of the target
-        and slower than ``speed``; that wait lasts at most ``timeout``.
+        The chassis has arrived when it is within ``trial.arrive_tolerance`` of
+        the target and slower than ``arrive_speed``; that wait lasts at most
+        ``arrive_timeout``.
         """
         before = self.steps
-        try:
-            return self._drive(target_x, limits, tolerance, speed, timeout)
-        finally:
-            self.drive_steps += self.steps - before
-            # The picks' statistics start after the drive; the drive's are kept apart.
-            self.drive_arm_energy += self.recorder.take_energy()
-            self.drive_collateral += self.collateral
-            self.collateral = 0
+        arrived = self._drive(target_x)
+        stats = self._next_phase()  # the picks' statistics start after the drive
+        return DriveResult(
+            arrived=arrived,
+            time_s=(self.steps - before) * self.dt,
+            chassis_x=self.chassis_x,
+            energy_j=stats.chassis_energy,
+            arm_energy_j=stats.energy,
+            collateral_contacts=stats.collateral,
+            diverged=self.diverged,
+        )
 
-    def _drive(self, target_x: float, limits: Limits, tolerance: float, speed: float, timeout: float) -> bool:
+    def _drive(self, target_x: float) -> bool:
+        trial = self.cell.scenario.trial
+        limits = Limits(trial.drive_speed, trial.drive_acceleration, trial.drive_jerk)
         h = self.cell.handles
-        home = np.array([0.0, 0.0, self.geometry.workspace_top])
-        q_home = ik(self.geometry, home[None])[0][0]
+        home = self.geometry.home_tcp
+        q_home = home_angles(self.geometry)
         act = h.chassis_actuator
         lead = -self.model.actuator_biasprm[act, 2] / self.model.actuator_gainprm[act, 0]
-        start = float(self.data.qpos[h.chassis_qpos])
+        start = self.chassis_x
         segment = Segment("drive", np.array([start, 0, 0]), np.array([target_x, 0, 0]), 0.0, limits)
         if segment.length > 1e-9:
             segment = dataclasses.replace(
@@ -410,32 +333,20 @@ class Executor:
             position, velocity = sample_segment(segment, self.control_dt)
             n = len(position)
             command = position[:, 0] + lead * velocity[:, 0]
-            if (
-                self._run(
-                    np.repeat(q_home[None], n, 0), np.zeros((n, 3)), np.repeat(home[None], n, 0), command
-                )
-                is None
-            ):
+            held = (np.repeat(q_home[None], n, 0), np.zeros((n, 3)), np.repeat(home[None], n, 0))
+            if self._run(*held, command) is None:
                 return False
         self.data.ctrl[act] = target_x
         waited = 0.0
         while True:
-            x, v = float(self.data.qpos[h.chassis_qpos]), float(self.data.qvel[h.chassis_dof])
-            if abs(x - target_x) <= tolerance and abs(v) <= speed:
+            x, v = self.chassis_x, float(self.data.qvel[h.chassis_dof])
+            if abs(x - target_x) <= trial.arrive_tolerance and abs(v) <= trial.arrive_speed:
                 return True
-            if waited >= timeout - 1e-12:
+            if waited >= trial.arrive_timeout - 1e-12:
                 return False
             if self._hold(q_home, home, SETTLE_CHUNK_S) is None:
                 return False
             waited += SETTLE_CHUNK_S
-
-    def mark_picked_heads(self, heads: NDArray[np.int64]) -> None:
-        """Heads already picked (at earlier stops) are gone: grey and without collisions."""
-        for head in heads:
-            self._grey_out(int(self.cell.handles.head_geoms[int(head)]))
-
-    def _mark_picked(self, point: int) -> None:
-        self._grey_out(self._head_geom(point))
 
     def _grey_out(self, geom: int) -> None:
         """A picked head stays visible, greyed, and no longer collides."""
@@ -443,73 +354,129 @@ class Executor:
             self.model.geom_rgba[geom] = PICKED_RGBA
             self.model.geom_contype[geom] = 0
 
-    def _head_geom(self, point: int) -> int:
-        if self.head_ids is None:
-            return -1
-        head = int(self.head_ids[point])
-        return int(self.cell.handles.head_geoms[head]) if head >= 0 else -1
+    # -- the picks --------------------------------------------------------------------------
 
-    # -- the run ----------------------------------------------------------------------------
+    def execute(
+        self, points: NDArray[np.float64], order: NDArray[np.int64], head_ids: NDArray[np.int64] | None = None
+    ) -> ExecutionResult:
+        """Pick ``points[order]`` (arm frame, m) from where the robot stands; see :func:`execute_sequence`."""
+        check_sequence(points, order)
+        points = np.asarray(points, dtype=np.float64)
+        head_ids = self._check_head_ids(head_ids, len(points))
+        keep, unreachable = _reach_filter(self.geometry, self.motion, points, order, head_ids)
+        plan = plan_motion(points, keep, self.geometry.home_tcp, self.motion, self.control_dt)
+        start_steps = self.steps
+        records = self._play(plan, head_ids)
+        stats = self._next_phase()
+        samples = max(stats.samples, 1)
+        return ExecutionResult(
+            executed_time_s=self.steps * self.dt - start_steps * self.dt,
+            predicted_time_s=plan.duration,
+            path_length_m=stats.path,
+            planned_path_length_m=float(sum(s.length for s in plan.segments)),
+            planned_route=plan.route(),
+            picks=records,
+            unreachable=unreachable,
+            collateral_contacts=stats.collateral,
+            collateral_geoms=sorted(stats.collateral_geoms),
+            max_tracking_error_mm=1e3 * stats.track_max,
+            rms_tracking_error_mm=1e3 * float(np.sqrt(stats.track_sq / samples)),
+            max_loop_violation_mm=1e3 * stats.loop_max,
+            effort_rms_nm=float(np.sqrt(stats.torque_sq / (3 * samples))),
+            energy_j=stats.energy,
+            chassis_energy_j=stats.chassis_energy,
+            chassis_x=self.chassis_x,
+            started_at_s=start_steps * self.dt,
+            diverged=self.diverged,
+            trace=self.trace(),
+        )
 
-    def run(self, plan: MotionPlan) -> tuple[list[PickRecord], float]:
+    def _check_head_ids(self, head_ids: NDArray[np.int64] | None, n: int) -> NDArray[np.int64]:
+        """Field head index per point; -1 (no head: bare points) for all when not given."""
+        if head_ids is None:
+            return np.full(n, -1, dtype=np.int64)
+        head_ids = np.asarray(head_ids, dtype=np.int64)
+        if head_ids.shape != (n,) or np.any(head_ids >= self.cell.field.n_heads):
+            raise ValueError(
+                f"head_ids must give a field head index (< {self.cell.field.n_heads}) or -1 for each of the "
+                f"{n} points"
+            )
+        return head_ids
+
+    def _play(self, plan: MotionPlan, head_ids: NDArray[np.int64]) -> list[PickRecord]:
+        """Run the plan's segments; a pick's outcome is decided by the TCP during its dwell."""
         reference = joint_reference(plan, self.geometry, self.control_dt)
+        geoms = [int(self.cell.handles.head_geoms[h]) if h >= 0 else -1 for h in head_ids]
         records: list[PickRecord] = []
-        pending: dict[str, object] = {}
+        arrive, settled, error, outcome = np.nan, False, np.nan, PickOutcome.NOT_REACHED
         for k, segment in enumerate(plan.segments):
             start, stop = reference.segment_bounds[k]
             q, qdot, tcp = reference.q[start:stop], reference.qdot[start:stop], reference.tcp[start:stop]
             point = segment.target
             if segment.kind == "approach":
-                self.target_geom = self._head_geom(point)
+                self.target_geom = geoms[point]
             if segment.kind == "dwell":
                 # Settle on the capitulum before the suction starts; the dwell runs
                 # either way, as the controller cannot know the pick will fail.
                 settled = self._wait_until_within(q[0], segment.end, self.motion.settle_timeout)
-                pending = {"arrive": float(self.data.time), "settled": settled}
+                arrive = float(self.data.time)
             measured = self._run(q, qdot, tcp)
             if measured is None:
                 break
             if segment.kind == "dwell":
                 error = float(np.max(np.linalg.norm(measured - segment.end, axis=1)))
-                pending["error"] = error
-                if not pending["settled"]:
-                    pending["reason"] = "did not settle within tolerance"
-                elif error <= self.motion.pick_tolerance:
-                    pending["reason"] = "picked"
-                    self._mark_picked(point)
-                else:
-                    pending["reason"] = "left tolerance during dwell"
+                outcome = self._dwell_outcome(settled, error)
+                if outcome is PickOutcome.PICKED:
+                    self._grey_out(geoms[point])
             if segment.kind == "retreat":
                 records.append(
                     PickRecord(
-                        point=point,
-                        head=int(self.head_ids[point]) if self.head_ids is not None else -1,
-                        picked=pending.get("reason") == "picked",
-                        reason=str(pending.get("reason", "not reached")),
-                        arrive_time_s=float(pending.get("arrive", float("nan"))),
-                        done_time_s=float(self.data.time),
-                        max_dwell_error_mm=1e3 * float(pending.get("error", float("nan"))),
+                        point, int(head_ids[point]), outcome, arrive, float(self.data.time), 1e3 * error
                     )
                 )
+                arrive, error, outcome = np.nan, np.nan, PickOutcome.NOT_REACHED
                 self.target_geom = -1
         done = {r.point for r in records}
         for target in plan.order:
             if int(target) not in done:  # the run stopped early
                 records.append(
                     PickRecord(
-                        point=int(target),
-                        head=int(self.head_ids[target]) if self.head_ids is not None else -1,
-                        picked=False,
-                        reason="not reached: the simulation diverged",
-                        arrive_time_s=float("nan"),
-                        done_time_s=float(self.data.time),
-                        max_dwell_error_mm=float("nan"),
+                        int(target),
+                        int(head_ids[target]),
+                        PickOutcome.NOT_REACHED,
+                        np.nan,
+                        float(self.data.time),
+                        np.nan,
                     )
                 )
         if not self.diverged:
-            q_home, _ = ik(self.geometry, plan.home[None])
-            self._wait_until_within(q_home[0], plan.home, self.motion.settle_timeout)
-        return records, self.steps * self.dt
+            self._wait_until_within(home_angles(self.geometry), plan.home, self.motion.settle_timeout)
+        return records
+
+    def _dwell_outcome(self, settled: bool, error: float) -> PickOutcome:
+        if not settled:
+            return PickOutcome.NOT_SETTLED
+        if error <= self.motion.pick_tolerance:
+            return PickOutcome.PICKED
+        return PickOutcome.LEFT_TOLERANCE
+
+
+def _reach_filter(
+    geometry, motion, points: NDArray[np.float64], order: NDArray[np.int64], head_ids: NDArray[np.int64]
+) -> tuple[NDArray[np.int64], list[UnreachableHead]]:
+    """The order without the points that fail the reach test (for the head or its approach point)."""
+    head_reason = check_reach(geometry, points)
+    approach = np.array([approach_point(p, motion) for p in points]).reshape(-1, 3)
+    # The approach point lies above the workspace by design: judge it on the arm alone.
+    approach_reason = check_reach(motion_envelope(geometry, motion), approach)
+    reason = np.where(head_reason != Reach.OK, head_reason, approach_reason)
+    keep = np.array([int(i) for i in order if reason[i] == Reach.OK], dtype=np.int64)
+    unreachable = [
+        UnreachableHead(head=int(head_ids[i]), reason=Reach(int(reason[i])).description, point=int(i))
+        for i in order
+        if reason[i] != Reach.OK
+    ]
+    return keep, unreachable
 
 
 def check_sequence(points: NDArray[np.float64], order: NDArray[np.int64]) -> None:
@@ -534,75 +501,13 @@ def execute_sequence(
     *,
     chassis_x: float = 0.0,
     head_ids: NDArray[np.int64] | None = None,
-    planner: str = "",
-    planning_time_s: float = 0.0,
     record_every: float | None = 1 / 50,
-    executor: Executor | None = None,
 ) -> ExecutionResult:
-    """Pick ``points[order]`` (arm frame, m) on ``cell`` with the chassis at ``chassis_x``.
+    """Pick ``points[order]`` (arm frame, m) on ``cell`` with the chassis at ``chassis_x``, arm at home.
 
     Points that fail the reach test (for the head or its approach point) are
-    skipped and reported in ``unreachable``; the rest keep their order. An
-    ``executor`` that has already driven to the stop carries on from its state
-    (``chassis_x`` and ``record_every`` are then its own).
+    skipped and reported in ``unreachable``; the rest keep their order.
+    ``head_ids`` names each point's field head (its geom is greyed once picked,
+    and touching it while it is picked is not collateral).
     """
-    check_sequence(points, order)
-    points = np.asarray(points, dtype=np.float64)
-    if head_ids is not None:
-        head_ids = np.asarray(head_ids, dtype=np.int64)
-        if head_ids.shape != (len(points),) or np.any(head_ids >= cell.field.n_heads):
-            raise ValueError(
-                f"head_ids must give a field head index (< {cell.field.n_heads}) or -1 for each of the "
-                f"{len(points)} points"
-            )
-    geometry = cell.scenario.robot
-    motion = cell.scenario.motion
-    home = np.array([0.0, 0.0, geometry.workspace_top])
-    head_reason = check_reach(geometry, points)
-    approach = np.array([approach_point(p, motion) for p in points]).reshape(-1, 3)
-    # The approach point lies above the workspace by design: judge it on the arm alone.
-    approach_reason = check_reach(motion_envelope(geometry, motion), approach)
-    reason = np.where(head_reason != Reach.OK, head_reason, approach_reason)
-    keep = [int(i) for i in order if reason[i] == Reach.OK]
-    unreachable = [
-        {
-            "point": int(i),
-            "head": int(head_ids[i]) if head_ids is not None else -1,
-            "reason": Reach(int(reason[i])).description,
-        }
-        for i in order
-        if reason[i] != Reach.OK
-    ]
-    plan = plan_motion(points, np.array(keep, dtype=np.int64), home, motion, cell.scenario.sim.control_dt)
-    if executor is None:
-        executor = Executor(cell, chassis_x, record_every, head_ids)
-    else:
-        executor.head_ids = head_ids
-    records, end_time = executor.run(plan)
-    drive_time = executor.drive_steps * executor.dt
-    rec = executor.recorder
-    samples = max(rec.samples, 1)
-    planned_path = float(sum(s.length for s in plan.segments))
-    return ExecutionResult(
-        planner=planner,
-        executed_time_s=end_time - drive_time,
-        predicted_time_s=plan.duration,
-        path_length_m=rec.path,
-        planned_path_length_m=planned_path,
-        planned_route=plan.route(),
-        picks=records,
-        unreachable=unreachable,
-        collateral_contacts=executor.collateral,
-        collateral_geoms=sorted(executor.collateral_names),
-        max_tracking_error_mm=1e3 * rec.track_max,
-        rms_tracking_error_mm=1e3 * float(np.sqrt(rec.track_sq / samples)),
-        max_loop_violation_mm=1e3 * rec.loop_max,
-        effort_rms_nm=float(np.sqrt(rec.torque_sq / (3 * samples))),
-        energy_j=rec.energy,
-        diverged=executor.diverged,
-        planning_time_s=planning_time_s,
-        drive_time_s=drive_time,
-        drive_energy_j=executor.drive_energy,
-        chassis_x=float(executor.data.qpos[cell.handles.chassis_qpos]),
-        trace=rec.trace(),
-    )
+    return Executor(cell, chassis_x, record_every).execute(points, order, head_ids)

@@ -28,7 +28,8 @@ import trimesh
 from numpy.typing import NDArray
 
 from sim.cell import Cell
-from sim.execute import ExecutionResult
+from sim.results import HeadKey, HeadStatus, Trace, TrialResult
+from sim.trial import StopRun
 
 # Entity paths, stated once.
 WORLD = "world"
@@ -146,12 +147,14 @@ def _blueprint() -> rrb.Blueprint:
     )
 
 
-def _send_body_poses(rec, cell: Cell, trace: dict, bodies, offset: float = 0.0, shift=None) -> None:
+def _send_body_poses(
+    rec: rr.RecordingStream, cell: Cell, trace: Trace, bodies: list[int], offset: float = 0.0, shift=None
+) -> None:
     """The robot bodies' poses over the trace, ``offset`` s later and moved by ``shift`` (world)."""
-    pos, quat = _body_poses(cell, trace["qpos"], bodies)
+    pos, quat = _body_poses(cell, trace.qpos, bodies)
     if shift is not None:
         pos = pos + shift
-    pose_times = rr.TimeColumn(TIMELINE, duration=offset + trace["qpos_time"])
+    pose_times = rr.TimeColumn(TIMELINE, duration=offset + trace.qpos_time)
     for k, b in enumerate(bodies):
         rec.send_columns(
             f"{ROBOT}/{cell.model.body(b).name}",
@@ -175,131 +178,119 @@ def _crop_strips(field_, shift=None) -> list:
     return strips
 
 
-def _send_plots(rec, cell: Cell, trace: dict, times) -> None:
+def _send_plots(rec: rr.RecordingStream, cell: Cell, trace: Trace, times: rr.TimeColumn) -> None:
     """Shoulder angles, tracking error and loop-closure gap over the trace."""
-    shoulders = trace["qpos"][:, cell.handles.shoulder_qpos]
+    shoulders = trace.qpos[:, cell.handles.shoulder_qpos]
     for arm in range(3):
         rec.send_columns(
             f"{JOINTS}/shoulder_{arm}", indexes=[times], columns=rr.Scalars.columns(scalars=shoulders[:, arm])
         )
     rec.send_columns(
-        TRACKING, indexes=[times], columns=rr.Scalars.columns(scalars=1e3 * trace["tracking_error"])
+        TRACKING, indexes=[times], columns=rr.Scalars.columns(scalars=1e3 * trace.tracking_error)
     )
-    rec.send_columns(LOOP, indexes=[times], columns=rr.Scalars.columns(scalars=1e3 * trace["loop_gap"]))
+    rec.send_columns(LOOP, indexes=[times], columns=rr.Scalars.columns(scalars=1e3 * trace.loop_gap))
 
 
-def record_run(
-    path: Path | str,
-    cell: Cell,
-    result: ExecutionResult,
-    points_world: NDArray[np.float64],
-    chassis_x: float,
-    recording_id: str = "safpick",
-) -> Path:
-    """Write a replay of ``result`` to ``path`` (.rrd) and return the path.
-
-    ``points_world`` are the sequenced heads in world coordinates; the planned
-    route comes from ``result.planned_route``.
-    """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    trace = result.trace
-    if not trace:
-        raise ValueError("the execution kept no trace; run it with record_every set")
+def _open(path: Path, recording_id: str) -> rr.RecordingStream:
     rec = rr.RecordingStream(application_id="safpick", recording_id=recording_id)
     rec.save(str(path), default_blueprint=_blueprint())
     rec.log(WORLD, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+    return rec
 
-    # Geometry and body motion.
+
+def _close(rec: rr.RecordingStream) -> None:
+    rec.flush()
+    rec.disconnect()
+
+
+def _log_pick(rec: rr.RecordingStream, t: float, text: str, picked: bool) -> None:
+    rec.set_time(TIMELINE, duration=t)
+    level = rr.TextLogLevel.INFO if picked else rr.TextLogLevel.WARN
+    rec.log(EVENTS, rr.TextLog(text, level=level))
+
+
+def record_run(path: Path | str, run: StopRun) -> Path:
+    """Write a replay of one stop (``run_stop(..., record=True)``) to ``path`` (.rrd) and return the path.
+
+    The heads sequenced are coloured by state over time; the planned route
+    (arches, approaches and retreats included) and the executed TCP trace are
+    drawn in the world frame.
+    """
+    path = Path(path)
+    execution, cell, stop = run.execution, run.cell, run.stop
+    trace = execution.trace
+    if trace is None:
+        raise ValueError("the execution kept no trace; run it with record=True")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    rec = _open(path, f"{run.scenario}-stop{stop.index}-{run.planner}-seed{run.plan.seed}")
     bodies = _log_robot_geometry(rec, cell)
-    times = rr.TimeColumn(TIMELINE, duration=trace["time"])
+    times = rr.TimeColumn(TIMELINE, duration=trace.time)
     _send_body_poses(rec, cell, trace, bodies)
 
     # The crop: stems and branches static, heads coloured by state over time. An explicit head
     # list has no plants: the entity is still there, empty.
     strips = _crop_strips(cell.field)
     rec.log(f"{CROP}/stems", rr.LineStrips3D(strips, colors=(70, 140, 50), radii=0.003), static=True)
-    heads = np.asarray(points_world, dtype=np.float64)
+    base = np.array([stop.chassis_x, 0.0, cell.scenario.chassis.mount_height])
+    heads = run.problem.instance.points + base
     state = np.array(["waiting"] * len(heads), dtype=object)
-    for u in result.unreachable:
-        if u["point"] >= 0:  # heads ruled out at the stop never entered the sequence
-            state[u["point"]] = "unreachable"
+    for u in execution.unreachable:
+        if u.point >= 0:  # heads ruled out at the stop never entered the sequence
+            state[u.point] = "unreachable"
 
     def log_heads(t: float) -> None:
         rec.set_time(TIMELINE, duration=t)
-        rec.log(
-            FLOWERS,
-            rr.Points3D(heads, colors=[STATE_COLOURS[s] for s in state], radii=0.014),
-        )
+        rec.log(FLOWERS, rr.Points3D(heads, colors=[STATE_COLOURS[s] for s in state], radii=0.014))
 
     log_heads(0.0)
-    for pick in result.picks:
+    for pick in execution.picks:
         state[pick.point] = "picked" if pick.picked else "missed"
         log_heads(pick.done_time_s)
-        rec.set_time(TIMELINE, duration=pick.done_time_s)
-        level = rr.TextLogLevel.INFO if pick.picked else rr.TextLogLevel.WARN
-        rec.log(
-            EVENTS,
-            rr.TextLog(
-                f"head {pick.head}: {pick.reason} (dwell error {pick.max_dwell_error_mm:.2f} mm)",
-                level=level,
-            ),
-        )
+        text = f"head {pick.head}: {pick.outcome} (dwell error {pick.max_dwell_error_mm:.2f} mm)"
+        _log_pick(rec, pick.done_time_s, text, pick.picked)
 
-    # Plan and executed trace (world frame).
-    base = np.array([chassis_x, 0.0, cell.scenario.chassis.mount_height])
-    name = result.planner or "plan"
-    route = result.planned_route + base  # arches, approaches and retreats included
-    rec.log(f"{PLAN}/{name}", rr.LineStrips3D([route], colors=(40, 120, 230), radii=0.002), static=True)
-    tcp_world = trace["tcp"] + base
+    route = execution.planned_route + base
+    rec.log(
+        f"{PLAN}/{run.planner}", rr.LineStrips3D([route], colors=(40, 120, 230), radii=0.002), static=True
+    )
+    tcp_world = trace.tcp + base
     rec.log(TCP_TRACE, rr.LineStrips3D([tcp_world], colors=(230, 40, 40), radii=0.0015), static=True)
     rec.send_columns(TCP_NOW, indexes=[times], columns=rr.Points3D.columns(positions=tcp_world))
-
     _send_plots(rec, cell, trace, times)
-    rec.flush()
-    rec.disconnect()
+    _close(rec)
     return path
 
 
-def record_trial(path: Path | str, scenario, result) -> Path:
+def record_trial(path: Path | str, scenario, result: TrialResult) -> Path:
     """Write a replay of a whole field trial (``run_trial(..., keep_runs=True)``) to ``path``.
 
-    Stops follow each other on one timeline: the chassis drives in, the arm
-    picks, the next stop begins where the last ended (a headland turn between
-    rows). Row r is drawn ``r`` row spacings to the side. Heads are coloured by
-    state over time; the plan shown is the current stop's.
+    Stops follow each other on one timeline, each from its start time on the
+    trial's clock: the chassis drives in, the arm picks (a headland turn
+    between rows). Row r is drawn ``r`` row spacings to the side. Heads are
+    coloured by state over time; the plan shown is the current stop's.
     """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    runs = result.stop_runs
-    if not runs:
+    if not result.replays:
         raise ValueError("the trial kept no stop runs; run it with keep_runs=True")
-    rec = rr.RecordingStream(
-        application_id="safpick",
-        recording_id=f"{result.scenario}-{result.planner}-{result.objective}-seed{result.seed}",
-    )
-    rec.save(str(path), default_blueprint=_blueprint())
-    rec.log(WORLD, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
-    bodies = _log_robot_geometry(rec, runs[0]["cell"])
+    path.parent.mkdir(parents=True, exist_ok=True)
+    rec = _open(path, f"{result.scenario}-{result.planner}-{result.objective}-seed{result.seed}")
+    bodies = _log_robot_geometry(rec, result.replays[0].cell)
     spacing = getattr(scenario.field, "row_spacing", 0.0)
     mount = scenario.chassis.mount_height
 
     # Crop of every worked row, and the heads' states as events in time.
-    strips, head_xyz, head_key = [], [], []
-    from sim.trial import HEAD_KEY, row_field
-
-    for row in range(scenario.trial.rows):
-        field_ = row_field(scenario, row)
+    strips, head_xyz, head_keys = [], [], []
+    for row, field_ in enumerate(result.fields):
         shift = np.array([0.0, row * spacing, 0.0])
         strips += _crop_strips(field_, shift)
         for h in field_.worked_row_heads():
             head_xyz.append(field_.head_positions[h] + shift)
-            head_key.append(row * HEAD_KEY + int(h))
+            head_keys.append(HeadKey(row, int(h)))
     rec.log(f"{CROP}/stems", rr.LineStrips3D(strips, colors=(70, 140, 50), radii=0.003), static=True)
-    index = {k: i for i, k in enumerate(head_key)}
-    state = np.array(["waiting"] * len(head_key), dtype=object)
+    index = {k: i for i, k in enumerate(head_keys)}
+    state = np.array(["waiting"] * len(head_keys), dtype=object)
     for key, account in result.heads.items():
-        if account["status"] == "unreachable":
+        if account.status is HeadStatus.UNREACHABLE:
             state[index[key]] = "unreachable"
     heads = np.array(head_xyz)
 
@@ -308,54 +299,40 @@ def record_trial(path: Path | str, scenario, result) -> Path:
         rec.log(FLOWERS, rr.Points3D(heads, colors=[STATE_COLOURS[s] for s in state], radii=0.014))
 
     log_heads(0.0)
-    # Each stop starts when the one before it ended (its drive, its picks), plus a turn between rows.
-    start_of, clock, last_row = {}, 0.0, 0
-    for outcome in result.stops:
-        if outcome.row != last_row:
-            clock += scenario.trial.row_change_time
-            last_row = outcome.row
-        start_of[(outcome.row, outcome.stop)] = clock
-        clock += outcome.driving_time_s + outcome.picking_time_s
+    start_of = {(o.row, o.stop): t for o, t in zip(result.stops, result.stop_start_s, strict=True)}
     tcp_world_all = []
-    for run in runs:
-        cell, execution, row, trace = run["cell"], run["execution"], run["row"], run["trace"]
-        offset = start_of[(row, run["stop"].index)]
-        if not trace:
+    for run in result.replays:
+        cell, execution, row, trace = run.cell, run.execution, run.row, run.trace
+        offset = start_of[(row, run.stop.index)]
+        if trace is None:
             continue
         shift = np.array([0.0, row * spacing, 0.0])
-        times = rr.TimeColumn(TIMELINE, duration=offset + trace["time"])
+        times = rr.TimeColumn(TIMELINE, duration=offset + trace.time)
         _send_body_poses(rec, cell, trace, bodies, offset, shift)
-        chassis = trace["qpos"][:, cell.handles.chassis_qpos]
+        chassis = trace.qpos[:, cell.handles.chassis_qpos]
         arm_base = np.column_stack([chassis, np.zeros_like(chassis), np.full_like(chassis, mount)])
-        tcp_world = trace["tcp"] + arm_base + shift
+        tcp_world = trace.tcp + arm_base + shift
         tcp_world_all.append(tcp_world)
         rec.send_columns(TCP_NOW, indexes=[times], columns=rr.Points3D.columns(positions=tcp_world))
         _send_plots(rec, cell, trace, times)
         if execution is None:
             continue
         base = np.array([execution.chassis_x, 0.0, mount]) + shift
-        rec.set_time(TIMELINE, duration=offset + execution.drive_time_s)
-        name = execution.planner or "plan"
+        rec.set_time(TIMELINE, duration=offset + execution.started_at_s)
         rec.log(PLAN, rr.LineStrips3D([execution.planned_route + base], colors=(40, 120, 230), radii=0.002))
         rec.log(
-            EVENTS, rr.TextLog(f"row {row} stop {run['stop'].index}: {len(execution.picks)} heads ({name})")
+            EVENTS,
+            rr.TextLog(f"row {row} stop {run.stop.index}: {len(execution.picks)} heads ({run.planner})"),
         )
         for pick in execution.picks:
-            i = index[row * HEAD_KEY + pick.head]
+            i = index[HeadKey(row, pick.head)]
             state[i] = "picked" if pick.picked or state[i] == "picked" else "missed"
             log_heads(offset + pick.done_time_s)
-            rec.set_time(TIMELINE, duration=offset + pick.done_time_s)
-            level = rr.TextLogLevel.INFO if pick.picked else rr.TextLogLevel.WARN
-            rec.log(EVENTS, rr.TextLog(f"head {pick.head}: {pick.reason}", level=level))
+            _log_pick(rec, offset + pick.done_time_s, f"head {pick.head}: {pick.outcome}", pick.picked)
     # At the end every head shows how the trial left it.
     for key, account in result.heads.items():
-        state[index[key]] = account["status"]
-    log_heads(clock)
-    rec.log(
-        TCP_TRACE,
-        rr.LineStrips3D(tcp_world_all, colors=(230, 40, 40), radii=0.0015),
-        static=True,
-    )
-    rec.flush()
-    rec.disconnect()
+        state[index[key]] = str(account.status)
+    log_heads(result.end_time_s)
+    rec.log(TCP_TRACE, rr.LineStrips3D(tcp_world_all, colors=(230, 40, 40), radii=0.0015), static=True)
+    _close(rec)
     return path

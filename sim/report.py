@@ -34,6 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from sim.atomic import atomic_path, write_atomically, write_json_atomically
+from sim.results import RunRecord
 
 KEY_FIELDS = ("scenario", "planner", "objective", "seed")
 
@@ -77,51 +78,38 @@ def holm(p_values: dict[str, float]) -> dict[str, float]:
     return adjusted
 
 
-def _paired_runs(runs: dict[int, dict], baseline: dict[int, dict]) -> tuple[dict, list[int]]:
-    """``runs`` against ``baseline`` (run totals by seed) on their common seeds, which it returns too:
+def _paired_runs(runs: dict[int, RunRecord], baseline: dict[int, RunRecord]) -> tuple[dict, list[int]]:
+    """``runs`` against ``baseline`` (runs by seed) on their common seeds, which it returns too:
     executed time paired (:func:`_paired`), and the mean difference in heads picked (nan without one)."""
     seeds = sorted(set(runs) & set(baseline))
     change = _paired(
-        [runs[s]["executed_time_s"] for s in seeds], [baseline[s]["executed_time_s"] for s in seeds]
+        [runs[s].totals.executed_time_s for s in seeds], [baseline[s].totals.executed_time_s for s in seeds]
     )
     change["picked_diff"] = (
-        float(np.mean([runs[s]["picked"] - baseline[s]["picked"] for s in seeds])) if seeds else math.nan
+        float(np.mean([runs[s].totals.picked - baseline[s].totals.picked for s in seeds]))
+        if seeds
+        else math.nan
     )
     return change, seeds
 
 
-def _stop_columns() -> list[str]:
-    import dataclasses
-
-    from sim.trial import StopOutcome
-
-    return [f.name for f in dataclasses.fields(StopOutcome) if f.name not in StopOutcome.WALL_CLOCK]
+def _key_columns(record: RunRecord) -> dict[str, object]:
+    return {k: getattr(record.key, k) for k in KEY_FIELDS}
 
 
-def csv_rows(records: list[dict]) -> list[dict[str, object]]:
+def csv_rows(records: list[RunRecord]) -> list[dict[str, object]]:
     """results.csv: one row per run and stop, the run's key first, physics only, in a fixed column order."""
-    columns = _stop_columns()
-    rows = []
-    for r in records:
-        for stop in r["physics"]["stops"]:
-            rows.append({**{k: r["key"][k] for k in KEY_FIELDS}, **{k: stop[k] for k in columns}})
-    return rows
+    return [{**_key_columns(r), **stop.physics()} for r in records for stop in r.stops]
 
 
-def timing_rows(records: list[dict]) -> list[dict[str, object]]:
+def timing_rows(records: list[RunRecord]) -> list[dict[str, object]]:
     rows = []
     for r in records:
-        key = {k: r["key"][k] for k in KEY_FIELDS}
-        for clock, stop in zip(r["clock"]["stops"], r["physics"]["stops"], strict=True):
-            rows.append({**key, "row": stop["row"], "stop": stop["stop"], **clock, "wall_time_s": ""})
+        key = _key_columns(r)
+        for stop in r.stops:
+            rows.append({**key, "row": stop.row, "stop": stop.stop, **stop.clock(), "wall_time_s": ""})
         rows.append(
-            {
-                **key,
-                "row": "",
-                "stop": "whole run",
-                "planning_time_s": "",
-                "wall_time_s": r["clock"]["wall_time_s"],
-            }
+            {**key, "row": "", "stop": "whole run", "planning_time_s": "", "wall_time_s": r.wall_time_s}
         )
     return rows
 
@@ -157,76 +145,67 @@ def fastest(table: dict) -> object:
     )
 
 
-def problems(records: list[dict]) -> list[str]:
+def problems(records: list[RunRecord]) -> list[str]:
     """One line per run whose physics diverged or whose chassis did not settle somewhere."""
-    lines = []
-    for r in records:
-        bad = [
-            f"row {s['row']} stop {s['stop']}: {s['diverged']}"
-            for s in r["physics"]["stops"]
-            if s["diverged"]
-        ]
-        if bad:
-            k = r["key"]
-            lines.append(
-                f"{k['scenario']} {k['planner']} {k['objective']} seed {k['seed']}: " + "; ".join(bad)
-            )
-    return lines
+    return [
+        f"{r.key.scenario} {r.key.planner} {r.key.objective} seed {r.key.seed}: " + "; ".join(r.problems())
+        for r in records
+        if not r.completed
+    ]
 
 
-def _completed(record: dict) -> bool:
-    return not any(s["diverged"] for s in record["physics"]["stops"])
-
-
-def _field_of(record: dict) -> tuple[str, str, int]:
-    k = record["key"]
-    return k["scenario"], k["objective"], k["seed"]
-
-
-def comparable(records: list[dict]) -> list[dict]:
+def comparable(records: list[RunRecord]) -> list[RunRecord]:
     """The runs the statistics use: none on a field where some planner's physics did not complete."""
-    broken = {_field_of(r) for r in records if not _completed(r)}
-    return [r for r in records if _field_of(r) not in broken]
+    broken = {r.key.field for r in records if not r.completed}
+    return [r for r in records if r.key.field not in broken]
 
 
-def summarise(records: list[dict]) -> dict:
+SUMMARY_METRICS = (
+    "executed_time_s",
+    "heads_per_hour",
+    "path_length_m",
+    "tour_length_m",
+    "planning_time_s",
+    "collateral_contacts",
+    "energy_j",
+)
+"""Per-run figures the summary gives a mean and interval for (planning time is the clock's)."""
+
+
+def _metric(record: RunRecord, name: str) -> float:
+    return record.planning_time_s if name == "planning_time_s" else getattr(record.totals, name)
+
+
+def _planner_row(runs: list[RunRecord]) -> dict:
+    totals = [r.totals for r in runs]
+    return {
+        "seeds": len(runs),
+        "picked": float(np.mean([t.picked for t in totals])),
+        "heads": float(np.mean([t.heads for t in totals])),
+        "reachable": float(np.mean([t.heads - t.unreachable for t in totals])),
+        **{name: _mean_ci([_metric(r, name) for r in runs]) for name in SUMMARY_METRICS},
+    }
+
+
+def _group_table(by_planner: dict[str, dict[int, RunRecord]]) -> dict:
+    """One (scenario, objective): each planner's row, the best, and each against the best."""
+    table = {planner: _planner_row(list(by_seed.values())) for planner, by_seed in by_planner.items()}
+    best = fastest(table)
+    for planner, by_seed in by_planner.items():
+        table[planner]["vs_best"] = _paired_runs(by_seed, by_planner[best])[0]
+    adjusted = holm({p: row["vs_best"]["t_p"] for p, row in table.items() if p != best})
+    for planner, p_holm in adjusted.items():
+        table[planner]["vs_best"]["t_p_holm"] = p_holm
+    table[best]["vs_best"]["t_p_holm"] = math.nan
+    return {"best": best, "planners": table}
+
+
+def summarise(records: list[RunRecord]) -> dict:
     """The statistics behind the summary, per (scenario, objective), over :func:`comparable` runs."""
-    groups: dict[tuple[str, str], dict[str, dict[int, dict]]] = defaultdict(lambda: defaultdict(dict))
+    groups: dict[tuple[str, str], dict[str, dict[int, RunRecord]]] = defaultdict(lambda: defaultdict(dict))
     for r in comparable(records):
-        k = r["key"]
-        totals = {**r["physics"]["totals"], "planning_time_s": r["clock"]["planning_time_s"]}
-        groups[(k["scenario"], k["objective"])][k["planner"]][k["seed"]] = totals
-    out = {}
-    for (scenario, objective), by_planner in groups.items():
-        table = {}
-        for planner, by_seed in by_planner.items():
-            runs = list(by_seed.values())
-            table[planner] = {
-                "seeds": len(runs),
-                "picked": float(np.mean([t["picked"] for t in runs])),
-                "heads": float(np.mean([t["heads"] for t in runs])),
-                "reachable": float(np.mean([t["heads"] - t["unreachable"] for t in runs])),
-                **{
-                    name: _mean_ci([t[name] for t in runs])
-                    for name in (
-                        "executed_time_s",
-                        "heads_per_hour",
-                        "path_length_m",
-                        "tour_length_m",
-                        "planning_time_s",
-                        "collateral_contacts",
-                        "energy_j",
-                    )
-                },
-            }
-        best = fastest(table)
-        for planner, by_seed in by_planner.items():
-            table[planner]["vs_best"] = _paired_runs(by_seed, by_planner[best])[0]
-        adjusted = holm({p: row["vs_best"]["t_p"] for p, row in table.items() if p != best})
-        for planner, p_holm in adjusted.items():
-            table[planner]["vs_best"]["t_p_holm"] = p_holm
-        table[best]["vs_best"]["t_p_holm"] = math.nan
-        out[(scenario, objective)] = {"best": best, "planners": table}
+        groups[(r.key.scenario, r.key.objective)][r.key.planner][r.key.seed] = r
+    out = {group: _group_table(by_planner) for group, by_planner in groups.items()}
     time_aware = {}
     for (scenario, objective), by_planner in groups.items():
         if objective == "time" or (scenario, "time") not in groups:
@@ -238,7 +217,7 @@ def summarise(records: list[dict]) -> dict:
             change, seeds = _paired_runs(timed[planner], by_seed)
             if not seeds:
                 continue
-            mean_length = float(np.mean([by_seed[s]["executed_time_s"] for s in seeds]))
+            mean_length = float(np.mean([by_seed[s].totals.executed_time_s for s in seeds]))
             change["reduction_pct"] = -100 * change["mean"] / mean_length if mean_length else math.nan
             change["length_objective"] = objective
             time_aware[(scenario, planner, objective)] = change
@@ -339,29 +318,36 @@ def markdown(stats: dict, meta: dict) -> str:
     return "\n".join(lines)
 
 
-def plot(records: list[dict], out: Path) -> list[Path]:
+def plot(records: list[RunRecord], out: Path) -> list[Path]:
     """executed_time.png, time_vs_length.png, per_stop.png; returns the paths written."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    written = []
-    planners = list(dict.fromkeys(r["key"]["planner"] for r in records))
+    planners = list(dict.fromkeys(r.key.planner for r in records))
     colours = {p: plt.cm.tab20(k % 20) for k, p in enumerate(planners)}
+    return [
+        _save_figure(_plot_executed_time(records, planners), out / "executed_time.png"),
+        _save_figure(_plot_time_vs_length(records, planners, colours), out / "time_vs_length.png"),
+        _save_figure(_plot_per_stop(records, colours), out / "per_stop.png"),
+    ]
 
-    # Executed time against the best run on the same field (scenario and seed): paired, so the
-    # spread between fields does not hide the differences between planners.
-    scenarios = list(dict.fromkeys(r["key"]["scenario"] for r in records))
-    objectives = list(dict.fromkeys(r["key"]["objective"] for r in records))
+
+def _plot_executed_time(records: list[RunRecord], planners: list[str]):
+    """Executed time against the best run on the same field (scenario and seed): paired, so the
+    spread between fields does not hide the differences between planners. One panel per scenario,
+    stacked, so a dozen planners stay readable."""
+    import matplotlib.pyplot as plt
+
+    scenarios = list(dict.fromkeys(r.key.scenario for r in records))
+    objectives = list(dict.fromkeys(r.key.objective for r in records))
     best: dict[tuple[str, int], float] = {}
     usable = comparable(records)
     for r in usable:
-        field_key = (r["key"]["scenario"], r["key"]["seed"])
-        t = r["physics"]["totals"]["executed_time_s"]
+        t = r.totals.executed_time_s
         if t > 0:  # a field with no reachable head takes no time: nothing to compare
-            best[field_key] = min(best.get(field_key, math.inf), t)
-    # One panel per scenario, stacked, so a dozen planners stay readable.
+            best[(r.key.scenario, r.key.seed)] = min(best.get((r.key.scenario, r.key.seed), math.inf), t)
     fig, axes = plt.subplots(
         len(scenarios),
         1,
@@ -373,25 +359,17 @@ def plot(records: list[dict], out: Path) -> list[Path]:
         for j, objective in enumerate(objectives):
             for k, p in enumerate(planners):
                 rel = [
-                    100 * (r["physics"]["totals"]["executed_time_s"] / best[(scenario, r["key"]["seed"])] - 1)
+                    100 * (r.totals.executed_time_s / best[(scenario, r.key.seed)] - 1)
                     for r in usable
-                    if r["key"]["planner"] == p
-                    and r["key"]["scenario"] == scenario
-                    and r["key"]["objective"] == objective
-                    and (scenario, r["key"]["seed"]) in best
+                    if (r.key.planner, r.key.scenario, r.key.objective) == (p, scenario, objective)
+                    and (scenario, r.key.seed) in best
                 ]
                 if not rel:
                     continue
                 x = k + (j - (len(objectives) - 1) / 2) * width
                 ax.boxplot([rel], positions=[x], widths=width * 0.8, showfliers=False, manage_ticks=False)
-                ax.scatter(
-                    np.full(len(rel), x),
-                    rel,
-                    s=9,
-                    color=plt.cm.tab10(j),
-                    zorder=3,
-                    label=objective if k == 0 else None,
-                )
+                label = objective if k == 0 else None
+                ax.scatter(np.full(len(rel), x), rel, s=9, color=plt.cm.tab10(j), zorder=3, label=label)
         ax.set_xticks(range(len(planners)), planners, rotation=30, ha="right", fontsize=7)
         ax.set_title(scenario, fontsize=9)
         ax.set_ylabel("executed time above the best\nrun on the same field (%)", fontsize=8)
@@ -399,14 +377,19 @@ def plot(records: list[dict], out: Path) -> list[Path]:
             ax.legend(title="objective", fontsize=7, title_fontsize=7)
         ax.grid(axis="y", alpha=0.3)
     fig.tight_layout()
-    written.append(_save_figure(fig, out / "executed_time.png"))
+    return fig
+
+
+def _plot_time_vs_length(records: list[RunRecord], planners: list[str], colours: dict):
+    """Each stop's executed picking time against its planned tour length, per planner."""
+    import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(7, 5))
     for p in planners:
-        stops = [s for r in records if r["key"]["planner"] == p for s in r["physics"]["stops"] if s["heads"]]
+        stops = [s for r in records if r.key.planner == p for s in r.stops if s.heads]
         ax.scatter(
-            [s["tour_length_m"] for s in stops],
-            [s["picking_time_s"] for s in stops],
+            [s.tour_length_m for s in stops],
+            [s.picking_time_s for s in stops],
             s=8,
             alpha=0.6,
             color=colours[p],
@@ -417,33 +400,35 @@ def plot(records: list[dict], out: Path) -> list[Path]:
     ax.legend(fontsize=7, markerscale=2)
     ax.grid(alpha=0.3)
     fig.tight_layout()
-    written.append(_save_figure(fig, out / "time_vs_length.png"))
+    return fig
 
-    # Per-stop breakdown for the first scenario, objective and seed: picking and driving per stop.
-    first = records[0]["key"]
-    chosen = [r for r in records if all(r["key"][k] == first[k] for k in ("scenario", "objective", "seed"))]
-    fig, ax = plt.subplots(figsize=(max(7, 0.6 * len(chosen[0]["physics"]["stops"]) * len(chosen) / 3), 4.8))
+
+def _plot_per_stop(records: list[RunRecord], colours: dict):
+    """Picking and driving per stop, for the first scenario, objective and seed."""
+    import matplotlib.pyplot as plt
+
+    first = records[0].key.field
+    chosen = [r for r in records if r.key.field == first]
+    stops_shown = chosen[0].stops
+    fig, ax = plt.subplots(figsize=(max(7, 0.6 * len(stops_shown) * len(chosen) / 3), 4.8))
     width = 0.8 / len(chosen)
     for j, r in enumerate(chosen):
-        stops = r["physics"]["stops"]
-        x = np.arange(len(stops)) + j * width
-        pick = [s["picking_time_s"] for s in stops]
-        drive = [s["driving_time_s"] for s in stops]
+        x = np.arange(len(r.stops)) + j * width
+        drive = [s.driving_time_s for s in r.stops]
         ax.bar(x, drive, width, color="0.6")
-        ax.bar(x, pick, width, bottom=drive, color=colours[r["key"]["planner"]], label=r["key"]["planner"])
+        pick = [s.picking_time_s for s in r.stops]
+        ax.bar(x, pick, width, bottom=drive, color=colours[r.key.planner], label=r.key.planner)
     ax.set_xticks(
-        np.arange(len(chosen[0]["physics"]["stops"])) + 0.4 - width / 2,
-        [f"{s['row']}.{s['stop']}" for s in chosen[0]["physics"]["stops"]],
-        fontsize=7,
+        np.arange(len(stops_shown)) + 0.4 - width / 2, [f"{s.row}.{s.stop}" for s in stops_shown], fontsize=7
     )
     ax.set_xlabel("row.stop (grey: driving)")
     ax.set_ylabel("time at the stop (s)")
-    ax.set_title(f"{first['scenario']}, {first['objective']}, seed {first['seed']}", fontsize=9)
+    scenario, objective, seed = first
+    ax.set_title(f"{scenario}, {objective}, seed {seed}", fontsize=9)
     ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.0, 1.0))  # beside the bars, not on them
     ax.grid(axis="y", alpha=0.3)
     fig.tight_layout()
-    written.append(_save_figure(fig, out / "per_stop.png"))
-    return written
+    return fig
 
 
 def _save_figure(fig, path: Path) -> Path:
@@ -468,7 +453,7 @@ def _json_safe(value: object) -> object:
     return value
 
 
-def write_report(records: list[dict], out: Path, meta: dict) -> dict[str, Path]:
+def write_report(records: list[RunRecord], out: Path, meta: dict) -> dict[str, Path]:
     """Every file of the report, each written atomically; returns them by kind."""
     out = Path(out)
     stats = summarise(records)
@@ -480,7 +465,9 @@ def write_report(records: list[dict], out: Path, meta: dict) -> dict[str, Path]:
     }
     write_atomically(files["csv"], to_csv(csv_rows(records)))
     write_atomically(files["timings"], to_csv(timing_rows(records)))
-    write_json_atomically(files["json"], _json_safe({"meta": meta, "summary": stats, "runs": records}))
+    write_json_atomically(
+        files["json"], _json_safe({"meta": meta, "summary": stats, "runs": [r.to_json() for r in records]})
+    )
     write_atomically(files["summary"], markdown(stats, meta))
     for k, png in enumerate(plot(records, out)):
         files[f"plot{k}"] = png

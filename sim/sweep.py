@@ -38,9 +38,14 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from sim.atomic import write_atomically, write_json_atomically
+from sim.results import RecordError, RunKey, RunOutput, RunRecord
 
 RUNS_DIR = "runs"
 MAX_RETRIES = 3
+
+
+class SweepError(RuntimeError):
+    """A run could not be completed (its worker kept dying, or it raised)."""
 
 
 @dataclass(frozen=True)
@@ -105,13 +110,12 @@ class RunSpec:
     def scenario_sha256(self) -> str:
         return hashlib.sha256(self.scenario_text.encode()).hexdigest()
 
-    def key(self) -> dict[str, object]:
-        return {
-            "scenario": self.scenario,
-            "planner": self.planner.label,
-            "objective": self.objective,
-            "seed": self.seed,
-        }
+    def key(self) -> RunKey:
+        return RunKey(self.scenario, self.planner.label, self.objective, self.seed)
+
+    @property
+    def overrides(self) -> dict[str, float | int | None]:
+        return {"row_length": self.row_length, "rows": self.rows}
 
 
 def parse_value(raw: str) -> object:
@@ -203,10 +207,6 @@ def check(specs: list[RunSpec]) -> None:
             raise ValueError(f"unknown objective '{obj}' (known: {', '.join(OBJECTIVES)})")
 
 
-REPLAY_BYTES = "replay_rrd"
-"""Key of a record's replay bytes on the way back from a worker; :func:`store_replay` takes it out."""
-
-
 def _check_unique(specs: list[RunSpec]) -> None:
     seen: set[str] = set()
     for spec in specs:
@@ -217,14 +217,14 @@ def _check_unique(specs: list[RunSpec]) -> None:
         seen.add(spec.run_id)
 
 
-def run_one(spec: RunSpec, replay: bool = False) -> dict[str, object]:
-    """One trial, as the JSON-able record a run file holds; a plain module function, so it pickles.
+def run_one(spec: RunSpec, replay: bool = False) -> RunOutput:
+    """One trial and its run record; a plain module function, so it pickles to any worker.
 
-    With ``replay`` the record also carries the Rerun replay's bytes under
-    :data:`REPLAY_BYTES`, for the process that started the sweep to store.
+    With ``replay`` the output also carries the Rerun replay's bytes, for the
+    process that started the sweep to store (:func:`store_replay`).
     """
     _limit_threads()
-    from sim.trial import StopOutcome, run_trial
+    from sim.trial import run_trial
 
     sc = load_scenario_for(spec)
     result = run_trial(
@@ -241,40 +241,29 @@ def run_one(spec: RunSpec, replay: bool = False) -> dict[str, object]:
 
         with tempfile.TemporaryDirectory(prefix="safpick-replay-") as tmp:
             replay_bytes = record_trial(Path(tmp) / f"{spec.run_id}.rrd", sc, result).read_bytes()
-    clock = set(StopOutcome.WALL_CLOCK)
-    totals = result.totals()
-    stops = [dataclasses.asdict(s) for s in result.stops]
-    record = {
-        "run_id": spec.run_id,
-        "key": spec.key(),
-        "scenario_sha256": spec.scenario_sha256,
-        "planner_params": spec.planner.params,
-        "overrides": {"row_length": spec.row_length, "rows": spec.rows},
-        "row_length": sc.field.row_length,
-        "rows": sc.trial.rows,
-        "physics": {
-            "totals": {k: v for k, v in totals.items() if k != "planning_time_s"},
-            "stops": [{k: v for k, v in s.items() if k not in clock} for s in stops],
-            "heads": list(result.heads.values()),
-        },
-        "clock": {
-            "wall_time_s": result.wall_time_s,
-            "planning_time_s": totals["planning_time_s"],
-            "stops": [{k: s[k] for k in sorted(clock)} for s in stops],
-        },
-        "replay": None,
-    }
-    if replay_bytes is not None:
-        record[REPLAY_BYTES] = replay_bytes
-    return record
+    record = RunRecord(
+        run_id=spec.run_id,
+        key=spec.key(),
+        scenario_sha256=spec.scenario_sha256,
+        planner_params=spec.planner.params,
+        overrides=spec.overrides,
+        row_length=sc.field.row_length,
+        rows=sc.trial.rows,
+        totals=result.totals(),
+        stops=result.stops,
+        heads=list(result.heads.values()),
+        wall_time_s=result.wall_time_s,
+        planning_time_s=result.planning_time_s,
+    )
+    return RunOutput(record, replay_bytes)
 
 
-def store_replay(record: dict, replay_dir: Path) -> dict:
+def store_replay(output: RunOutput, replay_dir: Path) -> RunRecord:
     """Write a worker's replay bytes to ``replay_dir/<run id>.rrd`` (atomically); the record names it."""
-    data = record.pop(REPLAY_BYTES, None)
-    if data is not None:
-        path = write_atomically(Path(replay_dir) / f"{record['run_id']}.rrd", data)
-        record["replay"] = str(path)
+    record = output.record
+    if output.replay_rrd is not None:
+        path = write_atomically(Path(replay_dir) / f"{record.run_id}.rrd", output.replay_rrd)
+        record = dataclasses.replace(record, replay=str(path))
     return record
 
 
@@ -286,36 +275,40 @@ def _limit_threads() -> None:
     limit_threads(1)
 
 
-def finished_runs(out: Path) -> dict[str, dict]:
-    """Run files already in ``out`` (a resumed sweep skips them); unreadable ones are redone."""
+def finished_runs(out: Path) -> dict[str, RunRecord]:
+    """Run files already in ``out`` (a resumed sweep skips them); unreadable or damaged ones are redone."""
     runs = {}
     for path in sorted((out / RUNS_DIR).glob("*.json")):
         try:
-            record = json.loads(path.read_text())
-            runs[str(record["run_id"])] = record
-        except (ValueError, TypeError, KeyError, OSError):  # damaged: redo it
+            data = json.loads(path.read_text())
+        except (ValueError, OSError):  # damaged: redo it
             continue
+        if isinstance(data, dict) and "run_id" in data and "scenario_sha256" not in data:
+            raise SweepError(
+                f"{path} was written by an older safpick that did not record its scenario's SHA-256; "
+                "use another --out folder"
+            )
+        try:
+            record = RunRecord.from_json(data)
+        except RecordError:  # damaged: redo it
+            continue
+        runs[record.run_id] = record
     return runs
 
 
-def _matches(spec: RunSpec, record: dict) -> bool:
+def _matches(spec: RunSpec, record: RunRecord) -> bool:
     """A stored run is this spec's: same scenario text, key, parameters and overrides.
 
     The scenario is compared by content (the run id already names its file), so
     ``a.toml`` and ``./a.toml`` are one scenario and an edited file is another.
     """
-    key = {k: v for k, v in spec.key().items() if k != "scenario"}
-    stored = {k: v for k, v in (record.get("key") or {}).items() if k != "scenario"}
+    key = dataclasses.replace(spec.key(), scenario=record.key.scenario)
     return (
-        stored == key
-        and record.get("scenario_sha256") == spec.scenario_sha256
-        and record.get("planner_params") == spec.planner.params
-        and record.get("overrides") == {"row_length": spec.row_length, "rows": spec.rows}
+        record.key == key
+        and record.scenario_sha256 == spec.scenario_sha256
+        and record.planner_params == spec.planner.params
+        and record.overrides == spec.overrides
     )
-
-
-class SweepError(RuntimeError):
-    """A run could not be completed (its worker kept dying, or it raised)."""
 
 
 def run_sweep(
@@ -325,9 +318,9 @@ def run_sweep(
     workers: int = 1,
     ray_address: str | None = None,
     replay: bool = False,
-    on_done: Callable[[RunSpec, dict, bool], None] | None = None,
-    runner: Callable[[RunSpec, bool], dict] = run_one,
-) -> list[dict]:
+    on_done: Callable[[RunSpec, RunRecord, bool], None] | None = None,
+    runner: Callable[[RunSpec, bool], RunOutput] = run_one,
+) -> list[RunRecord]:
     """Run every spec not finished in ``out``; returns all run records in ``specs`` order.
 
     ``on_done(spec, record, resumed)`` is called per run (resumed runs first).
@@ -337,33 +330,13 @@ def run_sweep(
     _check_unique(specs)
     ids = [s.run_id for s in specs]
     (out / RUNS_DIR).mkdir(parents=True, exist_ok=True)
-    done = finished_runs(out)
     replay_dir = out / "replays"
-    records: dict[str, dict] = {}
-    for spec in specs:
-        record = done.get(spec.run_id)
-        if record is None:
-            continue
-        if "scenario_sha256" not in record:
-            raise SweepError(
-                f"{out / RUNS_DIR / spec.run_id}.json was written by an older safpick that did not record "
-                "its scenario's SHA-256; use another --out folder"
-            )
-        if not _matches(spec, record):
-            raise SweepError(
-                f"{out / RUNS_DIR / spec.run_id}.json holds a different run (another sweep's settings, or "
-                "the scenario file changed since); use another --out folder"
-            )
-        if replay and not (record.get("replay") and Path(str(record["replay"])).exists()):
-            continue  # redo it to write the replay
-        records[spec.run_id] = record
-        if on_done:
-            on_done(spec, record, True)
+    records = _resumed(specs, out, replay, on_done)
     pending = [s for s in specs if s.run_id not in records]
 
-    def finish(spec: RunSpec, record: dict) -> None:
-        store_replay(record, replay_dir)
-        write_json_atomically(out / RUNS_DIR / f"{spec.run_id}.json", record)
+    def finish(spec: RunSpec, output: RunOutput) -> None:
+        record = store_replay(output, replay_dir)
+        write_json_atomically(out / RUNS_DIR / f"{spec.run_id}.json", record.to_json())
         records[spec.run_id] = record
         if on_done:
             on_done(spec, record, False)
@@ -377,6 +350,32 @@ def run_sweep(
         else:
             _run_on_pool(pending, workers, replay, finish, runner)
     return [records[i] for i in ids]
+
+
+def _resumed(
+    specs: list[RunSpec],
+    out: Path,
+    replay: bool,
+    on_done: Callable[[RunSpec, RunRecord, bool], None] | None,
+) -> dict[str, RunRecord]:
+    """The specs' runs already finished in ``out``; a file holding another sweep's run is refused."""
+    done = finished_runs(out)
+    records: dict[str, RunRecord] = {}
+    for spec in specs:
+        record = done.get(spec.run_id)
+        if record is None:
+            continue
+        if not _matches(spec, record):
+            raise SweepError(
+                f"{out / RUNS_DIR / spec.run_id}.json holds a different run (another sweep's settings, or "
+                "the scenario file changed since); use another --out folder"
+            )
+        if replay and not (record.replay and Path(record.replay).exists()):
+            continue  # redo it to write the replay
+        records[spec.run_id] = record
+        if on_done:
+            on_done(spec, record, True)
+    return records
 
 
 def _started_marker(spec: RunSpec, runner: Callable, replay: bool, markers: str) -> dict:
@@ -393,7 +392,7 @@ def _run_on_pool(
     pending: list[RunSpec],
     workers: int,
     replay: bool,
-    finish: Callable[[RunSpec, dict], None],
+    finish: Callable[[RunSpec, RunOutput], None],
     runner: Callable,
 ) -> None:
     import multiprocessing
@@ -476,7 +475,7 @@ def _run_on_ray(
     pending: list[RunSpec],
     address: str,
     replay: bool,
-    finish: Callable[[RunSpec, dict], None],
+    finish: Callable[[RunSpec, RunOutput], None],
     runner: Callable,
 ) -> None:
     try:

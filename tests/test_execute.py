@@ -15,7 +15,9 @@ from sim import scenario as scenario_mod
 from sim.cell import build_cell
 from sim.cli import main
 from sim.execute import execute_sequence
+from sim.field import UnreachableHead
 from sim.record import ENTITY_PATHS
+from sim.results import PickOutcome
 from sim.trial import run_stop
 
 THREE_HEADS = ((0.05, 0.02, -0.70), (-0.10, 0.12, -0.78), (0.15, -0.14, -0.85))
@@ -63,11 +65,12 @@ def test_waits_for_the_tolerance_count_in_the_executed_time(tmp_path):
     waits = result.executed_time_s - result.predicted_time_s
     assert waits <= 4 * 0.05 + 1e-9  # three dwells and home, at most
     assert result.missed >= 1
-    assert {p.reason for p in result.picks} <= {
-        "picked",
-        "did not settle within tolerance",
-        "left tolerance during dwell",
+    assert {p.outcome for p in result.picks} <= {
+        PickOutcome.PICKED,
+        PickOutcome.NOT_SETTLED,
+        PickOutcome.LEFT_TOLERANCE,
     }
+    assert any(p.outcome == "did not settle within tolerance" for p in result.picks)  # the text reports show
 
 
 def test_direct_transfers_run_too(tmp_path):
@@ -85,7 +88,7 @@ def test_unreachable_head_is_skipped_and_reported(tmp_path):
     _, cell = explicit_cell(tmp_path, points)
     result = execute_sequence(cell, np.array(points), np.array([3, 0, 1, 2]), head_ids=np.arange(4))
     assert result.picked == 3
-    assert result.unreachable == [{"point": 3, "head": 3, "reason": "outside the workspace cylinder"}]
+    assert result.unreachable == [UnreachableHead(head=3, reason="outside the workspace cylinder", point=3)]
     assert [p.point for p in result.picks] == [0, 1, 2]
 
 
@@ -114,15 +117,14 @@ def test_divergence_is_reported_with_the_time(tmp_path):
     assert result.diverged is not None and "at t = " in result.diverged
     # Every head is accounted for: the ones never reached say so.
     assert len(result.picks) == 3
-    assert any(p.reason.startswith("not reached") for p in result.picks)
+    assert any(p.outcome is PickOutcome.NOT_REACHED for p in result.picks)
 
 
 def test_same_seed_same_metrics():
     sc = scenario_mod.load("field-yuhong1")
     a = run_stop(sc, 1, "local-search", seed=0).execution.summary()
     b = run_stop(sc, 1, "local-search", seed=0).execution.summary()
-    a.pop("planning_time_s"), b.pop("planning_time_s")
-    assert a == b
+    assert a == b  # the execution holds physics only: planning time is the plan's (the clock's)
 
 
 def test_a_field_stop_runs_cleanly_with_light_crop_contact():
@@ -130,7 +132,7 @@ def test_a_field_stop_runs_cleanly_with_light_crop_contact():
     run = run_stop(sc, 0, "lkh", seed=0)
     ex = run.execution
     assert ex.diverged is None
-    assert ex.picked == run.instance.n and not ex.unreachable
+    assert ex.picked == run.problem.instance.n and not ex.unreachable
     assert abs(ex.prediction_error) < 0.02
     assert ex.max_tracking_error_mm < 5.0 and ex.max_loop_violation_mm < 1.0
     assert ex.collateral_contacts >= len(ex.collateral_geoms) > 0
@@ -236,7 +238,7 @@ def test_stop_heads_out_of_reach_are_reported_by_the_run():
     not_pickable = sum(run.stop.unreachable.values())
     assert not_pickable > 0
     assert len(run.execution.unreachable) == not_pickable
-    assert all(u["reason"] == "outside the workspace cylinder" for u in run.execution.unreachable)
+    assert all(u.reason == "outside the workspace cylinder" for u in run.execution.unreachable)
 
 
 def test_limits_the_shoulders_cannot_follow_are_refused(tmp_path):

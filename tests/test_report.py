@@ -10,13 +10,13 @@ import pytest
 from scipy import stats
 
 from sim import report
-from sim.trial import StopOutcome
+from sim.results import RunRecord, StopOutcome
 
 
 def _record(
     planner: str, seed: int, picking: float, picked: int = 40, diverged: str = "", objective="euclidean"
 ):
-    """A one-stop run record as sweep.run_one writes it, with the numbers a test chooses."""
+    """A one-stop run record as a run file holds it, with the numbers a test chooses."""
     stop = StopOutcome(
         row=0,
         stop=0,
@@ -54,16 +54,24 @@ def _record(
         "collateral_contacts": 3,
         "energy_j": 100.0,
     }
-    return {
-        "run_id": f"f__{planner}__{objective}__seed{seed}",
-        "key": {"scenario": "f", "planner": planner, "objective": objective, "seed": seed},
-        "physics": {
-            "totals": totals,
-            "stops": [{k: v for k, v in fields.items() if k != "planning_time_s"}],
-            "heads": [],
-        },
-        "clock": {"wall_time_s": 1.0, "planning_time_s": 0.01, "stops": [{"planning_time_s": 0.01}]},
-    }
+    return RunRecord.from_json(
+        {
+            "run_id": f"f__{planner}__{objective}__seed{seed}",
+            "key": {"scenario": "f", "planner": planner, "objective": objective, "seed": seed},
+            "physics": {
+                "totals": totals,
+                "stops": [{k: v for k, v in fields.items() if k != "planning_time_s"}],
+                "heads": [],
+            },
+            "clock": {"wall_time_s": 1.0, "planning_time_s": 0.01, "stops": [{"planning_time_s": 0.01}]},
+            "scenario_sha256": "0" * 64,
+            "planner_params": {},
+            "overrides": {"row_length": None, "rows": None},
+            "row_length": 3.0,
+            "rows": 1,
+            "replay": None,
+        }
+    )
 
 
 def test_holm_adjusts_in_order_and_keeps_the_adjusted_values_monotone():

@@ -16,8 +16,9 @@ import pytest
 
 from sim import report, sweep
 from sim.cli import main
+from sim.results import HeadStatus
 from sim.scenario import load
-from sim.trial import HEAD_KEY, run_trial
+from sim.trial import run_trial
 
 SHORT = 0.8  # m of row: two stops that overlap, so some heads are in reach twice
 
@@ -38,20 +39,25 @@ def test_a_short_row_picks_every_reachable_head_once_and_explains_the_rest():
     reachable = {int(h) for s in stops for h in s.reachable}
     overlap = set(map(int, stops[0].reachable)) & set(map(int, stops[1].reachable))
     assert overlap, "the test needs heads in reach at both stops"
-    picks = Counter(p.head for run in result.stop_runs for p in run["execution"].picks if p.picked)
+    picks = Counter(p.head for run in result.replays for p in run.execution.picks if p.picked)
     assert set(picks) == reachable and set(picks.values()) == {1}
     # Every head of the row is accounted for exactly once.
     worked = set(map(int, field_.worked_row_heads()))
-    assert {k % HEAD_KEY for k in result.heads} == worked
-    status = Counter(h["status"] for h in result.heads.values())
-    assert status["picked"] == len(reachable) and status["missed"] == 0
+    assert {k.head for k in result.heads} == worked and {k.row for k in result.heads} == {0}
+    assert all(key == account.key for key, account in result.heads.items())
+    status = Counter(h.status for h in result.heads.values())
+    assert status[HeadStatus.PICKED] == len(reachable) and status[HeadStatus.MISSED] == 0
     for h in result.heads.values():
-        if h["status"] == "unreachable":
-            assert h["head"] not in reachable and h["reason"]
+        if h.status is HeadStatus.UNREACHABLE:
+            assert h.head not in reachable and h.reason
     totals = result.totals()
-    assert totals["picked"] == sum(s.picked for s in result.stops) == len(reachable)
-    assert totals["executed_time_s"] == pytest.approx(totals["picking_time_s"] + totals["driving_time_s"])
-    assert totals["heads_per_hour"] == pytest.approx(3600 * totals["picked"] / totals["executed_time_s"])
+    assert totals.picked == sum(s.picked for s in result.stops) == len(reachable)
+    assert totals.executed_time_s == pytest.approx(totals.picking_time_s + totals.driving_time_s)
+    assert totals.heads_per_hour == pytest.approx(3600 * totals.picked / totals.executed_time_s)
+    # Each stop starts when the one before it ended, on the trial's clock.
+    assert result.stop_start_s[0] == 0.0
+    assert result.stop_start_s[1] == pytest.approx(result.stops[0].picking_time_s)
+    assert result.end_time_s == pytest.approx(totals.executed_time_s)
     # The chassis really drove: the second stop needed time, and picking started where it settled.
     assert result.stops[0].driving_time_s == 0 and result.stops[1].driving_time_s > 1.0
     assert abs(result.stops[1].chassis_x - stops[1].chassis_x) <= sc.trial.arrive_tolerance
@@ -65,16 +71,18 @@ def test_two_rows_are_two_fields_and_the_turn_counts_as_driving():
     sc = dataclasses.replace(sc, trial=dataclasses.replace(sc.trial, rows=2))
     result = run_trial(sc, "nearest-neighbour", seed=0)
     assert [s.row for s in result.stops] == [0, 1]
-    rows = Counter(h["row"] for h in result.heads.values())
+    rows = Counter(h.row for h in result.heads.values())
     assert set(rows) == {0, 1}
-    from sim.trial import row_field
-
-    first, second = row_field(sc, 0), row_field(sc, 1)
+    first, second = result.fields
     assert first.n_heads != second.n_heads or not np.allclose(first.head_positions, second.head_positions)
     assert result.stops[1].tour_length_m != result.stops[0].tour_length_m
     totals = result.totals()
     drive = sum(s.driving_time_s for s in result.stops)
-    assert totals["driving_time_s"] == pytest.approx(drive + sc.trial.row_change_time)
+    assert totals.driving_time_s == pytest.approx(drive + sc.trial.row_change_time)
+    # The second row starts after the first row's stop and the headland turn.
+    assert result.stop_start_s[1] == pytest.approx(
+        result.stops[0].driving_time_s + result.stops[0].picking_time_s + sc.trial.row_change_time
+    )
 
 
 def _specs(planners=("nearest-neighbour", "2-opt"), seeds=(0, 1)):

@@ -1,0 +1,464 @@
+"""What the physics measured, typed: a pick, a drive, a stop's execution, a trial, a sweep's run record.
+
+These are the only shapes results take across module lines: the executor
+returns :class:`DriveResult` and :class:`ExecutionResult`; the trial
+summarises each stop in a :class:`StopOutcome` (one row of results.csv) and
+each head in a :class:`HeadAccount`, keyed by :class:`HeadKey`; the sweep
+stores a :class:`RunRecord` per run (``to_json`` / ``from_json``), which the
+report, the replay and the CLI read. A new measurement is a new field here,
+not a new dict key in five readers.
+
+A run record keeps what the physics did apart from what the computer's clock
+measured (planning and wall time), so its physics part is the same for the
+same seed on any machine, worker count or resume.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+import typing
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import NDArray
+
+from sim.cell import Cell
+from sim.field import Field, Stop, UnreachableHead
+
+
+class PickOutcome(enum.StrEnum):
+    """How one attempted pick ended; the value is the text reports show."""
+
+    PICKED = "picked"
+    NOT_SETTLED = "did not settle within tolerance"
+    LEFT_TOLERANCE = "left tolerance during dwell"
+    NOT_REACHED = "not reached: the simulation diverged"
+
+
+class HeadStatus(enum.StrEnum):
+    """How a trial left a head of the worked rows."""
+
+    PICKED = "picked"
+    MISSED = "missed"
+    """Attempted in the physics and not picked (the last attempt's outcome says why)."""
+    UNREACHABLE = "unreachable"
+    """Never attempted: no stop could reach it, or its stop could not be worked."""
+
+
+@dataclass(frozen=True)
+class PickRecord:
+    """One head of the sequence and what happened to it."""
+
+    point: int
+    """Index into the sequenced points."""
+    head: int
+    """Field head index (-1 if the caller gave bare points)."""
+    outcome: PickOutcome
+    arrive_time_s: float
+    """When the approach ended and the TCP was within tolerance (or the wait gave up); like
+    ``done_time_s``, on the executor's clock (in a trial it starts with the drive to the stop)."""
+    done_time_s: float
+    """When the retreat ended."""
+    max_dwell_error_mm: float
+
+    @property
+    def picked(self) -> bool:
+        return self.outcome is PickOutcome.PICKED
+
+
+@dataclass(frozen=True)
+class Trace:
+    """Sampled time series of an executor's run, for replays (arm frame, SI units)."""
+
+    time: NDArray[np.float64]
+    """Sample times (s, executor clock) of the sensor columns."""
+    qpos_time: NDArray[np.float64]
+    """Times of the ``qpos`` rows (after each kept step)."""
+    qpos: NDArray[np.float64]
+    tcp: NDArray[np.float64]
+    reference_tcp: NDArray[np.float64]
+    tracking_error: NDArray[np.float64]
+    loop_gap: NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class DriveResult:
+    """The chassis driving to a stop with the arm held at home, as the physics measured it."""
+
+    arrived: bool
+    """Settled within the arrival tolerance and speed before the timeout."""
+    time_s: float
+    """From the drive's start to settled (or to giving up)."""
+    chassis_x: float
+    """Where the chassis stands at the end (m, measured)."""
+    energy_j: float
+    """Chassis drive work, sum of |F v| dt (J)."""
+    arm_energy_j: float
+    """Shoulder work holding home during the drive (J)."""
+    collateral_contacts: int
+    diverged: str | None = None
+
+    @property
+    def problem(self) -> str:
+        """Why the stop cannot be worked after this drive ('' when it can)."""
+        if self.diverged:
+            return f"the simulation diverged during the drive: {self.diverged}"
+        if not self.arrived:
+            return "the chassis did not settle at the stop"
+        return ""
+
+
+@dataclass(frozen=True)
+class ExecutionResult:
+    """A picking sequence executed at one stop; every figure is the picks' alone (not the drive's)."""
+
+    executed_time_s: float
+    predicted_time_s: float
+    path_length_m: float
+    """TCP path length in the physics (m)."""
+    planned_path_length_m: float
+    planned_route: NDArray[np.float64]
+    """(K, 3) the planned TCP polyline (arm frame, m), arches included."""
+    picks: list[PickRecord]
+    unreachable: list[UnreachableHead]
+    """Heads skipped before execution (the reach test), with the reason."""
+    collateral_contacts: int
+    """Onsets of arm contact with crop geoms other than the capitulum being picked."""
+    collateral_geoms: list[str]
+    max_tracking_error_mm: float
+    rms_tracking_error_mm: float
+    max_loop_violation_mm: float
+    effort_rms_nm: float
+    """RMS of each shoulder's actuator torque over the picks (N m). The arm's weight is
+    carried by MuJoCo's gravity compensation, outside the actuators, so it is not
+    included (assets/delta_arm/README.md)."""
+    energy_j: float
+    """Mechanical work of the shoulder actuators, sum of |torque x rate| dt (J); weight excluded."""
+    chassis_energy_j: float
+    """Chassis drive work while the picks ran (the servo holding the stop), J."""
+    chassis_x: float
+    """Where the chassis stood at the end of the picks (m, measured)."""
+    started_at_s: float = 0.0
+    """Executor clock when the picks began (after the drive, in a trial); pick times count from 0."""
+    diverged: str | None = None
+    """Why and when the simulation stopped early, or None."""
+    trace: Trace | None = dataclasses.field(default=None, repr=False)
+    """The executor's whole trace (drive included), when it kept one."""
+
+    @property
+    def picked(self) -> int:
+        return sum(p.picked for p in self.picks)
+
+    @property
+    def missed(self) -> int:
+        return sum(not p.picked for p in self.picks)
+
+    @property
+    def prediction_error(self) -> float:
+        """(executed - predicted) / predicted."""
+        return self.executed_time_s / self.predicted_time_s - 1.0 if self.predicted_time_s else 0.0
+
+    def summary(self) -> dict[str, object]:
+        """The JSON ``safpick run --json`` writes."""
+        return {
+            "executed_time_s": self.executed_time_s,
+            "predicted_time_s": self.predicted_time_s,
+            "prediction_error": self.prediction_error,
+            "path_length_m": self.path_length_m,
+            "planned_path_length_m": self.planned_path_length_m,
+            "picked": self.picked,
+            "missed": self.missed,
+            "missed_heads": [{"head": p.head, "reason": str(p.outcome)} for p in self.picks if not p.picked],
+            "unreachable": len(self.unreachable),
+            "unreachable_heads": [dataclasses.asdict(u) for u in self.unreachable],
+            "collateral_contacts": self.collateral_contacts,
+            "collateral_geoms": self.collateral_geoms,
+            "max_tracking_error_mm": self.max_tracking_error_mm,
+            "rms_tracking_error_mm": self.rms_tracking_error_mm,
+            "max_loop_violation_mm": self.max_loop_violation_mm,
+            "effort_rms_nm": self.effort_rms_nm,
+            "energy_j": self.energy_j,
+            "drive_energy_j": self.chassis_energy_j,
+            "diverged": self.diverged,
+            "pick_times_s": [p.done_time_s for p in self.picks],
+        }
+
+
+# -- field trials ------------------------------------------------------------------------------
+
+
+class HeadKey(NamedTuple):
+    """A head of a trial: its row and its index in that row's field."""
+
+    row: int
+    head: int
+
+
+@dataclass(frozen=True)
+class HeadAccount:
+    """How a trial left one head of the worked rows, and where that was decided."""
+
+    row: int
+    head: int
+    status: HeadStatus
+    reason: str
+    """The last attempt's outcome, or why it was never attempted."""
+    stop: int
+    """The stop that decided it (-1: outside every stop's workspace footprint)."""
+
+    @property
+    def key(self) -> HeadKey:
+        return HeadKey(self.row, self.head)
+
+
+@dataclass(frozen=True)
+class StopOutcome:
+    """What happened at one stop of a trial (plain numbers, one row of results.csv)."""
+
+    row: int
+    stop: int
+    chassis_x: float
+    """Measured chassis position while picking (m)."""
+    heads: int
+    """Heads sequenced here: reachable and not picked at an earlier stop."""
+    picked: int
+    missed: int
+    """Sequenced heads the physics did not pick here (a later stop may still pick them)."""
+    skipped: int
+    """Sequenced heads the executor's reach check refused (approach point out of reach)."""
+    tour_length_m: float
+    """Planned closed tour from home through the heads, straight-line length (m)."""
+    tour_cost: float
+    """The planner's objective value: m, m^2, or for ``time`` s (see motion.planning_time_matrix)."""
+    predicted_time_s: float
+    picking_time_s: float
+    """Executed in the physics, from arrival at the stop to the arm back home."""
+    driving_time_s: float
+    """Executed driving from the previous stop, settle included."""
+    planning_time_s: float
+    path_length_m: float
+    """Executed TCP path of the picks in the arm frame (m)."""
+    collateral_contacts: int
+    """Onsets of arm contact with crop other than the head being picked, drive included."""
+    energy_j: float
+    """Shoulder actuators' mechanical work (J), arm weight excluded, the hold during the drive included."""
+    drive_energy_j: float
+    """Chassis drive work (J)."""
+    max_tracking_error_mm: float
+    """Of the picks (the drive's sway at home is far smaller)."""
+    diverged: str = ""
+
+    WALL_CLOCK: typing.ClassVar[tuple[str, ...]] = ("planning_time_s",)
+    """Fields measured on the computer's clock; everything else is the same for the same seed."""
+
+    @classmethod
+    def physics_columns(cls) -> list[str]:
+        """The fields results.csv holds, in order: everything but the clock's."""
+        return [f.name for f in dataclasses.fields(cls) if f.name not in cls.WALL_CLOCK]
+
+    def physics(self) -> dict[str, object]:
+        return {k: getattr(self, k) for k in self.physics_columns()}
+
+    def clock(self) -> dict[str, float]:
+        return {k: getattr(self, k) for k in sorted(self.WALL_CLOCK)}
+
+
+@dataclass(frozen=True)
+class TrialTotals:
+    """A whole trial's physics, summed over its stops (the headland turns counted as driving)."""
+
+    heads: int
+    picked: int
+    missed: int
+    unreachable: int
+    picking_time_s: float
+    driving_time_s: float
+    executed_time_s: float
+    heads_per_hour: float
+    """Picked over executed time."""
+    path_length_m: float
+    tour_length_m: float
+    predicted_time_s: float
+    collateral_contacts: int
+    energy_j: float
+    """Shoulder and chassis work together (J)."""
+
+
+@dataclass(frozen=True)
+class StopReplay:
+    """What a replay needs of one stop: its cell, the executor's trace, the execution (if any ran)."""
+
+    row: int
+    stop: Stop
+    cell: Cell
+    trace: Trace | None
+    execution: ExecutionResult | None
+    planner: str
+
+
+@dataclass(frozen=True)
+class TrialResult:
+    scenario: str
+    planner: str
+    objective: str
+    seed: int
+    fields: tuple[Field, ...]
+    """Each worked row's field (row r drawn r row spacings to the side in replays)."""
+    stops: list[StopOutcome]
+    stop_start_s: list[float]
+    """When each stop began on the trial's clock (its drive included), turns between rows counted."""
+    heads: dict[HeadKey, HeadAccount]
+    """Every head of the worked rows, once."""
+    row_change_time_s: float
+    wall_time_s: float
+    replays: list[StopReplay] = dataclasses.field(default_factory=list, repr=False)
+    """Per stop, for a replay (kept when asked)."""
+
+    @property
+    def planning_time_s(self) -> float:
+        return sum(s.planning_time_s for s in self.stops)
+
+    @property
+    def end_time_s(self) -> float:
+        """The trial's clock when its last stop ended."""
+        if not self.stops:
+            return 0.0
+        last = self.stops[-1]
+        return self.stop_start_s[-1] + last.driving_time_s + last.picking_time_s
+
+    def totals(self) -> TrialTotals:
+        picked = sum(s.picked for s in self.stops)
+        picking = sum(s.picking_time_s for s in self.stops)
+        driving = sum(s.driving_time_s for s in self.stops) + self.row_change_time_s
+        status = [h.status for h in self.heads.values()]
+        total = picking + driving
+        return TrialTotals(
+            heads=len(self.heads),
+            picked=picked,
+            missed=status.count(HeadStatus.MISSED),
+            unreachable=status.count(HeadStatus.UNREACHABLE),
+            picking_time_s=picking,
+            driving_time_s=driving,
+            executed_time_s=total,
+            heads_per_hour=3600.0 * picked / total if total > 0 else 0.0,
+            path_length_m=sum(s.path_length_m for s in self.stops),
+            tour_length_m=sum(s.tour_length_m for s in self.stops),
+            predicted_time_s=sum(s.predicted_time_s for s in self.stops),
+            collateral_contacts=sum(s.collateral_contacts for s in self.stops),
+            energy_j=sum(s.energy_j + s.drive_energy_j for s in self.stops),
+        )
+
+
+# -- a sweep's run record ------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class RunKey:
+    """What a run compares: the statistics group and pair runs by these."""
+
+    scenario: str
+    planner: str
+    """The planner's label, parameters included (``aco[ants=20]``)."""
+    objective: str
+    seed: int
+
+    @property
+    def field(self) -> tuple[str, str, int]:
+        """The field a run worked (every planner of a sweep works the same one)."""
+        return self.scenario, self.objective, self.seed
+
+
+class RecordError(ValueError):
+    """A run file that does not hold a run record of this shape."""
+
+
+@dataclass(frozen=True)
+class RunRecord:
+    """One sweep run as its run file holds it: identity, physics, clock."""
+
+    run_id: str
+    key: RunKey
+    scenario_sha256: str
+    planner_params: dict[str, object]
+    overrides: dict[str, float | int | None]
+    """The sweep's ``row_length`` and ``rows`` overrides (None: the scenario's own)."""
+    row_length: float
+    rows: int
+    totals: TrialTotals
+    stops: list[StopOutcome]
+    heads: list[HeadAccount]
+    wall_time_s: float
+    planning_time_s: float
+    replay: str | None = None
+    """Path of the run's Rerun replay, once stored."""
+
+    @property
+    def completed(self) -> bool:
+        """The physics completed every stop (no divergence, every chassis settled)."""
+        return not any(s.diverged for s in self.stops)
+
+    def problems(self) -> list[str]:
+        return [f"row {s.row} stop {s.stop}: {s.diverged}" for s in self.stops if s.diverged]
+
+    def physics(self) -> dict[str, object]:
+        """The deterministic part: the same for the same seed on any machine."""
+        return {
+            "totals": dataclasses.asdict(self.totals),
+            "stops": [s.physics() for s in self.stops],
+            "heads": [dataclasses.asdict(h) for h in self.heads],
+        }
+
+    def to_json(self) -> dict[str, object]:
+        return {
+            "run_id": self.run_id,
+            "key": dataclasses.asdict(self.key),
+            "scenario_sha256": self.scenario_sha256,
+            "planner_params": self.planner_params,
+            "overrides": self.overrides,
+            "row_length": self.row_length,
+            "rows": self.rows,
+            "physics": self.physics(),
+            "clock": {
+                "wall_time_s": self.wall_time_s,
+                "planning_time_s": self.planning_time_s,
+                "stops": [s.clock() for s in self.stops],
+            },
+            "replay": self.replay,
+        }
+
+    @classmethod
+    def from_json(cls, data: object) -> RunRecord:
+        """The record of a run file's JSON; :class:`RecordError` names what is missing or wrong."""
+        try:
+            physics, clock = data["physics"], data["clock"]
+            stops = [
+                StopOutcome(**stop, **times)
+                for stop, times in zip(physics["stops"], clock["stops"], strict=True)
+            ]
+            heads = [HeadAccount(**{**h, "status": HeadStatus(h["status"])}) for h in physics["heads"]]
+            return cls(
+                run_id=str(data["run_id"]),
+                key=RunKey(**data["key"]),
+                scenario_sha256=str(data["scenario_sha256"]),
+                planner_params=dict(data["planner_params"]),
+                overrides=dict(data["overrides"]),
+                row_length=data["row_length"],
+                rows=data["rows"],
+                totals=TrialTotals(**physics["totals"]),
+                stops=stops,
+                heads=heads,
+                wall_time_s=clock["wall_time_s"],
+                planning_time_s=clock["planning_time_s"],
+                replay=data.get("replay"),
+            )
+        except (KeyError, TypeError, ValueError, AttributeError) as exc:
+            raise RecordError(f"not a run record ({type(exc).__name__}: {exc})") from None
+
+
+class RunOutput(NamedTuple):
+    """What a sweep worker sends back: the record, and the replay's bytes when one was asked for."""
+
+    record: RunRecord
+    replay_rrd: bytes | None = None
