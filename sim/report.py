@@ -145,6 +145,29 @@ def fastest(table: dict) -> object:
     )
 
 
+def showcase_run(records: list[RunRecord]) -> int:
+    """Index of the run a trial replays: the first seed of the fastest (planner, objective) on the
+    first scenario, among those that picked the most heads."""
+    first = records[0].key.scenario
+    runs: dict[tuple[str, str], list[RunRecord]] = {}
+    for r in records:
+        if r.key.scenario == first:
+            runs.setdefault((r.key.planner, r.key.objective), []).append(r)
+    table = {
+        k: {
+            "picked": float(np.mean([r.totals.picked for r in v])),
+            "executed_time_s": (float(np.mean([r.totals.executed_time_s for r in v])), math.nan),
+        }
+        for k, v in runs.items()
+    }
+    planner, objective = fastest(table)
+    return next(
+        i
+        for i, r in enumerate(records)
+        if (r.key.scenario, r.key.planner, r.key.objective) == (first, planner, objective)
+    )
+
+
 def problems(records: list[RunRecord]) -> list[str]:
     """One line per run whose physics diverged or whose chassis did not settle somewhere."""
     return [
