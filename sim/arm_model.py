@@ -307,7 +307,7 @@ def build_arm_spec(
     """The robot (arm + chassis), assembled at home, with materials, actuators and a home key.
 
     Simulation options (timestep, solver) are set by :mod:`sim.cell` from the
-    scenario; those set here are the defaults known to work (DESIGN.md).
+    scenario (:class:`SimConfig`); those set here are its defaults.
     """
     geometry = geometry or DeltaGeometry()
     dynamics = dynamics or ArmDynamics()
@@ -328,93 +328,119 @@ def build_arm_spec(
     _visual(base, type=mujoco.mjtGeom.mjGEOM_MESH, meshname="base_plate", material="aluminium")
 
     theta_home = home_angles(geometry)
-    shoulders = shoulder_positions(geometry)
-    elbows = elbow_positions(geometry, theta_home)[0]
-    attach = platform_offsets(geometry)
-    tcp_home = geometry.home_tcp
-    platform_home = tcp_home + np.array([0.0, 0.0, geometry.tcp_offset])
-    half_w = geometry.rod_spacing / 2
-
+    platform_home = geometry.home_tcp + np.array([0.0, 0.0, geometry.tcp_offset])
     for arm in names.ARMS:
-        phi = geometry.shoulder_azimuths[arm]
-        tangent = np.array([-math.sin(phi), math.cos(phi), 0.0])
-        # Motor housing on the base, outside the moving chain.
-        _visual(
-            base,
-            type=mujoco.mjtGeom.mjGEOM_CYLINDER,
-            size=[0.045, 0.05, 0],
-            pos=list(shoulders[arm] - 0.07 * tangent),
-            quat=list(_quat_from_z(tangent)),
-            material="steel",
+        _add_arm_chain(base, geometry, dynamics, arm, theta_home, platform_home)
+    _add_platform(spec, geometry, dynamics, platform_home + np.array([0.0, 0.0, chassis.mount_height]))
+    _add_shoulder_actuators(spec, geometry, dynamics)
+    _add_sensors(spec)
+    drive = spec.add_actuator(
+        name=names.CHASSIS_ACTUATOR,
+        target=names.CHASSIS_JOINT,
+        trntype=mujoco.mjtTrn.mjTRN_JOINT,
+    )
+    drive.set_to_position(kp=chassis.drive_kp, kv=chassis.drive_kv)
+    drive.ctrlrange = [-1000.0, 1000.0]
+    drive.forcerange = [-chassis.max_drive_force, chassis.max_drive_force]
+    return spec
+
+
+def _arm_tangent(geometry: DeltaGeometry, arm: int) -> np.ndarray:
+    """Horizontal unit vector along arm ``arm``'s shoulder hinge axis (base frame)."""
+    phi = geometry.shoulder_azimuths[arm]
+    return np.array([-math.sin(phi), math.cos(phi), 0.0])
+
+
+def _add_arm_chain(
+    base: mujoco.MjsBody,
+    geometry: DeltaGeometry,
+    dynamics: ArmDynamics,
+    arm: int,
+    theta_home: np.ndarray,
+    platform_home: np.ndarray,
+) -> None:
+    """One arm at home: the motor housing, the upper arm on its shoulder hinge, and the two
+    forearm rods on ball joints, whose tips the loop closures tie to the platform."""
+    phi = geometry.shoulder_azimuths[arm]
+    tangent = _arm_tangent(geometry, arm)
+    shoulder = shoulder_positions(geometry)[arm]
+    half_w = geometry.rod_spacing / 2
+    # Motor housing on the base, outside the moving chain.
+    _visual(
+        base,
+        type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+        size=[0.045, 0.05, 0],
+        pos=list(shoulder - 0.07 * tangent),
+        quat=list(_quat_from_z(tangent)),
+        material="steel",
+    )
+    # Upper-arm frame: x radial-outward along the arm, y the hinge axis. Rotating
+    # about +y by +theta lowers the elbow, matching sim.robot's convention.
+    q_arm = _quat_mul(
+        _quat_about_z(phi),
+        np.array([math.cos(theta_home[arm] / 2), 0, math.sin(theta_home[arm] / 2), 0]),
+    )
+    upper = base.add_body(name=names.upper_arm_body(arm), pos=list(shoulder), quat=list(q_arm), gravcomp=1)
+    upper.add_joint(
+        name=names.shoulder_joint(arm),
+        type=mujoco.mjtJoint.mjJNT_HINGE,
+        axis=[0, 1, 0],
+        ref=float(theta_home[arm]),
+        range=[geometry.joint_min, geometry.joint_max],
+        armature=dynamics.shoulder_armature,
+        damping=dynamics.shoulder_damping,
+    )
+    tube_mass = 0.8 * dynamics.upper_arm_mass
+    upper.add_geom(
+        type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+        fromto=[0, 0, 0, geometry.upper_arm, 0, 0],
+        size=[0.018, 0, 0],
+        mass=tube_mass,
+        material="carbon",
+        contype=0,
+        conaffinity=CROP_BIT,
+    )
+    upper.add_geom(
+        type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+        fromto=[geometry.upper_arm, -half_w, 0, geometry.upper_arm, half_w, 0],
+        size=[0.012, 0, 0],
+        mass=dynamics.upper_arm_mass - tube_mass,
+        material="aluminium",
+        contype=0,
+        conaffinity=CROP_BIT,
+    )
+    elbow = elbow_positions(geometry, theta_home)[0][arm]
+    rod_dir_world = (platform_home + platform_offsets(geometry)[arm]) - elbow
+    q_rod = _quat_from_z(_rotate(_conjugate(q_arm), rod_dir_world))
+    for rod, side in zip(names.RODS, (-1.0, 1.0), strict=True):
+        rod_body = upper.add_body(
+            name=names.rod_body(arm, rod),
+            pos=[geometry.upper_arm, side * half_w, 0],
+            quat=list(q_rod),
+            gravcomp=1,
         )
-        # Upper-arm frame: x radial-outward along the arm, y the hinge axis. Rotating
-        # about +y by +theta lowers the elbow, matching sim.robot's convention.
-        q_arm = _quat_mul(
-            _quat_about_z(phi),
-            np.array([math.cos(theta_home[arm] / 2), 0, math.sin(theta_home[arm] / 2), 0]),
+        rod_body.add_joint(
+            name=names.rod_joint(arm, rod),
+            type=mujoco.mjtJoint.mjJNT_BALL,
+            damping=dynamics.rod_spin_damping,
         )
-        upper = base.add_body(
-            name=names.upper_arm_body(arm), pos=list(shoulders[arm]), quat=list(q_arm), gravcomp=1
-        )
-        upper.add_joint(
-            name=names.shoulder_joint(arm),
-            type=mujoco.mjtJoint.mjJNT_HINGE,
-            axis=[0, 1, 0],
-            ref=float(theta_home[arm]),
-            range=[geometry.joint_min, geometry.joint_max],
-            armature=dynamics.shoulder_armature,
-            damping=dynamics.shoulder_damping,
-        )
-        tube_mass = 0.8 * dynamics.upper_arm_mass
-        upper.add_geom(
+        rod_body.add_geom(
             type=mujoco.mjtGeom.mjGEOM_CAPSULE,
-            fromto=[0, 0, 0, geometry.upper_arm, 0, 0],
-            size=[0.018, 0, 0],
-            mass=tube_mass,
+            fromto=[0, 0, 0, 0, 0, geometry.forearm],
+            size=[0.007, 0, 0],
+            mass=dynamics.rod_mass,
             material="carbon",
             contype=0,
             conaffinity=CROP_BIT,
         )
-        upper.add_geom(
-            type=mujoco.mjtGeom.mjGEOM_CAPSULE,
-            fromto=[geometry.upper_arm, -half_w, 0, geometry.upper_arm, half_w, 0],
-            size=[0.012, 0, 0],
-            mass=dynamics.upper_arm_mass - tube_mass,
-            material="aluminium",
-            contype=0,
-            conaffinity=CROP_BIT,
-        )
-        rod_dir_world = (platform_home + attach[arm]) - elbows[arm]
-        rod_dir_local = _rotate(_conjugate(q_arm), rod_dir_world)
-        q_rod = _quat_from_z(rod_dir_local)
-        for rod, side in zip(names.RODS, (-1.0, 1.0), strict=True):
-            rod_body = upper.add_body(
-                name=names.rod_body(arm, rod),
-                pos=[geometry.upper_arm, side * half_w, 0],
-                quat=list(q_rod),
-                gravcomp=1,
-            )
-            rod_body.add_joint(
-                name=names.rod_joint(arm, rod),
-                type=mujoco.mjtJoint.mjJNT_BALL,
-                damping=dynamics.rod_spin_damping,
-            )
-            rod_body.add_geom(
-                type=mujoco.mjtGeom.mjGEOM_CAPSULE,
-                fromto=[0, 0, 0, 0, 0, geometry.forearm],
-                size=[0.007, 0, 0],
-                mass=dynamics.rod_mass,
-                material="carbon",
-                contype=0,
-                conaffinity=CROP_BIT,
-            )
-            rod_body.add_site(name=names.rod_tip_site(arm, rod), pos=[0, 0, geometry.forearm])
+        rod_body.add_site(name=names.rod_tip_site(arm, rod), pos=[0, 0, geometry.forearm])
 
-    platform = spec.worldbody.add_body(
-        name=names.PLATFORM_BODY,
-        pos=list(platform_home + np.array([0.0, 0.0, chassis.mount_height])),
-        gravcomp=1,
-    )
+
+def _add_platform(
+    spec: mujoco.MjSpec, geometry: DeltaGeometry, dynamics: ArmDynamics, world_pos: np.ndarray
+) -> None:
+    """The free-floating platform with the nozzle and TCP site, held to the rods by loop closures."""
+    platform = spec.worldbody.add_body(name=names.PLATFORM_BODY, pos=list(world_pos), gravcomp=1)
     platform.add_freejoint(name=names.PLATFORM_JOINT)
     platform.add_geom(
         type=mujoco.mjtGeom.mjGEOM_MESH,
@@ -438,9 +464,10 @@ def build_arm_spec(
         size=[0.004, 0, 0],
         rgba=[1, 0.1, 0.1, 1],
     )
+    attach = platform_offsets(geometry)
+    half_w = geometry.rod_spacing / 2
     for arm in names.ARMS:
-        phi = geometry.shoulder_azimuths[arm]
-        tangent = np.array([-math.sin(phi), math.cos(phi), 0.0])
+        tangent = _arm_tangent(geometry, arm)
         for rod, side in zip(names.RODS, (-1.0, 1.0), strict=True):
             platform.add_site(
                 name=names.platform_site(arm, rod), pos=list(attach[arm] + side * half_w * tangent)
@@ -455,6 +482,9 @@ def build_arm_spec(
                 solimp=list(LOOP_SOLIMP),
             )
 
+
+def _add_shoulder_actuators(spec: mujoco.MjSpec, geometry: DeltaGeometry, dynamics: ArmDynamics) -> None:
+    """Split-PD shoulder servos: a position and a velocity actuator on each hinge, torque-clamped."""
     for arm in names.ARMS:
         pos_act = spec.add_actuator(
             name=names.position_actuator(arm),
@@ -472,18 +502,6 @@ def build_arm_spec(
         vel_act.set_to_velocity(kv=dynamics.kv)
         vel_act.ctrlrange = [-3 * geometry.max_joint_velocity, 3 * geometry.max_joint_velocity]
         vel_act.forcerange = [-dynamics.max_torque, dynamics.max_torque]
-
-    _add_sensors(spec)
-
-    drive = spec.add_actuator(
-        name=names.CHASSIS_ACTUATOR,
-        target=names.CHASSIS_JOINT,
-        trntype=mujoco.mjtTrn.mjTRN_JOINT,
-    )
-    drive.set_to_position(kp=chassis.drive_kp, kv=chassis.drive_kv)
-    drive.ctrlrange = [-1000.0, 1000.0]
-    drive.forcerange = [-chassis.max_drive_force, chassis.max_drive_force]
-    return spec
 
 
 def _add_sensors(spec: mujoco.MjSpec) -> None:
