@@ -412,6 +412,14 @@ def _add_arm_chain(
     elbow = elbow_positions(geometry, theta_home)[0][arm]
     rod_dir_world = (platform_home + platform_offsets(geometry)[arm]) - elbow
     q_rod = _quat_from_z(_rotate(_conjugate(q_arm), rod_dir_world))
+    _add_rods(upper, geometry, dynamics, arm, q_rod)
+
+
+def _add_rods(
+    upper: mujoco.MjsBody, geometry: DeltaGeometry, dynamics: ArmDynamics, arm: int, q_rod: np.ndarray
+) -> None:
+    """The parallelogram's two forearm rods at the elbow, on ball joints, with a site at each tip."""
+    half_w = geometry.rod_spacing / 2
     for rod, side in zip(names.RODS, (-1.0, 1.0), strict=True):
         rod_body = upper.add_body(
             name=names.rod_body(arm, rod),

@@ -378,7 +378,7 @@ def _resumed(
     return records
 
 
-def _started_marker(spec: RunSpec, runner: Callable, replay: bool, markers: str) -> dict:
+def _started_marker(spec: RunSpec, runner: Callable, replay: bool, markers: str) -> RunOutput:
     """Run ``runner`` in a pool worker, leaving ``<run id>.<pid>`` in ``markers`` while it runs."""
     marker = Path(markers) / f"{spec.run_id}.{os.getpid()}"
     marker.touch()
@@ -386,6 +386,25 @@ def _started_marker(spec: RunSpec, runner: Callable, replay: bool, markers: str)
         return runner(spec, replay)
     finally:
         marker.unlink(missing_ok=True)
+
+
+def _charge_deaths(markers: Path, processes: dict, deaths: dict[str, int]) -> bool:
+    """After a pool broke: charge each run whose worker died on its own (the executor terminated
+    the others); True if any was charged. A run charged more than ``MAX_RETRIES`` times stops the sweep."""
+    import signal
+
+    charged = False
+    for marker in markers.iterdir():
+        run_id, _, pid = marker.name.rpartition(".")
+        marker.unlink()
+        process = processes.get(int(pid))
+        if process is None or process.exitcode in (0, -signal.SIGTERM):
+            continue
+        deaths[run_id] += 1
+        charged = True
+        if deaths[run_id] > MAX_RETRIES:
+            raise SweepError(f"run {run_id}: its worker died {deaths[run_id]} times")
+    return charged
 
 
 def _run_on_pool(
@@ -396,7 +415,6 @@ def _run_on_pool(
     runner: Callable,
 ) -> None:
     import multiprocessing
-    import signal
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
     from concurrent.futures.process import BrokenProcessPool
 
@@ -447,18 +465,7 @@ def _run_on_pool(
             if failure is not None:
                 raise failure
             if broken:
-                # Charge the runs whose worker died on its own; the executor terminated the others.
-                charged = False
-                for marker in Path(markers).iterdir():
-                    run_id, _, pid = marker.name.rpartition(".")
-                    marker.unlink()
-                    process = processes.get(int(pid))
-                    if process is None or process.exitcode in (0, -signal.SIGTERM):
-                        continue
-                    deaths[run_id] += 1
-                    charged = True
-                    if deaths[run_id] > MAX_RETRIES:
-                        raise SweepError(f"run {run_id}: its worker died {deaths[run_id]} times")
+                charged = _charge_deaths(Path(markers), processes, deaths)
                 # A break no run is charged with (a worker killed between runs, or by SIGTERM), and
                 # after which nothing finished, counts here, or such a pool would rebuild forever.
                 progressed = len(order) - len(todo) > finished_before
