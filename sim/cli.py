@@ -13,14 +13,13 @@ import math
 import os
 import shlex
 import sys
-import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 
 from sim import __version__
-from sim.robot import Reach
+from sim.atomic import write_atomically
 from sim.scenario import DEFAULT_SCENARIO, ScenarioError, shipped_names
 
 
@@ -28,34 +27,20 @@ class UserError(Exception):
     """A mistake the user can fix; printed as one line."""
 
 
-def _write_atomically(path: Path, text: str | bytes) -> None:
-    """Write to a temporary file beside ``path``, then rename: a reader never sees half a file."""
+def _write_output(path: Path | str, data: str | bytes) -> None:
+    """Write a file the user named, whole or not at all (sim.atomic); a failure is one line."""
     path = Path(path)
     if path.is_dir():
         raise UserError(f"{path}: is a directory; give a file name")
     try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+        write_atomically(path, data)
     except OSError as exc:
         raise UserError(f"{path}: cannot write ({exc.strerror})") from None
-    try:
-        with os.fdopen(fd, "wb") as handle:
-            handle.write(text.encode("utf-8") if isinstance(text, str) else text)
-        _usual_mode(Path(tmp))
-        os.replace(tmp, path)
-    except OSError as exc:
-        Path(tmp).unlink(missing_ok=True)
-        raise UserError(f"{path}: cannot write ({exc.strerror})") from None
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
-def _usual_mode(path: Path) -> None:
-    """mkstemp makes files private; give ``path`` the mode a plain open() would."""
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(path, 0o666 & ~umask)
+def _write_json(path: Path | str, payload: object) -> None:
+    """``payload`` as the indented JSON every ``--json`` option writes."""
+    _write_output(path, json.dumps(payload, indent=2) + "\n")
 
 
 def _check_output(path: str | None) -> None:
@@ -79,16 +64,6 @@ def _check_folder(folder: Path, label: str) -> None:
         raise UserError(f"{label}: cannot write there (no permission in {existing})")
 
 
-def _write_mjcf(cell, path: Path) -> None:
-    """The compiled cell as MJCF with its meshes copied beside it, so the folder is portable."""
-    path = Path(path)
-    mesh_dir = Path(cell.spec.meshdir)
-    xml = cell.spec.to_xml().replace(f'meshdir="{mesh_dir}"', f'meshdir="{path.stem}_meshes"')
-    for mesh in sorted(mesh_dir.glob("*.stl")):
-        _write_atomically(path.parent / f"{path.stem}_meshes" / mesh.name, mesh.read_bytes())
-    _write_atomically(path, xml)
-
-
 def _load_scenario(name: str, seed: int | None):
     from sim import scenario as scenario_mod
 
@@ -96,125 +71,9 @@ def _load_scenario(name: str, seed: int | None):
     return loaded.with_seed(seed) if seed is not None else loaded
 
 
-MAX_OPTIMUM_N = 80
-"""``plan`` tries to prove the optimum for the gap only up to this many heads."""
-MAX_LOOP_GAP = 1.0e-3
-"""A step check fails above this loop-closure gap (m): the physics is then too coarse to trust."""
-MAX_TILT_DEG = 1.0
-
-
-def _scene_summary(cell, step_report, stop_index: int = 0) -> dict:
-    model, field_, sc = cell.model, cell.field, cell.scenario
-    crop_collide = int(np.sum(model.geom_contype != 0))
-    arm_collide = int(np.sum(model.geom_conaffinity != 0))
-    stops = []
-    for stop in cell.stops:
-        stops.append(
-            {
-                "index": stop.index,
-                "chassis_x_m": round(stop.chassis_x, 6),
-                "in_workspace": len(stop.in_workspace),
-                "reachable": len(stop.reachable),
-                "unreachable": int(sum(stop.unreachable.values())),
-                "unreachable_by_reason": stop.unreachable,
-            }
-        )
-    worked = field_.worked_row_heads()
-    summary = {
-        "scenario": sc.name,
-        "file": str(sc.path) if sc.path else None,
-        "seed": sc.seed,
-        "model": {
-            "bodies": model.nbody,
-            "dof": model.nv,
-            "nq": model.nq,
-            "equality_constraints": model.neq,
-            "actuators": model.nu,
-            "geoms": model.ngeom,
-            "crop_collision_geoms": crop_collide,
-            "arm_collision_geoms": arm_collide,
-            "sensors": model.nsensor,
-            "timestep_s": model.opt.timestep,
-            "control_dt_s": sc.sim.control_dt,
-            "n_substeps": sc.sim.n_substeps,
-        },
-        "field": {
-            "kind": field_.metadata.get("kind"),
-            "heads": field_.n_heads,
-            "plants": field_.n_plants,
-            "worked_row_heads": len(worked),
-            "occluded_heads": int(np.sum(field_.head_occluded)),
-        },
-        "stops": stops,
-        "paper_units_per_metre": (1.0 / sc.paper_mapping.scale) if sc.paper_mapping else None,
-        "seed_note": "the explicit field does not depend on the seed" if sc.is_explicit else None,
-    }
-    if step_report is not None:
-        summary["step"] = {
-            "simulated_s": step_report.seconds,
-            "steps": step_report.steps,
-            "steps_per_second": step_report.steps_per_second,
-            "real_time_factor": step_report.real_time_factor,
-            "max_loop_violation_mm": step_report.max_loop_violation * 1e3,
-            "max_platform_tilt_deg": float(np.degrees(step_report.max_tilt)),
-            "max_tracking_error_mm": step_report.max_tracking_error * 1e3,
-            "warnings": step_report.warnings,
-            "finite": step_report.finite,
-            "stop": stop_index,
-        }
-    return summary
-
-
-def _print_summary(summary: dict) -> None:
-    m, f = summary["model"], summary["field"]
-    print(f"scenario  {summary['scenario']} (seed {summary['seed']})  {summary['file'] or ''}")
-    print(
-        f"model     {m['bodies']} bodies, {m['dof']} dof (nq {m['nq']}), "
-        f"{m['equality_constraints']} loop-closure equalities, {m['actuators']} actuators, "
-        f"{m['geoms']} geoms ({m['arm_collision_geoms']} arm and {m['crop_collision_geoms']} crop "
-        f"collision geoms), {m['sensors']} sensors"
-    )
-    print(
-        f"timing    timestep {m['timestep_s'] * 1e3:g} ms, control every {m['control_dt_s'] * 1e3:g} ms "
-        f"({m['n_substeps']} substeps)"
-    )
-    plants = f" on {f['plants']} plants" if f["plants"] else " (explicit list)"
-    print(
-        f"field     {f['heads']} heads{plants}; {f['worked_row_heads']} on the worked row, "
-        f"{f['occluded_heads']} occluded"
-    )
-    if summary.get("seed_note"):
-        print(f"note      {summary['seed_note']}")
-    if summary["paper_units_per_metre"]:
-        print(f"units     1 m = {summary['paper_units_per_metre']:.4g} paper units (unit-cube mapping)")
-    print("stops     stop  chassis_x/m  in_workspace  reachable  not_pickable")
-    for s in summary["stops"]:
-        why = ", ".join(f"{n}: {Reach[k].description}" for k, n in s["unreachable_by_reason"].items())
-        print(
-            f"          {s['index']:>4}  {s['chassis_x_m']:>11.3f}  {s['in_workspace']:>12}  "
-            f"{s['reachable']:>9}  {s['unreachable']:>12}" + (f"  ({why})" if why else "")
-        )
-    print(
-        "          not_pickable: heads over the workspace's footprint (or listed for the stop) "
-        "that no pick can reach, by reason"
-    )
-    counts = [s["in_workspace"] for s in summary["stops"]]
-    if len(counts) > 1:
-        print(f"          mean heads in workspace per stop: {np.mean(counts):.1f}")
-    if "step" in summary:
-        st = summary["step"]
-        print(
-            f"step      {st['simulated_s']:.2f} s of random smooth shoulder moves at stop {st['stop']}: "
-            f"{st['steps_per_second']:,.0f} steps/s ({st['real_time_factor']:.1f}x real time), "
-            f"loop gap <= {st['max_loop_violation_mm']:.3f} mm, "
-            f"tilt <= {st['max_platform_tilt_deg']:.3f} deg, "
-            f"tracking <= {st['max_tracking_error_mm']:.2f} mm, warnings: {st['warnings'] or 'none'}"
-        )
-
-
 def cmd_scene(args: argparse.Namespace) -> int:
     from sim import cell as cell_mod
-    from sim import excite
+    from sim import scene
 
     if args.step is not None and not (math.isfinite(args.step) and 0 < args.step <= 3600):
         raise UserError(f"--step must be a number of seconds in (0, 3600], got {args.step}")
@@ -224,32 +83,20 @@ def cmd_scene(args: argparse.Namespace) -> int:
     cell = cell_mod.build_cell(sc)
     if not 0 <= args.stop < len(cell.stops):
         raise UserError(f"--stop {args.stop}: the scenario has stops 0..{len(cell.stops) - 1}")
-    report = None
-    if args.step:
-        data = cell.make_data(cell.stops[args.stop].chassis_x)
-        reference = excite.random_smooth_reference(
-            sc.robot, args.step, sc.sim.control_dt, np.random.default_rng(sc.seed), segment_time=0.6
-        )
-        report = excite.play_reference(cell, data, reference)
-    summary = _scene_summary(cell, report, args.stop)
-    _print_summary(summary)
+    report = scene.step_check(cell, args.stop, args.step) if args.step else None
+    summary = scene.summarise_scene(cell, report, args.stop)
+    print("\n".join(summary.lines()))
     if args.xml:
-        _write_mjcf(cell, Path(args.xml))
+        for path, data in scene.mjcf_files(cell, Path(args.xml)):
+            _write_output(path, data)
         print(f"wrote     {args.xml} (meshes in {Path(args.xml).stem}_meshes/)")
     if args.json:
-        _write_atomically(Path(args.json), json.dumps(summary, indent=2) + "\n")
+        _write_json(args.json, summary.to_json())
         print(f"wrote     {args.json}")
-    if report is not None:
-        problems = []
-        if not report.finite or report.warnings:
-            problems.append("the simulation diverged or warned")
-        if report.max_loop_violation > MAX_LOOP_GAP:
-            problems.append(f"loop-closure gap {report.max_loop_violation * 1e3:.2f} mm exceeds 1 mm")
-        if np.degrees(report.max_tilt) > MAX_TILT_DEG:
-            problems.append(f"platform tilt {np.degrees(report.max_tilt):.2f} deg exceeds 1 deg")
-        if problems:
-            print(f"safpick: error: {'; '.join(problems)} (try a smaller sim.timestep)", file=sys.stderr)
-            return 1
+    problems = summary.step.problems() if summary.step is not None else []
+    if problems:
+        print(f"safpick: error: {'; '.join(problems)} (try a smaller sim.timestep)", file=sys.stderr)
+        return 1
     return 0
 
 
@@ -337,11 +184,13 @@ def _planner_seed(args: argparse.Namespace, sc) -> int:
 def cmd_plan(args: argparse.Namespace) -> int:
     import planner
     from sim import cell as cell_mod
-    from sim.instance import stop_problem
+    from sim.instance import assess_plan, stop_problem
 
     _check_output(args.json)
     if not (math.isfinite(args.optimum_time) and args.optimum_time >= 0):
         raise UserError(f"--optimum-time must be a number of seconds >= 0, got {args.optimum_time}")
+    if args.objective == "time" and args.home == "no":
+        raise UserError("--home no: the time objective always starts and ends at the arm's home pose")
     sc = _load_scenario(args.scenario, args.seed)
     params = _parse_params(args.param or [])
     try:
@@ -357,88 +206,60 @@ def cmd_plan(args: argparse.Namespace) -> int:
         problem = stop_problem(sc, field_, stops[args.stop], args.objective, with_home)
     except ValueError as exc:
         raise UserError(str(exc)) from None
-    instance = problem.instance
-    budget = getattr(solver.params, "evaluations", None)
-    bar = _ProgressBar(budget, args.planner)
-    planner_seed = _planner_seed(args, sc)
+    bar = _ProgressBar(getattr(solver.params, "evaluations", None), args.planner)
     try:
-        result = solver.solve(instance, seed=planner_seed, callback=bar)
+        result = solver.solve(problem.instance, seed=_planner_seed(args, sc), callback=bar)
     except (ValueError, RuntimeError) as exc:
         raise UserError(f"planner '{args.planner}' failed: {exc}") from None
     finally:
         bar.close()
-    optimum = None
-    if args.optimum_time > 0 and instance.n <= MAX_OPTIMUM_N:
-        proof = planner.get("exact", time_limit=args.optimum_time).solve(instance)
-        optimum = proof.cost if proof.optimal else None
-    mapping = sc.paper_mapping
-    unit = "m^2" if args.objective == "squared" else "m"
+    planned = assess_plan(sc, problem, result, args.optimum_time)
+    _print_plan(planned)
+    if args.json:
+        _write_json(args.json, planned.to_json())
+        print(f"wrote     {args.json}")
+    return 0
 
-    def to_paper(value: float | None) -> float | None:
-        if mapping is None or value is None:
-            return None
-        if args.objective == "squared":
-            return mapping.squared_length_to_paper(value)
-        return mapping.length_to_paper(value)
 
-    heads = problem.heads[result.tour.order]
-    if optimum is None:
-        gap = None
-    elif optimum > 0:
-        gap = result.cost / optimum - 1.0
-    else:
-        gap = 0.0 if result.cost == 0 else float("inf")
+def _print_plan(planned) -> None:
+    """``plan``'s report of a :class:`sim.instance.PlannedStop`."""
+    from sim.instance import MAX_OPTIMUM_N
+
+    problem, result, instance = planned.problem, planned.result, planned.problem.instance
     setting = (
         "closed tour from home and back" if instance.has_home else "closed tour without home (the paper's)"
     )
-    print(f"scenario  {sc.name}, stop {args.stop}: {instance.n} heads, {setting}, objective {args.objective}")
+    print(
+        f"scenario  {planned.scenario}, stop {problem.stop.index}: {instance.n} heads, {setting}, "
+        f"objective {problem.objective}"
+    )
     shown = ", ".join(f"{k}={v}" for k, v in result.params.items()) or "defaults"
     print(f"planner   {result.planner} ({shown}), seed {result.seed}")
-    labels = (heads + 1) if mapping is not None else heads
-    what = "paper labels" if mapping is not None else "field head indices"
-    print(f"sequence  ({what}) " + " ".join(str(int(h)) for h in labels))
-    line = f"cost      {result.cost:.6f} {unit}"
-    if mapping is not None:
-        line += f" = {to_paper(result.cost):.4f} paper units"
+    labels = planned.tour_labels
+    what, order = ("paper labels", labels) if labels is not None else ("field head indices", planned.tour)
+    print(f"sequence  ({what}) " + " ".join(str(int(h)) for h in order))
+    unit = planned.cost_unit
+    line = f"cost      {result.cost:.6f} {unit}" + _paper_units(planned, result.cost)
+    if planned.mapping is not None and not planned.in_paper_units:
+        line += " (predicted motion time: no paper-unit equivalent)"
     print(line)
-    if optimum is not None:
-        opt_line = f"optimum   {optimum:.6f} {unit} (proven by the exact solver)"
-        if mapping is not None:
-            opt_line += f" = {to_paper(optimum):.4f} paper units"
-        print(opt_line + f"; gap {100 * gap:.3f}%")
-    elif args.optimum_time <= 0:
+    if planned.optimum_status == "proven":
+        print(
+            f"optimum   {planned.optimum:.6f} {unit} (proven by the exact solver)"
+            + _paper_units(planned, planned.optimum)
+            + f"; gap {100 * planned.gap:.3f}%"
+        )
+    elif planned.optimum_status == "skipped":
         print("optimum   not computed (--optimum-time 0)")
-    elif instance.n > MAX_OPTIMUM_N:
+    elif planned.optimum_status == "too-many-heads":
         print(f"optimum   not computed: {instance.n} heads is more than the {MAX_OPTIMUM_N} it is tried for")
     else:
-        print(f"optimum   not proven within {args.optimum_time:g} s (--optimum-time)")
+        print(f"optimum   not proven within {planned.optimum_time_s:g} s (--optimum-time)")
     print(f"time      {result.planning_time_s * 1e3:.1f} ms planning, {result.evaluations} evaluations")
-    if args.json:
-        payload = {
-            "scenario": sc.name,
-            "stop": args.stop,
-            "objective": args.objective,
-            "home": instance.has_home,
-            "planner": result.planner,
-            "params": result.params,
-            "seed": result.seed,
-            "tour": [int(h) for h in heads],
-            "tour_labels": [int(h) + 1 for h in heads] if mapping is not None else None,
-            "cost": result.cost,
-            "cost_unit": unit,
-            "cost_paper_units": to_paper(result.cost),
-            "optimal_cost": optimum,
-            "optimal_cost_paper_units": to_paper(optimum),
-            "gap": gap,
-            "planning_time_s": result.planning_time_s,
-            "evaluations": result.evaluations,
-            "iterations": result.iterations,
-        }
-        if "front" in result.extra:
-            payload["pareto_front"] = result.extra["front"]
-        _write_atomically(Path(args.json), json.dumps(payload, indent=2) + "\n")
-        print(f"wrote     {args.json}")
-    return 0
+
+
+def _paper_units(planned, value: float) -> str:
+    return f" = {planned.to_paper(value):.4f} paper units" if planned.in_paper_units else ""
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -494,7 +315,7 @@ def cmd_run(args: argparse.Namespace) -> int:
             "wall_time_s": result.wall_time_s,
             "real_time_factor": result.real_time_factor,
         }
-        _write_atomically(Path(args.json), json.dumps(payload, indent=2) + "\n")
+        _write_json(args.json, payload)
         print(f"wrote     {args.json}")
     if ex.diverged:
         print(f"safpick: error: the simulation diverged: {ex.diverged}", file=sys.stderr)
@@ -558,56 +379,28 @@ def _print_run(result, seed: int, replay_time_s: float | None) -> None:
 
 
 def cmd_train(args: argparse.Namespace) -> int:
-    import dataclasses
-    import tomllib
-
     from planner.ptrnet import train as trainer
 
-    values: dict[str, object] = {}
-    if args.config:
-        try:
-            values = tomllib.loads(Path(args.config).read_text(encoding="utf-8"))
-        except FileNotFoundError:
-            raise UserError(f"{args.config}: file not found") from None
-        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-            raise UserError(f"{args.config}: malformed TOML: {exc}") from None
-        known = {f.name for f in dataclasses.fields(trainer.TrainConfig)}
-        for key in values:
-            if key not in known:
-                raise UserError(f"{args.config}: unknown key '{key}' (known: {', '.join(sorted(known))})")
-    for key in ("variant", "steps", "seed", "batch", "n"):
-        if getattr(args, key) is not None:
-            values[key] = getattr(args, key)
-    try:
-        config = trainer.TrainConfig(**values)
-        trainer.resolve_device(args.device)
-    except (TypeError, ValueError) as exc:
-        raise UserError(str(exc)) from None
-    if args.threads:
-        import torch
-
-        torch.set_num_threads(args.threads)
+    if args.threads is not None and args.threads < 1:
+        raise UserError(f"--threads must be >= 1, got {args.threads}")
     out = Path(args.out)
-    if args.resume and not (out / "latest.pt").exists():
-        raise UserError(f"--resume: {out / 'latest.pt'} does not exist")
-    if args.resume:
-        # A resumed run keeps its checkpoint's configuration; only --steps may change it.
-        try:
-            saved = trainer.load_checkpoint(out / "latest.pt")["train_config"]
-        except (ValueError, KeyError) as exc:
-            raise UserError(str(exc)) from None
-        for key in ("variant", "seed", "batch", "n"):
-            given = getattr(args, key)
-            if given is not None and given != saved.get(key):
-                raise UserError(
-                    f"--{key} {given}: {out / 'latest.pt'} was trained with {key} = {saved.get(key)!r}; "
-                    "a resumed run keeps its configuration"
-                )
+    overrides = {key: getattr(args, key) for key in trainer.OVERRIDABLE}
+    try:
+        config = trainer.resolve_config(args.config, overrides, out, resume=args.resume, device=args.device)
+    except ValueError as exc:
+        raise UserError(str(exc)) from None
     _check_output(str(out / "latest.pt"))
     print(f"scoring the validation set ({config.validation_size} instances, n = {config.n}) with LKH ...")
-    reference = trainer.lkh_reference(trainer.validation_set(config.validation_size, config.n))
+    reference = trainer.validation_reference(config)
     try:
-        state = trainer.train(config, out, resume=args.resume, reference_length=reference, device=args.device)
+        state = trainer.train(
+            config,
+            out,
+            resume=args.resume,
+            reference_length=reference,
+            device=args.device,
+            threads=args.threads,
+        )
     except ValueError as exc:
         raise UserError(str(exc)) from None
     rep = trainer.report(state)

@@ -29,7 +29,9 @@ from __future__ import annotations
 import csv
 import math
 import time
-from dataclasses import asdict, dataclass, field
+import tomllib
+from collections.abc import Callable, Mapping
+from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 
 import numpy as np
@@ -223,11 +225,25 @@ def checkpoint_payload(state: TrainState) -> dict:
     }
 
 
-def save(state: TrainState, path: Path) -> None:
+def _write_whole(path: Path, write: Callable[[Path], object]) -> None:
+    """``write(tmp)`` to ``<stem>.tmp`` beside ``path``, then rename: a reader never sees half a file.
+
+    planner may not import sim (so not sim.atomic). The temporary name keeps the
+    stem because ``torch.save`` names its zip archive's root after the file.
+    """
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(".tmp")
-    torch.save(checkpoint_payload(state), tmp)
-    tmp.replace(path)
+    try:
+        write(tmp)
+        tmp.replace(path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+def save(state: TrainState, path: Path) -> None:
+    payload = checkpoint_payload(state)
+    _write_whole(path, lambda tmp: torch.save(payload, tmp))
 
 
 def load_checkpoint(path: Path | str) -> dict:
@@ -263,11 +279,8 @@ def export_weights(source: Path | str, target: Path | str) -> None:
     cannot be resumed. The ablation models ship this way.
     """
     payload = load_checkpoint(source)
-    target = Path(target)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    tmp = target.with_suffix(".tmp")
-    torch.save({key: payload[key] for key in WEIGHT_KEYS}, tmp)
-    tmp.replace(target)
+    weights = {key: payload[key] for key in WEIGHT_KEYS}
+    _write_whole(Path(target), lambda tmp: torch.save(weights, tmp))
 
 
 @dataclass
@@ -339,8 +352,15 @@ def train(
     reference_length: float | None = None,
     progress: bool = True,
     device: str = "cpu",
+    threads: int | None = None,
 ) -> TrainState:
-    """Train to ``config.steps`` steps, checkpointing into ``out``; returns the final state."""
+    """Train to ``config.steps`` steps, checkpointing into ``out``; returns the final state.
+
+    ``threads`` sets torch's CPU threads (None: torch's default), here rather than
+    by the caller, so that only planner.ptrnet imports torch.
+    """
+    if threads:
+        torch.set_num_threads(threads)
     out = Path(out)
     latest = out / "latest.pt"
     state = resume_state(latest, device) if resume and latest.exists() else new_state(config, device)
@@ -406,10 +426,12 @@ def _truncate_log(log_path: Path, step: int) -> None:
         rows = list(csv.reader(handle))
     kept = rows[:1] + [row for row in rows[1:] if row and int(row[0]) <= step]
     if len(kept) != len(rows):
-        tmp = log_path.with_suffix(".tmp")
-        with open(tmp, "w", newline="") as handle:
-            csv.writer(handle).writerows(kept)
-        tmp.replace(log_path)
+
+        def write(tmp: Path) -> None:
+            with open(tmp, "w", newline="") as handle:
+                csv.writer(handle).writerows(kept)
+
+        _write_whole(log_path, write)
 
 
 def plot_log(log_path: Path, png: Path) -> None:
@@ -419,7 +441,8 @@ def plot_log(log_path: Path, png: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    rows = list(csv.DictReader(open(log_path)))
+    with open(log_path, newline="") as handle:
+        rows = list(csv.DictReader(handle))
     if not rows:
         return
     steps = np.array([int(r["step"]) for r in rows])
@@ -440,8 +463,10 @@ def plot_log(log_path: Path, png: Path) -> None:
     for ax in (top, bottom):
         ax.grid(alpha=0.3)
     fig.tight_layout()
-    fig.savefig(png, dpi=110)
-    plt.close(fig)
+    try:
+        _write_whole(png, lambda tmp: fig.savefig(tmp, dpi=110, format=png.suffix.lstrip(".")))
+    finally:
+        plt.close(fig)
 
 
 def report(state: TrainState) -> dict[str, float]:
@@ -457,30 +482,69 @@ def lkh_reference(points: torch.Tensor) -> float:
     return float(np.mean(lengths))
 
 
-def main(argv: list[str] | None = None) -> int:
-    import argparse
-
-    parser = argparse.ArgumentParser(description="Train the pointer network (actor-critic REINFORCE).")
-    parser.add_argument("--variant", choices=VARIANTS, default="full")
-    parser.add_argument("--steps", type=int, default=20_000)
-    parser.add_argument("--batch", type=int, default=256)
-    parser.add_argument("--n", type=int, default=40)
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--threads", type=int, default=None)
-    parser.add_argument("--resume", action="store_true")
-    parser.add_argument("--out", required=True)
-    args = parser.parse_args(argv)
-    if args.threads:
-        torch.set_num_threads(args.threads)
-    config = TrainConfig(variant=args.variant, steps=args.steps, batch=args.batch, n=args.n, seed=args.seed)
-    reference = lkh_reference(validation_set(config.validation_size, config.n))
-    state = train(config, Path(args.out), resume=args.resume, reference_length=reference)
-    print(
-        f"trained {state.step} steps; best greedy validation length {state.best_validation:.4f} "
-        f"(LKH {reference:.4f}, gap {100 * (state.best_validation / reference - 1):.2f}%)"
-    )
-    return 0
+def validation_reference(config: TrainConfig) -> float:
+    """LKH's mean tour length on ``config``'s validation set: what the validation gap is against."""
+    return lkh_reference(validation_set(config.validation_size, config.n))
 
 
-if __name__ == "__main__":
-    raise SystemExit(main())
+OVERRIDABLE = ("variant", "steps", "seed", "batch", "n")
+"""Settings given on the command line (``safpick train --steps`` ...) over the config file's."""
+KEPT_ON_RESUME = ("variant", "seed", "batch", "n")
+"""Settings a resumed run takes from its checkpoint; only ``steps`` may change."""
+
+
+def read_config_file(path: Path | str) -> dict[str, object]:
+    """A TOML file of :class:`TrainConfig` keys; a missing, malformed or misspelt one is refused."""
+    try:
+        values = tomllib.loads(Path(path).read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ValueError(f"{path}: file not found") from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise ValueError(f"{path}: malformed TOML: {exc}") from None
+    known = {f.name for f in fields(TrainConfig)}
+    for key in values:
+        if key not in known:
+            raise ValueError(f"{path}: unknown key '{key}' (known: {', '.join(sorted(known))})")
+    return values
+
+
+def resolve_config(
+    config_file: Path | str | None,
+    overrides: Mapping[str, object | None],
+    out: Path | str,
+    resume: bool = False,
+    device: str = "cpu",
+) -> TrainConfig:
+    """The run's configuration: the file's settings, then the ``overrides`` that are not None.
+
+    Refuses, with a one-line ``ValueError``, a bad setting or device, and a
+    resume without ``out/latest.pt`` or one whose overrides contradict the
+    checkpoint's configuration (messages name the ``safpick train`` options).
+    """
+    values = read_config_file(config_file) if config_file else {}
+    values.update({k: v for k, v in overrides.items() if k in OVERRIDABLE and v is not None})
+    try:
+        config = TrainConfig(**values)
+    except TypeError as exc:  # a value of the wrong type in the file
+        raise ValueError(str(exc)) from None
+    resolve_device(device)
+    if resume:
+        _check_resume(Path(out) / "latest.pt", overrides)
+    return config
+
+
+def _check_resume(latest: Path, overrides: Mapping[str, object | None]) -> None:
+    """A resumed run keeps its checkpoint's configuration; only the number of steps may change."""
+    if not latest.exists():
+        raise ValueError(f"--resume: {latest} does not exist")
+    try:
+        saved = load_checkpoint(latest)["train_config"]
+    except KeyError as exc:
+        raise ValueError(str(exc)) from None
+    for key in KEPT_ON_RESUME:
+        given = overrides.get(key)
+        if given is not None and given != saved.get(key):
+            raise ValueError(
+                f"--{key} {given}: {latest} was trained with {key} = {saved.get(key)!r}; "
+                "a resumed run keeps its configuration"
+            )
