@@ -581,20 +581,29 @@ def cmd_planners(args: argparse.Namespace) -> int:
     return 0
 
 
-def _add_stop_planning_options(parser: argparse.ArgumentParser) -> None:
-    """The options ``plan`` and ``run`` share: which stop, which planner, which seeds."""
-    parser.add_argument("scenario", nargs="?", default=DEFAULT_SCENARIO, help=f"default: {DEFAULT_SCENARIO}")
-    parser.add_argument("--planner", required=True, help="a name from 'safpick planners'")
-    parser.add_argument("--stop", type=int, default=0, help="chassis stop index (default 0)")
-    parser.add_argument("--seed", type=int, help="field and planner seed (default: the scenario's)")
-    parser.add_argument(
-        "--planner-seed", type=int, help="planner seed alone, keeping the field (default: --seed)"
-    )
-    parser.add_argument("--param", action="append", metavar="KEY=VALUE", help="planner parameter, repeatable")
+OBJECTIVE_CHOICES = ("euclidean", "squared", "time")
+"""sim.instance.OBJECTIVES, spelt out: importing sim.instance (and the planners) would slow --help."""
+TRAIN_VARIANTS = ("baseline", "dema", "nodist-dema", "dema-prune", "full")
+"""planner.ptrnet.train.VARIANTS, spelt out: importing it would load torch for --help."""
+
+
+class _HelpFormatter(argparse.HelpFormatter):
+    """Each option's help ends with its default, where it has one that the text does not already give."""
+
+    def _get_help_string(self, action: argparse.Action) -> str | None:
+        text = action.help or ""
+        no_default = any(action.default is nothing for nothing in (None, False, argparse.SUPPRESS))
+        if no_default or "default" in text or not action.option_strings:
+            return action.help
+        return f"{text} (default: %(default)s)"
 
 
 class _Parser(argparse.ArgumentParser):
-    """argparse, but a usage mistake is one line, like every other error here."""
+    """argparse, but a usage mistake is one line, like every other error here; help shows defaults."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        kwargs.setdefault("formatter_class", _HelpFormatter)
+        super().__init__(*args, **kwargs)
 
     def error(self, message: str) -> None:  # type: ignore[override]
         self.exit(2, f"safpick: error: {message} (see '{self.prog} --help')\n")
@@ -611,7 +620,16 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"safpick {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    for add_command in (_add_scene, _add_view, _add_plan, _add_run, _add_train, _add_trial, _add_planners):
+        add_command(sub)
+    return parser
 
+
+def _add_scenario_argument(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("scenario", nargs="?", default=DEFAULT_SCENARIO, help=f"default: {DEFAULT_SCENARIO}")
+
+
+def _add_scene(sub) -> None:
     scene = sub.add_parser(
         "scene",
         help="build the picking cell for a scenario and summarise it",
@@ -621,9 +639,9 @@ def build_parser() -> argparse.ArgumentParser:
             "and a JSON summary."
         ),
     )
-    scene.add_argument("scenario", nargs="?", default=DEFAULT_SCENARIO, help=f"default: {DEFAULT_SCENARIO}")
+    _add_scenario_argument(scene)
     scene.add_argument("--seed", type=int, help="field seed (overrides the scenario's)")
-    scene.add_argument("--stop", type=int, default=0, help="chassis stop for --step (default 0)")
+    scene.add_argument("--stop", type=int, default=0, help="chassis stop for --step")
     scene.add_argument(
         "--step",
         type=float,
@@ -634,42 +652,67 @@ def build_parser() -> argparse.ArgumentParser:
     scene.add_argument("--json", metavar="OUT", help="write the summary as JSON")
     scene.set_defaults(func=cmd_scene)
 
+
+def _add_view(sub) -> None:
     view = sub.add_parser(
         "view",
         help="open the cell in MuJoCo's interactive viewer",
         description="Open SCENARIO's cell in MuJoCo's interactive viewer (needs a display).",
     )
-    view.add_argument("scenario", nargs="?", default=DEFAULT_SCENARIO, help=f"default: {DEFAULT_SCENARIO}")
+    _add_scenario_argument(view)
     view.add_argument("--seed", type=int, help="field seed (overrides the scenario's)")
     view.set_defaults(func=cmd_view)
 
+
+def _add_stop_planning_options(parser: argparse.ArgumentParser) -> None:
+    """The options ``plan`` and ``run`` share: which stop, which planner, which seeds, which objective."""
+    _add_scenario_argument(parser)
+    parser.add_argument("--planner", required=True, help="a name from 'safpick planners'")
+    parser.add_argument("--stop", type=int, default=0, help="chassis stop index")
+    parser.add_argument("--seed", type=int, help="field and planner seed (default: the scenario's)")
+    parser.add_argument(
+        "--planner-seed", type=int, help="planner seed alone, keeping the field (default: --seed)"
+    )
+    parser.add_argument("--param", action="append", metavar="KEY=VALUE", help="planner parameter, repeatable")
+    parser.add_argument(
+        "--objective",
+        choices=OBJECTIVE_CHOICES,
+        default="euclidean",
+        help="what the planner minimises; 'time' is the motion model's predicted time",
+    )
+
+
+def _add_plan(sub) -> None:
     plan = sub.add_parser(
         "plan",
         help="sequence the heads of one chassis stop with a planner",
         description=(
             "Plan the picking order of the reachable heads at one stop of SCENARIO and print the "
-            "sequence, its cost (in metres, and in the paper's units for paper scenarios), the gap "
-            "to the proven optimum and the planning time."
+            "sequence, its cost (in metres, square metres or predicted seconds by objective, and "
+            "lengths in the paper's units for paper scenarios), the gap to the proven optimum and "
+            "the planning time."
         ),
     )
     _add_stop_planning_options(plan)
-    plan.add_argument("--objective", choices=["euclidean", "squared"], default="euclidean")
     plan.add_argument(
         "--home",
         choices=["auto", "yes", "no"],
         default="auto",
-        help="start and end at the arm's home pose (auto: yes for field scenarios, no for the paper's)",
+        help="start and end at the arm's home pose (auto: yes for field scenarios and the time "
+        "objective, no for the paper's)",
     )
     plan.add_argument(
         "--optimum-time",
         type=float,
         default=10.0,
         metavar="SECONDS",
-        help="time allowed to prove the optimum for the gap (0 skips it; default 10)",
+        help="time allowed to prove the optimum for the gap (0 skips it)",
     )
     plan.add_argument("--json", metavar="OUT", help="write the result as JSON")
     plan.set_defaults(func=cmd_plan)
 
+
+def _add_run(sub) -> None:
     run = sub.add_parser(
         "run",
         help="plan one chassis stop and execute it in the physics",
@@ -680,37 +723,35 @@ def build_parser() -> argparse.ArgumentParser:
         ),
     )
     _add_stop_planning_options(run)
-    run.add_argument(
-        "--objective",
-        choices=["euclidean", "squared", "time"],
-        default="euclidean",
-        help="what the planner minimises; 'time' is the motion model's predicted time",
-    )
     run.add_argument("--rerun", metavar="OUT.rrd", help="write a Rerun replay")
     run.add_argument("--json", metavar="OUT", help="write the metrics as JSON")
     run.set_defaults(func=cmd_run)
 
+
+def _add_train(sub) -> None:
     train = sub.add_parser(
         "train",
         help="train the seed paper's pointer network",
         description=(
             "Train a pointer-network variant with actor-critic REINFORCE on random unit-cube "
             "instances, with a progress bar, validation against LKH, checkpoints, a CSV log and a "
-            "PNG of the curves in OUT."
+            "PNG of the curves in OUT. Settings given as options override the --config file's."
         ),
     )
     train.add_argument("--config", metavar="FILE", help="TOML with training settings (TrainConfig keys)")
-    train.add_argument("--variant", choices=["baseline", "dema", "nodist-dema", "dema-prune", "full"])
+    train.add_argument("--variant", choices=TRAIN_VARIANTS, help="model variant (default: full)")
     train.add_argument("--steps", type=int, help="total training steps (default 20000)")
     train.add_argument("--batch", type=int, help="instances per step (default 256)")
     train.add_argument("--n", type=int, help="points per training instance (default 40)")
-    train.add_argument("--device", choices=["cpu", "cuda"], default="cpu")
-    train.add_argument("--threads", type=int, help="torch CPU threads")
-    train.add_argument("--seed", type=int)
+    train.add_argument("--device", choices=["cpu", "cuda"], default="cpu", help="where torch trains")
+    train.add_argument("--threads", type=int, help="torch CPU threads (default: torch's choice)")
+    train.add_argument("--seed", type=int, help="training seed (default 0)")
     train.add_argument("--resume", action="store_true", help="continue from OUT/latest.pt")
-    train.add_argument("--out", required=True, metavar="DIR")
+    train.add_argument("--out", required=True, metavar="DIR", help="folder for checkpoints, log and plot")
     train.set_defaults(func=cmd_train)
 
+
+def _add_trial(sub) -> None:
     trial = sub.add_parser(
         "trial",
         help="virtual field trial: planners compared on executed time (the main job)",
@@ -738,10 +779,10 @@ def build_parser() -> argparse.ArgumentParser:
         "--objectives",
         default="euclidean,time",
         metavar="A,B",
-        help="what planners minimise: euclidean, squared, time (default: %(default)s)",
+        help=f"what planners minimise: {', '.join(OBJECTIVE_CHOICES)} (default: %(default)s)",
     )
-    trial.add_argument("--seeds", type=int, default=3, help="seeds 0..N-1 per scenario (default 3)")
-    trial.add_argument("--first-seed", type=int, default=0, help="first seed (default 0)")
+    trial.add_argument("--seeds", type=int, default=3, help="seeds 0..N-1 per scenario")
+    trial.add_argument("--first-seed", type=int, default=0, help="first seed")
     trial.add_argument("--row-length", type=float, metavar="M", help="override the scenarios' row length (m)")
     trial.add_argument("--rows", type=int, help="override the scenarios' number of rows worked")
     where = trial.add_mutually_exclusive_group()
@@ -763,9 +804,10 @@ def build_parser() -> argparse.ArgumentParser:
     )
     trial.set_defaults(func=cmd_trial)
 
+
+def _add_planners(sub) -> None:
     planners = sub.add_parser("planners", help="list the registered planners")
     planners.set_defaults(func=cmd_planners)
-    return parser
 
 
 def main(argv: list[str] | None = None) -> int:

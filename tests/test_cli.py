@@ -195,3 +195,40 @@ def test_view_with_a_dead_display_says_so(monkeypatch, capsys):
     monkeypatch.setattr(sys, "platform", "linux")
     assert main(["view", "paper-25"]) == 2
     assert "cannot open a window on display ':97'" in capsys.readouterr().err
+
+
+def test_plan_offers_every_objective_and_time_is_not_converted_to_paper_units(tmp_path, capsys):
+    from sim.cli import OBJECTIVE_CHOICES
+    from sim.instance import OBJECTIVES
+
+    assert OBJECTIVE_CHOICES == OBJECTIVES
+    out = tmp_path / "plan.json"
+    assert main(["plan", "paper-25", "--planner", "lkh", "--objective", "time", "--json", str(out)]) == 0
+    payload = json.loads(out.read_text())
+    assert payload["objective"] == "time" and payload["home"] is True and payload["cost_unit"] == "s"
+    assert payload["cost_paper_units"] is None and payload["optimal_cost_paper_units"] is None
+    assert payload["tour_labels"] == [h + 1 for h in payload["tour"]]
+    assert payload["gap"] >= 0
+    text = capsys.readouterr().out
+    assert "objective time" in text and " s (predicted motion time: no paper-unit equivalent)" in text
+    assert "paper units" not in text.replace("no paper-unit equivalent", "")
+
+
+def test_plan_refuses_time_without_home(capsys):
+    assert main(["plan", "paper-25", "--planner", "lkh", "--objective", "time", "--home", "no"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("safpick: error: --home no: the time objective") and "\n" not in err
+
+
+def test_help_shows_the_defaults(capsys):
+    with pytest.raises(SystemExit):
+        main(["plan", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert "chassis stop index (default: 0)" in text and "(default: euclidean)" in text
+    assert "(default: 10.0)" in text and "(default: None)" not in text
+
+
+def test_train_refuses_a_bad_thread_count_before_any_work(tmp_path, capsys):
+    assert main(["train", "--threads", "0", "--out", str(tmp_path / "t")]) == 2
+    assert "--threads must be >= 1" in capsys.readouterr().err
+    assert not (tmp_path / "t").exists()

@@ -219,3 +219,60 @@ def test_shipped_models_are_registered_planners_that_import_torch_lazily():
         planner.get("ptrnet", decode="beam")
     with pytest.raises(ValueError, match="checkpoint not found"):
         planner.get("ptrnet", checkpoint="/nonexistent/model.pt")
+
+
+def test_the_cli_offers_every_variant():
+    from planner.ptrnet.train import VARIANTS
+    from sim.cli import TRAIN_VARIANTS
+
+    assert TRAIN_VARIANTS == VARIANTS
+
+
+def test_a_config_file_and_overrides_resolve_with_one_line_refusals(tmp_path):
+    from planner.ptrnet import train as trainer
+
+    good = tmp_path / "good.toml"
+    good.write_text('variant = "dema"\nsteps = 7\nreward = "squared"\n')
+    config = trainer.resolve_config(good, {"steps": 9, "seed": None}, tmp_path / "run")
+    assert (config.variant, config.steps, config.reward, config.seed) == ("dema", 9, "squared", 0)
+    refusals = {
+        "unknown key 'lernrate'": ("lernrate = 0.1\n", {}),
+        "malformed TOML": ("steps = \n", {}),
+        "steps must be >= 1": ("", {"steps": 0}),
+        "variant must be one of": ('variant = "tiny"\n', {}),
+    }
+    for fragment, (text, overrides) in refusals.items():
+        path = tmp_path / "c.toml"
+        path.write_text(text)
+        with pytest.raises(ValueError, match=fragment):
+            trainer.resolve_config(path, overrides, tmp_path / "run")
+    with pytest.raises(ValueError, match="file not found"):
+        trainer.resolve_config(tmp_path / "missing.toml", {}, tmp_path / "run")
+    with pytest.raises(ValueError, match=r"--resume: .*latest\.pt does not exist"):
+        trainer.resolve_config(None, {}, tmp_path / "run", resume=True)
+
+
+def test_a_resumed_run_keeps_its_configuration(tmp_path):
+    from planner.ptrnet import train as trainer
+
+    state = new_state(TrainConfig(variant="dema", **TINY))
+    save(state, tmp_path / "latest.pt")
+    kept = trainer.resolve_config(None, {"steps": 50}, tmp_path, resume=True)
+    assert kept.steps == 50
+    with pytest.raises(ValueError, match=r"--batch 99: .* was trained with batch = "):
+        trainer.resolve_config(None, {"batch": 99}, tmp_path, resume=True)
+    assert not hasattr(trainer, "main")  # one entry point: safpick train
+
+
+def test_training_sets_the_threads_it_is_given(tmp_path):
+    from planner.ptrnet import limit_threads
+    from planner.ptrnet.train import train
+
+    before = torch.get_num_threads()
+    try:
+        train(TrainConfig(variant="dema", **{**TINY, "steps": 1}), tmp_path, progress=False, threads=1)
+        assert torch.get_num_threads() == 1
+        limit_threads(2)
+        assert torch.get_num_threads() == 2
+    finally:
+        torch.set_num_threads(before)
