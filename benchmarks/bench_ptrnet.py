@@ -39,6 +39,7 @@ from planner.ptrnet.infer import CHECKPOINTS, PtrNetPlanner, load_actor, unit_cu
 from planner.ptrnet.prune import parameter_report  # noqa: E402
 from planner.ptrnet.train import load_model  # noqa: E402
 from planner.types import closed_tour_length  # noqa: E402
+from sim.atomic import write_atomically  # noqa: E402
 
 DEFAULT_MODELS = [
     *(CHECKPOINTS / "ablation" / v / "model.pt" for v in ("baseline", "dema", "dema-prune", "full")),
@@ -147,10 +148,7 @@ def _cached_quality(model: Path, instances: list[np.ndarray], samples: int) -> d
     if path.exists():
         return json.loads(path.read_text())
     costs = _batched_quality(model, instances, samples)
-    CACHE.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(".tmp")
-    tmp.write_text(json.dumps(costs))
-    tmp.replace(path)
+    write_atomically(path, json.dumps(costs))  # a run stopped mid-write leaves no damaged cache
     return costs
 
 
