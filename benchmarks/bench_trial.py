@@ -33,7 +33,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from benchmarks.machine import describe  # noqa: E402
-from sim import motion, report, sweep  # noqa: E402
+from sim import motion, summary, sweep  # noqa: E402
 from sim import scenario as scenario_mod  # noqa: E402
 from sim.results import RunRecord  # noqa: E402
 from sim.trial import run_trial  # noqa: E402
@@ -83,9 +83,10 @@ def time_aware(seeds: int, workers: int) -> tuple[dict, list[RunRecord]]:
 
         records = sweep.run_sweep(specs, Path(tmp), workers=workers, on_done=progress)
     print()
-    stats = report.summarise(records)
+    stats = summary.summarise(records)
     out = {}
-    for (scenario, planner, _), change in stats["time_aware"].items():
+    for aware in stats.time_aware:
+        scenario, planner, change = aware.scenario, aware.planner, aware.change
         length = [r for r in records if r.key.scenario == scenario and r.key.objective == "euclidean"]
         timed = [r for r in records if r.key.scenario == scenario and r.key.objective == "time"]
         sc = scenario_mod.load(scenario)
@@ -94,17 +95,17 @@ def time_aware(seeds: int, workers: int) -> tuple[dict, list[RunRecord]]:
         timed_transfer = np.array([transfer_time(r, cycle) for r in timed])
         out[scenario] = {
             "planner": planner,
-            "seeds": change["n"],
+            "seeds": change.n,
             "length_executed_s": float(np.mean([r.totals.executed_time_s for r in length])),
             "time_executed_s": float(np.mean([r.totals.executed_time_s for r in timed])),
-            "change_s": change["mean"],
-            "change_ci_s": change["ci"],
-            "reduction_pct": change["reduction_pct"],
+            "change_s": change.mean,
+            "change_ci_s": change.ci,
+            "reduction_pct": aware.reduction_pct,
             "pick_cycle_s": cycle,
             "length_transfer_s": float(length_transfer.mean()),
             "transfer_reduction_pct": float(100 * (1 - timed_transfer.sum() / length_transfer.sum())),
-            "t_p": change["t_p"],
-            "wilcoxon_p": change["wilcoxon_p"],
+            "t_p": change.t_p,
+            "wilcoxon_p": change.wilcoxon_p,
             "per_seed_change_s": [
                 b.totals.executed_time_s - a.totals.executed_time_s
                 for a, b in zip(length, timed, strict=True)

@@ -16,8 +16,6 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
-
 from sim import __version__
 from sim.atomic import write_atomically
 from sim.scenario import DEFAULT_SCENARIO, ScenarioError, shipped_names
@@ -421,76 +419,24 @@ follow the time objective."""
 
 
 def cmd_trial(args: argparse.Namespace) -> int:
-    import planner
     from sim import report, sweep
 
-    if args.seeds < 1:
-        raise UserError(f"--seeds must be >= 1, got {args.seeds}")
-    if args.first_seed < 0:
-        raise UserError(f"--first-seed must be >= 0, got {args.first_seed}")
-    if args.workers is not None and args.workers < 1:
-        raise UserError(f"--workers must be >= 1, got {args.workers}")
-    if args.rows is not None and args.rows < 1:
-        raise UserError(f"--rows must be >= 1, got {args.rows}")
-    if args.row_length is not None and not (math.isfinite(args.row_length) and args.row_length > 0):
-        raise UserError(f"--row-length must be a positive number of metres, got {args.row_length}")
     out = Path(args.out)
-    _check_folder(out, f"--out {args.out}")
-    scenarios = args.scenarios or [DEFAULT_SCENARIO]
-    texts = _split_planners(args.planners)
-    if texts == ["all"]:
-        texts = planner.available()
-    if not texts:
-        raise UserError("--planners names no planner")
-    try:
-        specs_planners = [sweep.parse_planner(t) for t in texts]
-        objectives = [o.strip() for o in args.objectives.split(",") if o.strip()]
-        seeds = range(args.first_seed, args.first_seed + args.seeds)
-        # A missing or bad scenario file fails here (reading, then loading), before any work.
-        specs = sweep.expand(scenarios, specs_planners, objectives, seeds, args.row_length, args.rows)
-        sweep.check(specs)
-    except ValueError as exc:
-        raise UserError(str(exc)) from None
-    try:  # the input is good: the one thing left that can fail before the work is the folder itself
-        (out / sweep.RUNS_DIR).mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise UserError(f"--out {args.out}: cannot create it ({exc.strerror})") from None
+    scenarios, planner_specs, objectives, specs = _trial_specs(args, out)
     workers = args.workers or os.cpu_count() or 1
     where = f"Ray at {args.ray}" if args.ray else f"{min(workers, len(specs))} worker(s)"
     print(
-        f"trial     {len(specs)} runs ({len(scenarios)} scenario(s) x {len(specs_planners)} planner(s) x "
+        f"trial     {len(specs)} runs ({len(scenarios)} scenario(s) x {len(planner_specs)} planner(s) x "
         f"{len(objectives)} objective(s) x {args.seeds} seed(s)) on {where}, results in {out}"
     )
-    from tqdm import tqdm
-
-    # A bar on a terminal; a line per finished run in a log, where a bar would print nothing.
-    bar = tqdm(total=len(specs), unit="run", disable=None)
-    resumed = 0
-    finished = 0
-
-    def on_done(spec, record, was_resumed: bool) -> None:
-        nonlocal resumed, finished
-        resumed += was_resumed
-        finished += 1
-        label = f"{spec.scenario} {spec.planner.label} {spec.objective} seed {spec.seed}"
-        if not bar.disable:
-            bar.update(1)
-            bar.set_postfix_str(label, refresh=False)
-            return
-        state = "already done" if was_resumed else f"{record.wall_time_s:.1f} s wall"
-        print(
-            f"run       {finished}/{len(specs)} {label}: executed {record.totals.executed_time_s:.1f} s, "
-            f"{record.totals.picked} picked ({state})",
-            flush=True,
-        )
-
+    progress = _SweepProgress(len(specs))
     started = time.perf_counter()
     try:
         records = sweep.run_sweep(
-            specs, out, workers=workers, ray_address=args.ray, replay=args.rerun, on_done=on_done
+            specs, out, workers=workers, ray_address=args.ray, replay=args.rerun, on_done=progress.on_done
         )
     except KeyboardInterrupt:
-        bar.close()
+        progress.close()
         done = len(sweep.finished_runs(out))
         print(
             f"safpick: interrupted; {done} finished run(s) are kept in {out}/runs: run the same command "
@@ -501,17 +447,17 @@ def cmd_trial(args: argparse.Namespace) -> int:
     except sweep.SweepError as exc:
         raise UserError(str(exc)) from None
     finally:
-        bar.close()
-    if resumed:
-        print(f"resumed   {resumed} run(s) were already done in {out}/runs")
-    print(f"done      {len(specs) - resumed} run(s) in {time.perf_counter() - started:.0f} s wall")
+        progress.close()
+    if progress.resumed:
+        print(f"resumed   {progress.resumed} run(s) were already done in {out}/runs")
+    print(f"done      {len(specs) - progress.resumed} run(s) in {time.perf_counter() - started:.0f} s wall")
     # Any run of a scenario will do (they share its file and the overrides): each is loaded once.
     run_of = {s.scenario: s for s in specs}
     loaded = [sweep.load_scenario_for(run_of[name]) for name in scenarios]
     meta = {
         "runs": len(records),
         "scenarios": scenarios,
-        "planners": [p.label for p in specs_planners],
+        "planners": [p.label for p in planner_specs],
         "objectives": objectives,
         "seeds": f"{args.first_seed}..{args.first_seed + args.seeds - 1}",
         "row_length": ", ".join(f"{sc.field.row_length:g} m" for sc in loaded),
@@ -526,35 +472,88 @@ def cmd_trial(args: argparse.Namespace) -> int:
     if args.rerun:
         print(f"wrote     {len(records)} replay(s) in {out / 'replays'} (open with: rerun FILE.rrd)")
     elif not args.no_replay:
-        best = _best_run(specs, records)
-        print(f"replay    re-running {best.run_id} (the fastest planner's first field) with recording on")
-        again = sweep.store_replay(sweep.run_one(best, replay=True), out / "replays")
-        if again.physics() != records[specs.index(best)].physics():
-            print("safpick: warning: the re-run differs from the sweep's run of it", file=sys.stderr)
-        print(f"wrote     {again.replay} (open with: rerun {again.replay})")
+        _replay_showcase(specs, records, out)
     return 0
 
 
-def _best_run(specs, records):
-    """The first seed of the fastest (planner, objective) of the first scenario, of those picking the most."""
-    from sim.report import fastest
+def _trial_specs(args: argparse.Namespace, out: Path) -> tuple[list[str], list, list[str], list]:
+    """The sweep ``trial`` asked for, every option checked and the folder made before any work."""
+    import planner
+    from sim import sweep
 
-    first = specs[0].scenario
-    runs: dict[tuple[str, str], list] = {}
-    for spec, record in zip(specs, records, strict=True):
-        if spec.scenario == first:
-            runs.setdefault((spec.planner.label, spec.objective), []).append(record.totals)
-    table = {
-        k: {
-            "picked": float(np.mean([t.picked for t in v])),
-            "executed_time_s": (float(np.mean([t.executed_time_s for t in v])), math.nan),
-        }
-        for k, v in runs.items()
-    }
-    label, objective = fastest(table)
-    return next(
-        s for s in specs if s.scenario == first and s.planner.label == label and s.objective == objective
-    )
+    for option, value, low in (("--seeds", args.seeds, 1), ("--first-seed", args.first_seed, 0)):
+        if value < low:
+            raise UserError(f"{option} must be >= {low}, got {value}")
+    for option, value in (("--workers", args.workers), ("--rows", args.rows)):
+        if value is not None and value < 1:
+            raise UserError(f"{option} must be >= 1, got {value}")
+    if args.row_length is not None and not (math.isfinite(args.row_length) and args.row_length > 0):
+        raise UserError(f"--row-length must be a positive number of metres, got {args.row_length}")
+    _check_folder(out, f"--out {args.out}")
+    scenarios = args.scenarios or [DEFAULT_SCENARIO]
+    texts = _split_planners(args.planners)
+    if texts == ["all"]:
+        texts = planner.available()
+    if not texts:
+        raise UserError("--planners names no planner")
+    try:
+        planner_specs = [sweep.parse_planner(t) for t in texts]
+        objectives = [o.strip() for o in args.objectives.split(",") if o.strip()]
+        seeds = range(args.first_seed, args.first_seed + args.seeds)
+        # A missing or bad scenario file fails here (reading, then loading), before any work.
+        specs = sweep.expand(scenarios, planner_specs, objectives, seeds, args.row_length, args.rows)
+        sweep.check(specs)
+    except ValueError as exc:
+        raise UserError(str(exc)) from None
+    try:  # the input is good: the one thing left that can fail before the work is the folder itself
+        (out / sweep.RUNS_DIR).mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise UserError(f"--out {args.out}: cannot create it ({exc.strerror})") from None
+    return scenarios, planner_specs, objectives, specs
+
+
+class _SweepProgress:
+    """A bar on a terminal; a line per finished run in a log, where a bar would print nothing."""
+
+    def __init__(self, total: int) -> None:
+        from tqdm import tqdm
+
+        self.bar = tqdm(total=total, unit="run", disable=None)
+        self.total = total
+        self.resumed = 0
+        self.finished = 0
+
+    def on_done(self, spec, record, was_resumed: bool) -> None:
+        self.resumed += was_resumed
+        self.finished += 1
+        label = f"{spec.scenario} {spec.planner.label} {spec.objective} seed {spec.seed}"
+        if not self.bar.disable:
+            self.bar.update(1)
+            self.bar.set_postfix_str(label, refresh=False)
+            return
+        state = "already done" if was_resumed else f"{record.wall_time_s:.1f} s wall"
+        totals = record.totals
+        print(
+            f"run       {self.finished}/{self.total} {label}: executed {totals.executed_time_s:.1f} s, "
+            f"{totals.picked} picked ({state})",
+            flush=True,
+        )
+
+    def close(self) -> None:
+        self.bar.close()
+
+
+def _replay_showcase(specs, records, out: Path) -> None:
+    """Re-run the fastest planner's first field with recording on, and check it reproduced the sweep."""
+    from sim import summary, sweep
+
+    index = summary.showcase_run(records)
+    best = specs[index]
+    print(f"replay    re-running {best.run_id} (the fastest planner's first field) with recording on")
+    again = sweep.store_replay(sweep.run_one(best, replay=True), out / "replays")
+    if again.physics() != records[index].physics():
+        print("safpick: warning: the re-run differs from the sweep's run of it", file=sys.stderr)
+    print(f"wrote     {again.replay} (open with: rerun {again.replay})")
 
 
 def _split_planners(text: str) -> list[str]:

@@ -1,22 +1,7 @@
-"""A sweep's report: results.csv / results.json, a Markdown summary with paired tests, plots.
+"""A sweep's report files: results.csv, timings.csv, results.json, summary.md and plots.
 
-Statistics are per scenario and objective, over seeds (each seed is one field,
-worked by every planner, so comparisons are paired):
-
-* mean and 95% t-interval of executed time (driving + picking), heads per
-  hour, executed TCP path and planning time per run;
-* for each planner against the best one (lowest mean executed time among
-  those that picked the most heads): the mean paired difference, its 95%
-  interval, and a paired t-test (the seed paper used t-tests), Holm-adjusted
-  over the planners compared with the same best (the best is chosen on the same
-  data, and every other planner is tested against it), with a Wilcoxon
-  signed-rank test beside it, as executed times need not be normal;
-* time-aware against length-optimal sequencing: for each planner run with both
-  objectives, the paired change in executed time.
-
-Runs whose physics diverged (or whose chassis did not settle) are listed, and
-their fields (scenario, objective, seed) are left out of the statistics for
-every planner: their times are not the robot's, and what remains stays paired.
+The statistics come from :mod:`sim.summary`; this module turns them and the
+run records into files, each written whole or not at all.
 
 ``results.csv`` has one row per run and stop, physics only (deterministic);
 ``timings.csv`` the clock measurements per run and stop (planning time, wall
@@ -28,69 +13,15 @@ from __future__ import annotations
 import csv
 import io
 import math
-from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
 
 from sim.atomic import atomic_path, write_atomically, write_json_atomically
 from sim.results import RunRecord
+from sim.summary import GroupSummary, MeanCI, TimeAwareChange, TrialSummary, comparable, summarise
 
 KEY_FIELDS = ("scenario", "planner", "objective", "seed")
-
-
-def _mean_ci(values: list[float]) -> tuple[float, float]:
-    """Mean and half-width of the 95% t-interval (nan half-width for one value)."""
-    from scipy import stats
-
-    x = np.asarray(values, dtype=float)
-    if len(x) < 2:
-        return float(x.mean()) if len(x) else math.nan, math.nan
-    half = float(stats.t.ppf(0.975, len(x) - 1) * x.std(ddof=1) / math.sqrt(len(x)))
-    return float(x.mean()), half
-
-
-def _paired(a: list[float], b: list[float]) -> dict[str, float]:
-    """a - b paired: mean, 95% half-width, t-test and Wilcoxon p-values."""
-    from scipy import stats
-
-    d = np.asarray(a, dtype=float) - np.asarray(b, dtype=float)
-    mean, half = _mean_ci(list(d))
-    # No spread in the differences (one seed, or the same change on every field): the tests are undefined.
-    if len(d) < 2 or np.ptp(d) <= 1e-9 * max(1.0, float(np.abs(d).max())):
-        return {"mean": mean, "ci": half, "t_p": math.nan, "wilcoxon_p": math.nan, "n": len(d)}
-    t_p = float(stats.ttest_rel(a, b).pvalue)
-    try:
-        w_p = float(stats.wilcoxon(d).pvalue)
-    except ValueError:
-        w_p = math.nan
-    return {"mean": mean, "ci": half, "t_p": t_p, "wilcoxon_p": w_p, "n": len(d)}
-
-
-def holm(p_values: dict[str, float]) -> dict[str, float]:
-    """Holm-Bonferroni adjusted p-values (family-wise error); undefined (nan) ones stay out of the family."""
-    defined = sorted((p, name) for name, p in p_values.items() if not math.isnan(p))
-    adjusted = dict.fromkeys(p_values, math.nan)
-    running = 0.0
-    for rank, (p, name) in enumerate(defined):
-        running = max(running, min(1.0, (len(defined) - rank) * p))
-        adjusted[name] = running
-    return adjusted
-
-
-def _paired_runs(runs: dict[int, RunRecord], baseline: dict[int, RunRecord]) -> tuple[dict, list[int]]:
-    """``runs`` against ``baseline`` (runs by seed) on their common seeds, which it returns too:
-    executed time paired (:func:`_paired`), and the mean difference in heads picked (nan without one)."""
-    seeds = sorted(set(runs) & set(baseline))
-    change = _paired(
-        [runs[s].totals.executed_time_s for s in seeds], [baseline[s].totals.executed_time_s for s in seeds]
-    )
-    change["picked_diff"] = (
-        float(np.mean([runs[s].totals.picked - baseline[s].totals.picked for s in seeds]))
-        if seeds
-        else math.nan
-    )
-    return change, seeds
 
 
 def _key_columns(record: RunRecord) -> dict[str, object]:
@@ -134,126 +65,13 @@ def _csv_value(value: object) -> object:
     return value
 
 
-def fastest(table: dict) -> object:
-    """Lowest mean executed time among the table's planners that picked the most heads (a miss saves time).
-
-    ``table`` maps a planner (or any key) to ``{"picked": mean, "executed_time_s": (mean, ci)}``.
-    """
-    most = max(row["picked"] for row in table.values())
-    return min(
-        (p for p in table if table[p]["picked"] >= most - 0.5), key=lambda p: table[p]["executed_time_s"][0]
-    )
-
-
-def showcase_run(records: list[RunRecord]) -> int:
-    """Index of the run a trial replays: the first seed of the fastest (planner, objective) on the
-    first scenario, among those that picked the most heads."""
-    first = records[0].key.scenario
-    runs: dict[tuple[str, str], list[RunRecord]] = {}
-    for r in records:
-        if r.key.scenario == first:
-            runs.setdefault((r.key.planner, r.key.objective), []).append(r)
-    table = {
-        k: {
-            "picked": float(np.mean([r.totals.picked for r in v])),
-            "executed_time_s": (float(np.mean([r.totals.executed_time_s for r in v])), math.nan),
-        }
-        for k, v in runs.items()
-    }
-    planner, objective = fastest(table)
-    return next(
-        i
-        for i, r in enumerate(records)
-        if (r.key.scenario, r.key.planner, r.key.objective) == (first, planner, objective)
-    )
-
-
-def problems(records: list[RunRecord]) -> list[str]:
-    """One line per run whose physics diverged or whose chassis did not settle somewhere."""
-    return [
-        f"{r.key.scenario} {r.key.planner} {r.key.objective} seed {r.key.seed}: " + "; ".join(r.problems())
-        for r in records
-        if not r.completed
-    ]
-
-
-def comparable(records: list[RunRecord]) -> list[RunRecord]:
-    """The runs the statistics use: none on a field where some planner's physics did not complete."""
-    broken = {r.key.field for r in records if not r.completed}
-    return [r for r in records if r.key.field not in broken]
-
-
-SUMMARY_METRICS = (
-    "executed_time_s",
-    "heads_per_hour",
-    "path_length_m",
-    "tour_length_m",
-    "planning_time_s",
-    "collateral_contacts",
-    "energy_j",
-)
-"""Per-run figures the summary gives a mean and interval for (planning time is the clock's)."""
-
-
-def _metric(record: RunRecord, name: str) -> float:
-    return record.planning_time_s if name == "planning_time_s" else getattr(record.totals, name)
-
-
-def _planner_row(runs: list[RunRecord]) -> dict:
-    totals = [r.totals for r in runs]
-    return {
-        "seeds": len(runs),
-        "picked": float(np.mean([t.picked for t in totals])),
-        "heads": float(np.mean([t.heads for t in totals])),
-        "reachable": float(np.mean([t.heads - t.unreachable for t in totals])),
-        **{name: _mean_ci([_metric(r, name) for r in runs]) for name in SUMMARY_METRICS},
-    }
-
-
-def _group_table(by_planner: dict[str, dict[int, RunRecord]]) -> dict:
-    """One (scenario, objective): each planner's row, the best, and each against the best."""
-    table = {planner: _planner_row(list(by_seed.values())) for planner, by_seed in by_planner.items()}
-    best = fastest(table)
-    for planner, by_seed in by_planner.items():
-        table[planner]["vs_best"] = _paired_runs(by_seed, by_planner[best])[0]
-    adjusted = holm({p: row["vs_best"]["t_p"] for p, row in table.items() if p != best})
-    for planner, p_holm in adjusted.items():
-        table[planner]["vs_best"]["t_p_holm"] = p_holm
-    table[best]["vs_best"]["t_p_holm"] = math.nan
-    return {"best": best, "planners": table}
-
-
-def summarise(records: list[RunRecord]) -> dict:
-    """The statistics behind the summary, per (scenario, objective), over :func:`comparable` runs."""
-    groups: dict[tuple[str, str], dict[str, dict[int, RunRecord]]] = defaultdict(lambda: defaultdict(dict))
-    for r in comparable(records):
-        groups[(r.key.scenario, r.key.objective)][r.key.planner][r.key.seed] = r
-    out = {group: _group_table(by_planner) for group, by_planner in groups.items()}
-    time_aware = {}
-    for (scenario, objective), by_planner in groups.items():
-        if objective == "time" or (scenario, "time") not in groups:
-            continue
-        timed = groups[(scenario, "time")]
-        for planner, by_seed in by_planner.items():
-            if planner not in timed:
-                continue
-            change, seeds = _paired_runs(timed[planner], by_seed)
-            if not seeds:
-                continue
-            mean_length = float(np.mean([by_seed[s].totals.executed_time_s for s in seeds]))
-            change["reduction_pct"] = -100 * change["mean"] / mean_length if mean_length else math.nan
-            change["length_objective"] = objective
-            time_aware[(scenario, planner, objective)] = change
-    return {"groups": out, "time_aware": time_aware, "problems": problems(records)}
-
-
 def _picked_note(picked_diff: float) -> str:
     """A mark on a time difference that compares unequal work (a missed head saves its pick time)."""
     return "" if math.isnan(picked_diff) or abs(picked_diff) < 0.05 else f" ({picked_diff:+.1f} picked)"
 
 
-def _fmt(mean_ci: tuple[float, float], digits: int = 1) -> str:
-    mean, half = mean_ci
+def _fmt(value: MeanCI | tuple[float, float], digits: int = 1) -> str:
+    mean, half = (value.mean, value.half_width) if isinstance(value, MeanCI) else value
     if math.isnan(half):
         return f"{mean:.{digits}f}"
     return f"{mean:.{digits}f} ± {half:.{digits}f}"
@@ -269,76 +87,88 @@ def _pct(value: float) -> str:
     return "–" if math.isnan(value) else f"{value:.2f}%"
 
 
-def markdown(stats: dict, meta: dict) -> str:
+MARKDOWN_INTRO = (
+    "Executed time is the robot's (driving + picking, in the physics); planning time is this "
+    "computer's clock and is not included in it. ± is the 95% t-interval over seeds; "
+    "differences are paired by seed (same field), with a paired t-test (raw, and Holm-adjusted over "
+    "the planners compared with the same best) and a Wilcoxon signed-rank test (with fewer than 6 seeds "
+    "its smallest possible p is above 0.05). The best planner is the fastest of those that picked the "
+    "most heads; a difference marked '(-1.0 picked)' compares unequal work, as a missed head saves its "
+    "pick time. Reachable heads pass the reach test at some stop; the others are reported unreachable."
+)
+
+
+def markdown(summary: TrialSummary, meta: dict) -> str:
     lines = [
         "# Virtual field trial",
         "",
         f"{meta['runs']} runs: scenarios {', '.join(meta['scenarios'])}; seeds {meta['seeds']}; "
         f"row length {meta['row_length']}; rows {meta['rows']}.",
-        "Executed time is the robot's (driving + picking, in the physics); planning time is this "
-        "computer's clock and is not included in it. ± is the 95% t-interval over seeds; "
-        "differences are paired by seed (same field), with a paired t-test (raw, and Holm-adjusted over "
-        "the planners compared with the same best) and a Wilcoxon signed-rank test (with fewer than 6 seeds "
-        "its smallest possible p is above 0.05). The best planner is the fastest of those that picked the "
-        "most heads; a difference marked '(-1.0 picked)' compares unequal work, as a missed head saves its "
-        "pick time. Reachable heads pass the reach test at some stop; the others are reported unreachable.",
+        MARKDOWN_INTRO,
         "",
         f"Command: `{meta['command']}`",
         "",
     ]
-    for (scenario, objective), group in stats["groups"].items():
-        best = group["best"]
-        lines += [
-            f"## {scenario}, objective `{objective}`",
-            "",
-            "| planner | seeds | picked / reachable | executed time (s) | heads per hour | "
-            f"planned tour (m) | TCP path (m) | planning (s/run) | vs {best} (s) | "
-            "t-test p | Holm p | Wilcoxon p |",
-            "|---|---|---|---|---|---|---|---|---|---|---|---|",
-        ]
-        ranked = sorted(group["planners"].items(), key=lambda kv: kv[1]["executed_time_s"][0])
-        for planner, row in ranked:
-            diff = row["vs_best"]
-            is_best = planner == best
-            vs = "best"
-            if not is_best:
-                vs = _fmt((diff["mean"], diff["ci"]), 2) + _picked_note(diff["picked_diff"])
-            lines.append(
-                f"| {planner} | {row['seeds']} | {row['picked']:.1f} / {row['reachable']:.1f} | "
-                f"{_fmt(row['executed_time_s'])} | {_fmt(row['heads_per_hour'], 0)} | "
-                f"{_fmt(row['tour_length_m'], 2)} | {_fmt(row['path_length_m'], 2)} | "
-                f"{_fmt(row['planning_time_s'], 3)} | {vs} | "
-                f"{'–' if is_best else _p(diff['t_p'])} | {'–' if is_best else _p(diff['t_p_holm'])} | "
-                f"{'–' if is_best else _p(diff['wilcoxon_p'])} |"
-            )
-        lines.append("")
-    if stats["problems"]:
+    for group in summary.groups:
+        lines += _group_table(group)
+    if summary.problems:
         lines += [
             "## Runs the physics did not complete",
             "",
             "Their fields (scenario, objective, seed) are left out of the statistics for every planner.",
             "",
         ]
-        lines += [f"- {line}" for line in stats["problems"]]
+        lines += [f"- {line}" for line in summary.problems]
         lines.append("")
-    if stats["time_aware"]:
-        lines += [
-            "## Time-aware against length-optimal sequencing",
-            "",
-            "Executed time with the `time` objective (the motion model's time-cost matrix) minus executed "
-            "time with the length objective, same planner, same fields.",
-            "",
-            "| scenario | planner | length objective | change (s) | reduction | t-test p | Wilcoxon p |",
-            "|---|---|---|---|---|---|---|",
-        ]
-        for (scenario, planner, objective), c in stats["time_aware"].items():
-            lines.append(
-                f"| {scenario} | {planner} | {objective} | "
-                f"{_fmt((c['mean'], c['ci']), 2)}{_picked_note(c['picked_diff'])} | "
-                f"{_pct(c['reduction_pct'])} | {_p(c['t_p'])} | {_p(c['wilcoxon_p'])} |"
-            )
-        lines.append("")
+    if summary.time_aware:
+        lines += _time_aware_table(summary.time_aware)
     return "\n".join(lines)
+
+
+def _group_table(group: GroupSummary) -> list[str]:
+    best = group.best
+    lines = [
+        f"## {group.scenario}, objective `{group.objective}`",
+        "",
+        "| planner | seeds | picked / reachable | executed time (s) | heads per hour | "
+        f"planned tour (m) | TCP path (m) | planning (s/run) | vs {best} (s) | "
+        "t-test p | Holm p | Wilcoxon p |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for planner, row in sorted(group.planners.items(), key=lambda kv: kv[1].executed_time_s.mean):
+        diff = row.vs_best
+        is_best = planner == best
+        vs = "best" if is_best else _fmt((diff.mean, diff.ci), 2) + _picked_note(diff.picked_diff)
+        tests = ["–"] * 3 if is_best else [_p(diff.t_p), _p(diff.t_p_holm), _p(diff.wilcoxon_p)]
+        lines.append(
+            f"| {planner} | {row.seeds} | {row.picked:.1f} / {row.reachable:.1f} | "
+            f"{_fmt(row.executed_time_s)} | {_fmt(row.heads_per_hour, 0)} | "
+            f"{_fmt(row.tour_length_m, 2)} | {_fmt(row.path_length_m, 2)} | "
+            f"{_fmt(row.planning_time_s, 3)} | {vs} | " + " | ".join(tests) + " |"
+        )
+    lines.append("")
+    return lines
+
+
+def _time_aware_table(changes: list[TimeAwareChange]) -> list[str]:
+    lines = [
+        "## Time-aware against length-optimal sequencing",
+        "",
+        "Executed time with the `time` objective (the motion model's time-cost matrix) minus executed "
+        "time with the length objective, same planner, same fields.",
+        "",
+        "| scenario | planner | length objective | change (s) | reduction | t-test p | Wilcoxon p |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for t in changes:
+        c = t.change
+        lines.append(
+            f"| {t.scenario} | {t.planner} | {t.length_objective} | "
+            f"{_fmt((c.mean, c.ci), 2)}{_picked_note(c.picked_diff)} | "
+            f"{_pct(t.reduction_pct)} | {_p(c.t_p)} | {_p(c.wilcoxon_p)} |"
+        )
+    lines.append("")
+    return lines
 
 
 def plot(records: list[RunRecord], out: Path) -> list[Path]:
@@ -489,7 +319,8 @@ def write_report(records: list[RunRecord], out: Path, meta: dict) -> dict[str, P
     write_atomically(files["csv"], to_csv(csv_rows(records)))
     write_atomically(files["timings"], to_csv(timing_rows(records)))
     write_json_atomically(
-        files["json"], _json_safe({"meta": meta, "summary": stats, "runs": [r.to_json() for r in records]})
+        files["json"],
+        _json_safe({"meta": meta, "summary": stats.to_json(), "runs": [r.to_json() for r in records]}),
     )
     write_atomically(files["summary"], markdown(stats, meta))
     for k, png in enumerate(plot(records, out)):

@@ -10,6 +10,7 @@ import pytest
 from scipy import stats
 
 from sim import report
+from sim import summary as summary_mod
 from sim.results import RunRecord, StopOutcome
 
 
@@ -75,25 +76,25 @@ def _record(
 
 
 def test_holm_adjusts_in_order_and_keeps_the_adjusted_values_monotone():
-    adjusted = report.holm({"a": 0.01, "b": 0.04, "c": 0.03, "d": math.nan})
+    adjusted = summary_mod.holm({"a": 0.01, "b": 0.04, "c": 0.03, "d": math.nan})
     # Sorted 0.01, 0.03, 0.04 times 3, 2, 1, then made non-decreasing.
     assert adjusted["a"] == pytest.approx(0.03)
     assert adjusted["c"] == pytest.approx(0.06)
     assert adjusted["b"] == pytest.approx(0.06)
     assert math.isnan(adjusted["d"])
-    assert report.holm({"a": 0.6, "b": 0.7}) == {"a": 1.0, "b": 1.0}
+    assert summary_mod.holm({"a": 0.6, "b": 0.7}) == {"a": 1.0, "b": 1.0}
 
 
 def test_paired_tests_match_scipy_and_are_undefined_without_spread():
     a, b = [10.0, 11.5, 12.2, 9.8, 10.9], [9.0, 10.1, 11.9, 9.1, 10.2]
-    paired = report._paired(a, b)
-    assert paired["t_p"] == pytest.approx(stats.ttest_rel(a, b).pvalue)
-    assert paired["wilcoxon_p"] == pytest.approx(stats.wilcoxon(np.subtract(a, b)).pvalue)
+    paired = summary_mod.paired(a, b)
+    assert paired.t_p == pytest.approx(stats.ttest_rel(a, b).pvalue)
+    assert paired.wilcoxon_p == pytest.approx(stats.wilcoxon(np.subtract(a, b)).pvalue)
     half = stats.t.ppf(0.975, 4) * np.std(np.subtract(a, b), ddof=1) / math.sqrt(5)
-    assert paired["ci"] == pytest.approx(half)
+    assert paired.ci == pytest.approx(half) and paired.n == 5
     # The same change on every field: a t-test would say p = 0; the summary says undefined instead.
-    constant = report._paired([10.0, 11.0, 12.0], [9.0, 10.0, 11.0])
-    assert constant["mean"] == pytest.approx(1.0) and math.isnan(constant["t_p"])
+    constant = summary_mod.paired([10.0, 11.0, 12.0], [9.0, 10.0, 11.0])
+    assert constant.mean == pytest.approx(1.0) and math.isnan(constant.t_p)
 
 
 def test_the_summary_marks_unequal_work_and_leaves_out_runs_the_physics_did_not_complete():
@@ -104,13 +105,15 @@ def test_the_summary_marks_unequal_work_and_leaves_out_runs_the_physics_did_not_
         records.append(_record("misser", seed, 50.0 + seed, picked=38))  # quicker because it missed heads
     records.append(_record("fast", 4, 30.0, diverged="physics diverged at t = 3 s"))
     records.append(_record("slow", 4, 64.0))
-    summary = report.summarise(records)
-    group = summary["groups"][("f", "euclidean")]
-    assert group["best"] == "fast"  # the misser is quicker but picked fewer
+    summary = summary_mod.summarise(records)
+    group = summary.group("f", "euclidean")
+    assert group.best == "fast"  # the misser is quicker but picked fewer
     # The diverged run's field is left out for every planner, so the comparison stays paired.
-    assert group["planners"]["fast"]["seeds"] == group["planners"]["slow"]["seeds"] == 4
-    assert group["planners"]["misser"]["vs_best"]["picked_diff"] == pytest.approx(-2.0)
-    assert group["planners"]["fast"]["reachable"] == pytest.approx(42.0)
+    assert group.planners["fast"].seeds == group.planners["slow"].seeds == 4
+    assert group.planners["misser"].vs_best.picked_diff == pytest.approx(-2.0)
+    assert group.planners["fast"].reachable == pytest.approx(42.0)
+    assert math.isnan(group.planners["fast"].vs_best.t_p_holm)  # the best is not tested against itself
+    assert summary.problems == ["f fast euclidean seed 4: row 0 stop 0: physics diverged at t = 3 s"]
     text = report.markdown(
         summary,
         {
