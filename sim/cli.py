@@ -15,10 +15,14 @@ import shlex
 import sys
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from sim import __version__
 from sim.atomic import write_atomically
 from sim.scenario import DEFAULT_SCENARIO, ScenarioError, shipped_names
+
+if TYPE_CHECKING:
+    from sim.instance import PlannedStop
 
 
 class UserError(Exception):
@@ -219,7 +223,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
     return 0
 
 
-def _print_plan(planned) -> None:
+def _print_plan(planned: PlannedStop) -> None:
     """``plan``'s report of a :class:`sim.instance.PlannedStop`."""
     from sim.instance import MAX_OPTIMUM_N
 
@@ -256,7 +260,7 @@ def _print_plan(planned) -> None:
     print(f"time      {result.planning_time_s * 1e3:.1f} ms planning, {result.evaluations} evaluations")
 
 
-def _paper_units(planned, value: float) -> str:
+def _paper_units(planned: PlannedStop, value: float) -> str:
     return f" = {planned.to_paper(value):.4f} paper units" if planned.in_paper_units else ""
 
 
