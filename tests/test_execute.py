@@ -247,3 +247,43 @@ def test_limits_the_shoulders_cannot_follow_are_refused(tmp_path):
     _, cell = explicit_cell(tmp_path, far, extra=extra)
     with pytest.raises(ValueError, match=r"at a shoulder, above robot\.max_joint"):
         execute_sequence(cell, np.array(far), np.array([0, 1, 2]))
+
+
+def test_executing_changes_nothing_it_is_given_and_repeats_exactly(tmp_path):
+    _, cell = explicit_cell(tmp_path)
+    rgba, contype = cell.model.geom_rgba.copy(), cell.model.geom_contype.copy()
+    points, order = np.array(THREE_HEADS), np.array([2, 0, 1])
+    first = execute_sequence(cell, points, order, head_ids=np.arange(3))
+    assert first.picked == 3
+    # Picked heads were greyed and lost their collisions in the executor's own model, not the cell's.
+    np.testing.assert_array_equal(cell.model.geom_rgba, rgba)
+    np.testing.assert_array_equal(cell.model.geom_contype, contype)
+    np.testing.assert_array_equal(order, [2, 0, 1])
+    again = execute_sequence(cell, points, order, head_ids=np.arange(3))
+    assert again.summary() == first.summary()
+    assert again.trace is not None and np.array_equal(again.trace.qpos, first.trace.qpos)
+
+
+def test_a_drive_reports_what_it_measured_and_the_picks_count_from_its_end():
+    from sim.cell import make_field, make_stops, stop_window
+    from sim.execute import Executor
+    from sim.instance import stop_problem
+
+    sc = scenario_mod.load("field-yuhong1")
+    field_ = make_field(sc)
+    stop = make_stops(sc, field_)[1]
+    low, high = stop_window(sc, stop)
+    cell = build_cell(sc, field_, crop_window=(low - 0.5, high), context=False, touch_sensors=True)
+    executor = Executor(cell, stop.chassis_x - 0.5, record_every=None)
+    drive = executor.drive(stop.chassis_x)
+    assert drive.arrived and not drive.problem and drive.diverged is None
+    assert abs(drive.chassis_x - stop.chassis_x) <= sc.trial.arrive_tolerance
+    assert drive.time_s > 1.0 and drive.energy_j > 0
+    problem = stop_problem(sc, field_, stop, heads=stop.reachable[:3], chassis_x=drive.chassis_x)
+    order = planner_pkg.get("nearest-neighbour").solve(problem.instance, seed=0).tour.order
+    execution = executor.execute(problem.instance.points, order, problem.heads)
+    assert execution.started_at_s == pytest.approx(drive.time_s)
+    assert execution.picked == 3 and execution.trace is None
+    # Pick times are on the executor's clock, which started with the drive.
+    assert min(p.arrive_time_s for p in execution.picks) > drive.time_s
+    assert execution.executed_time_s == pytest.approx(execution.predicted_time_s, rel=0.02)
