@@ -40,6 +40,7 @@ import torch
 from planner.ptrnet.critic import BaselineCritic, EnhancedCritic
 from planner.ptrnet.model import ActorConfig, PointerActor, tour_lengths
 from planner.ptrnet.prune import PruneConfig, Pruner, parameter_report
+from sim.atomic import atomic_path
 
 VARIANTS = ("baseline", "dema", "nodist-dema", "dema-prune", "full")
 FORMAT_VERSION = 1
@@ -226,19 +227,10 @@ def checkpoint_payload(state: TrainState) -> dict:
 
 
 def _write_whole(path: Path, write: Callable[[Path], object]) -> None:
-    """``write(tmp)`` to ``<stem>.tmp`` beside ``path``, then rename: a reader never sees half a file.
-
-    planner may not import sim (so not sim.atomic). The temporary name keeps the
-    stem because ``torch.save`` names its zip archive's root after the file.
-    """
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(".tmp")
-    try:
+    """``write(tmp)`` to a temporary file of the same name, then rename it onto ``path``, fsynced:
+    a reader or a resume never sees half a checkpoint, log or plot (:func:`sim.atomic.atomic_path`)."""
+    with atomic_path(path) as tmp:
         write(tmp)
-        tmp.replace(path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
 
 
 def save(state: TrainState, path: Path) -> None:
