@@ -15,14 +15,10 @@ import shlex
 import sys
 import time
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 from sim import __version__
 from sim.atomic import write_atomically
 from sim.scenario import DEFAULT_SCENARIO, ScenarioError, shipped_names
-
-if TYPE_CHECKING:
-    from sim.instance import PlannedStop
 
 
 class UserError(Exception):
@@ -186,7 +182,8 @@ def _planner_seed(args: argparse.Namespace, sc) -> int:
 def cmd_plan(args: argparse.Namespace) -> int:
     import planner
     from sim import cell as cell_mod
-    from sim.instance import assess_plan, stop_problem
+    from sim.instance import stop_problem
+    from sim.planned import assess_plan
 
     _check_output(args.json)
     if not (math.isfinite(args.optimum_time) and args.optimum_time >= 0):
@@ -216,52 +213,11 @@ def cmd_plan(args: argparse.Namespace) -> int:
     finally:
         bar.close()
     planned = assess_plan(sc, problem, result, args.optimum_time)
-    _print_plan(planned)
+    print("\n".join(planned.lines()))
     if args.json:
         _write_json(args.json, planned.to_json())
         print(f"wrote     {args.json}")
     return 0
-
-
-def _print_plan(planned: PlannedStop) -> None:
-    """``plan``'s report of a :class:`sim.instance.PlannedStop`."""
-    from sim.instance import MAX_OPTIMUM_N
-
-    problem, result, instance = planned.problem, planned.result, planned.problem.instance
-    setting = (
-        "closed tour from home and back" if instance.has_home else "closed tour without home (the paper's)"
-    )
-    print(
-        f"scenario  {planned.scenario}, stop {problem.stop.index}: {instance.n} heads, {setting}, "
-        f"objective {problem.objective}"
-    )
-    shown = ", ".join(f"{k}={v}" for k, v in result.params.items()) or "defaults"
-    print(f"planner   {result.planner} ({shown}), seed {result.seed}")
-    labels = planned.tour_labels
-    what, order = ("paper labels", labels) if labels is not None else ("field head indices", planned.tour)
-    print(f"sequence  ({what}) " + " ".join(str(int(h)) for h in order))
-    unit = planned.cost_unit
-    line = f"cost      {result.cost:.6f} {unit}" + _paper_units(planned, result.cost)
-    if planned.mapping is not None and not planned.in_paper_units:
-        line += " (predicted motion time: no paper-unit equivalent)"
-    print(line)
-    if planned.optimum_status == "proven":
-        print(
-            f"optimum   {planned.optimum:.6f} {unit} (proven by the exact solver)"
-            + _paper_units(planned, planned.optimum)
-            + f"; gap {100 * planned.gap:.3f}%"
-        )
-    elif planned.optimum_status == "skipped":
-        print("optimum   not computed (--optimum-time 0)")
-    elif planned.optimum_status == "too-many-heads":
-        print(f"optimum   not computed: {instance.n} heads is more than the {MAX_OPTIMUM_N} it is tried for")
-    else:
-        print(f"optimum   not proven within {planned.optimum_time_s:g} s (--optimum-time)")
-    print(f"time      {result.planning_time_s * 1e3:.1f} ms planning, {result.evaluations} evaluations")
-
-
-def _paper_units(planned: PlannedStop, value: float) -> str:
-    return f" = {planned.to_paper(value):.4f} paper units" if planned.in_paper_units else ""
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -298,7 +254,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     finally:
         bar.close()
     replay_time = _write_run_replay(args.rerun, result) if args.rerun else None
-    _print_run(result, seed, replay_time)
+    print("\n".join(result.lines(replay_time)))
     if args.rerun and replay_time is not None:
         print(f"wrote     {args.rerun} (open with: rerun {args.rerun})")
     elif args.rerun:
@@ -339,45 +295,6 @@ def _write_run_replay(path: str, result) -> float | None:
     except OSError as exc:
         raise UserError(f"{path}: cannot write ({exc.strerror})") from None
     return time.perf_counter() - start
-
-
-def _print_run(result, seed: int, replay_time_s: float | None) -> None:
-    ex = result.execution
-    stop = result.stop
-    print(
-        f"scenario  {result.scenario}, stop {stop.index} (chassis at x = {stop.chassis_x:.3f} m): "
-        f"{result.problem.instance.n} heads, planner {result.planner} on {result.objective}, seed {seed}"
-    )
-    print(
-        f"time      executed {ex.executed_time_s:.3f} s, predicted {ex.predicted_time_s:.3f} s "
-        f"({100 * ex.prediction_error:+.2f}%), planning {1e3 * result.plan.planning_time_s:.1f} ms"
-    )
-    print(f"path      {ex.path_length_m:.3f} m executed TCP path ({ex.planned_path_length_m:.3f} m planned)")
-    print(
-        f"picks     {ex.picked} picked, {ex.missed} missed, {len(ex.unreachable)} unreachable"
-        + (f"; {ex.picked / ex.executed_time_s * 3600:.0f} heads/h" if ex.executed_time_s else "")
-    )
-    for p in ex.picks:
-        if not p.picked:
-            print(f"          missed head {p.head}: {p.outcome}")
-    for u in ex.unreachable:
-        print(f"          unreachable head {u.head}: {u.reason}")
-    print(
-        f"contacts  {ex.collateral_contacts} collateral contact onsets on {len(ex.collateral_geoms)} "
-        "plant parts other than the head being picked"
-    )
-    print(
-        f"tracking  max {ex.max_tracking_error_mm:.2f} mm, RMS {ex.rms_tracking_error_mm:.2f} mm; "
-        f"loop gap max {ex.max_loop_violation_mm:.3f} mm"
-    )
-    print(f"effort    RMS shoulder torque {ex.effort_rms_nm:.2f} N m, energy {ex.energy_j:.1f} J")
-    speed = f"speed     {result.wall_time_s:.2f} s wall, {result.real_time_factor:.1f}x real time"
-    if replay_time_s is not None:
-        total = result.wall_time_s + replay_time_s
-        speed += f"; with the replay {total:.2f} s, {ex.executed_time_s / total:.1f}x"
-    print(speed)
-    if ex.diverged:
-        print(f"diverged  {ex.diverged}")
 
 
 def cmd_train(args: argparse.Namespace) -> int:

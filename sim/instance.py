@@ -10,31 +10,23 @@ The objective says what a planner minimises: straight-line length
 predicted time (``time``: a cost matrix, always from and back to home, since
 the arm's moves start there). ``plan``, ``run`` and ``trial`` all build their
 instance here.
-
-:func:`assess_plan` is what ``safpick plan`` reports about a planned stop: the
-optimum proven by the exact solver (small stops only), the gap to it, and
-lengths in the paper's units for the paper's scenarios.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
 
-import planner
-from planner import PickInstance, PlanResult
-from sim.field import Field, Stop, UnitCubeMapping, heads_in_arm_frame
+from planner import PickInstance
+from sim.field import Field, Stop, heads_in_arm_frame
 from sim.motion import planning_time_matrix
 from sim.scenario import Scenario
 
 OBJECTIVES = ("euclidean", "squared", "time")
 COST_UNITS = {"euclidean": "m", "squared": "m^2", "time": "s"}
 """The unit of a cost under each objective (``time`` is the motion model's predicted seconds)."""
-MAX_OPTIMUM_N = 80
-"""The optimum is proven for the gap only up to this many heads: beyond, the exact solver is hopeless."""
 
 
 @dataclass(frozen=True)
@@ -86,113 +78,3 @@ def stop_problem(
     else:
         instance = PickInstance(points, home=home, closed=True, objective=objective, name=name)
     return StopProblem(instance=instance, heads=heads, stop=stop, objective=objective)
-
-
-OptimumStatus = Literal["proven", "skipped", "too-many-heads", "not-proven"]
-"""What became of the proof: done, not asked for (no time), not tried (too big), or out of time."""
-
-
-@dataclass(frozen=True)
-class PlannedStop:
-    """A stop's plan with the proven optimum (if any) and, for the paper's scenarios, paper units."""
-
-    scenario: str
-    problem: StopProblem
-    result: PlanResult
-    mapping: UnitCubeMapping | None
-    """The paper's unit-cube mapping (None for field scenarios)."""
-    optimum: float | None
-    """The optimal cost, when the exact solver proved it."""
-    optimum_status: OptimumStatus
-    optimum_time_s: float
-    """Time the exact solver was given."""
-
-    @property
-    def tour(self) -> NDArray[np.int64]:
-        """Field head indices in picking order."""
-        return self.problem.heads[self.result.tour.order]
-
-    @property
-    def tour_labels(self) -> NDArray[np.int64] | None:
-        """The paper's 1-based head labels in picking order (paper scenarios only)."""
-        return self.tour + 1 if self.mapping is not None else None
-
-    @property
-    def cost_unit(self) -> str:
-        return COST_UNITS[self.problem.objective]
-
-    @property
-    def in_paper_units(self) -> bool:
-        """Costs convert to the paper's units: a paper scenario, and a length (not seconds)."""
-        return self.mapping is not None and self.problem.objective != "time"
-
-    def to_paper(self, value: float | None) -> float | None:
-        """``value`` (a cost of this plan's objective) in the paper's units; None where none apply."""
-        if not self.in_paper_units or value is None:
-            return None
-        if self.problem.objective == "squared":
-            return self.mapping.squared_length_to_paper(value)
-        return self.mapping.length_to_paper(value)
-
-    @property
-    def gap(self) -> float | None:
-        """Relative excess of the plan's cost over the proven optimum (None without a proof)."""
-        if self.optimum is None:
-            return None
-        if self.optimum > 0:
-            return self.result.cost / self.optimum - 1.0
-        return 0.0 if self.result.cost == 0 else float("inf")
-
-    def to_json(self) -> dict:
-        """The dict ``safpick plan --json`` writes."""
-        result = self.result
-        labels = self.tour_labels
-        payload = {
-            "scenario": self.scenario,
-            "stop": self.problem.stop.index,
-            "objective": self.problem.objective,
-            "home": self.problem.instance.has_home,
-            "planner": result.planner,
-            "params": result.params,
-            "seed": result.seed,
-            "tour": [int(h) for h in self.tour],
-            "tour_labels": [int(h) for h in labels] if labels is not None else None,
-            "cost": result.cost,
-            "cost_unit": self.cost_unit,
-            "cost_paper_units": self.to_paper(result.cost),
-            "optimal_cost": self.optimum,
-            "optimal_cost_paper_units": self.to_paper(self.optimum),
-            "gap": self.gap,
-            "planning_time_s": result.planning_time_s,
-            "evaluations": result.evaluations,
-            "iterations": result.iterations,
-        }
-        if "front" in result.extra:
-            payload["pareto_front"] = result.extra["front"]
-        return payload
-
-
-def prove_optimum(instance: PickInstance, time_limit: float) -> tuple[float | None, OptimumStatus]:
-    """The optimal cost by the exact solver within ``time_limit`` s, and what became of the proof."""
-    if time_limit <= 0:
-        return None, "skipped"
-    if instance.n > MAX_OPTIMUM_N:
-        return None, "too-many-heads"
-    proof = planner.get("exact", time_limit=time_limit).solve(instance)
-    return (proof.cost, "proven") if proof.optimal else (None, "not-proven")
-
-
-def assess_plan(
-    scenario: Scenario, problem: StopProblem, result: PlanResult, optimum_time: float
-) -> PlannedStop:
-    """``result`` for ``problem`` with its optimum proven (given ``optimum_time`` s) where it can be."""
-    optimum, status = prove_optimum(problem.instance, optimum_time)
-    return PlannedStop(
-        scenario=scenario.name,
-        problem=problem,
-        result=result,
-        mapping=scenario.paper_mapping,
-        optimum=optimum,
-        optimum_status=status,
-        optimum_time_s=optimum_time,
-    )

@@ -70,6 +70,34 @@ class StopRun:
     def real_time_factor(self) -> float:
         return self.execution.executed_time_s / self.wall_time_s if self.wall_time_s else float("nan")
 
+    def lines(self, replay_time_s: float | None = None) -> list[str]:
+        """The report ``safpick run`` prints; ``replay_time_s``: the replay's writing time, if one was."""
+        ex, stop = self.execution, self.stop
+        rate = f"; {ex.picked / ex.executed_time_s * 3600:.0f} heads/h" if ex.executed_time_s else ""
+        n, seed = self.problem.instance.n, self.plan.seed
+        speed = f"speed     {self.wall_time_s:.2f} s wall, {self.real_time_factor:.1f}x real time"
+        if replay_time_s is not None:
+            total = self.wall_time_s + replay_time_s
+            speed += f"; with the replay {total:.2f} s, {ex.executed_time_s / total:.1f}x"
+        return [
+            f"scenario  {self.scenario}, stop {stop.index} (chassis at x = {stop.chassis_x:.3f} m): "
+            f"{n} heads, planner {self.planner} on {self.objective}, seed {seed}",
+            f"time      executed {ex.executed_time_s:.3f} s, predicted {ex.predicted_time_s:.3f} s "
+            f"({100 * ex.prediction_error:+.2f}%), planning {1e3 * self.plan.planning_time_s:.1f} ms",
+            f"path      {ex.path_length_m:.3f} m executed TCP path "
+            f"({ex.planned_path_length_m:.3f} m planned)",
+            f"picks     {ex.picked} picked, {ex.missed} missed, {len(ex.unreachable)} unreachable{rate}",
+            *(f"          missed head {p.head}: {p.outcome}" for p in ex.picks if not p.picked),
+            *(f"          unreachable head {u.head}: {u.reason}" for u in ex.unreachable),
+            f"contacts  {ex.collateral_contacts} collateral contact onsets on {len(ex.collateral_geoms)} "
+            "plant parts other than the head being picked",
+            f"tracking  max {ex.max_tracking_error_mm:.2f} mm, RMS {ex.rms_tracking_error_mm:.2f} mm; "
+            f"loop gap max {ex.max_loop_violation_mm:.3f} mm",
+            f"effort    RMS shoulder torque {ex.effort_rms_nm:.2f} N m, energy {ex.energy_j:.1f} J",
+            speed,
+            *([f"diverged  {ex.diverged}"] if ex.diverged else []),
+        ]
+
 
 def _plan_and_execute(
     solver: CyclePlanner,
