@@ -99,7 +99,7 @@ def time_aware(seeds: int, workers: int) -> tuple[dict, list[RunRecord]]:
             "length_executed_s": float(np.mean([r.totals.executed_time_s for r in length])),
             "time_executed_s": float(np.mean([r.totals.executed_time_s for r in timed])),
             "change_s": change.mean,
-            "change_ci_s": change.ci,
+            "change_ci_s": change.half_width,
             "reduction_pct": aware.reduction_pct,
             "pick_cycle_s": cycle,
             "length_transfer_s": float(length_transfer.mean()),

@@ -375,20 +375,20 @@ def cmd_trial(args: argparse.Namespace) -> int:
     # Any run of a scenario will do (they share its file and the overrides): each is loaded once.
     run_of = {s.scenario: s for s in specs}
     loaded = [sweep.load_scenario_for(run_of[name]) for name in scenarios]
-    meta = {
-        "runs": len(records),
-        "scenarios": scenarios,
-        "planners": [p.label for p in planner_specs],
-        "objectives": objectives,
-        "seeds": f"{args.first_seed}..{args.first_seed + args.seeds - 1}",
-        "row_length": ", ".join(f"{sc.field.row_length:g} m" for sc in loaded),
-        "rows": ", ".join(str(sc.trial.rows) for sc in loaded),
-        "command": shlex.join(["safpick", *args.argv]),
-    }
+    meta = report.ReportMeta(
+        runs=len(records),
+        scenarios=tuple(scenarios),
+        planners=tuple(p.label for p in planner_specs),
+        objectives=tuple(objectives),
+        seeds=f"{args.first_seed}..{args.first_seed + args.seeds - 1}",
+        row_length=", ".join(f"{sc.field.row_length:g} m" for sc in loaded),
+        rows=", ".join(str(sc.trial.rows) for sc in loaded),
+        command=shlex.join(["safpick", *args.argv]),
+    )
     files = report.write_report(records, out, meta)
     print()
-    print(files["summary"].read_text())
-    for path in files.values():
+    print(files.summary.read_text())
+    for path in files.all():
         print(f"wrote     {path}")
     if args.rerun:
         print(f"wrote     {len(records)} replay(s) in {out / 'replays'} (open with: rerun FILE.rrd)")

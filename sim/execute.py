@@ -41,6 +41,7 @@ from sim.cell import Cell
 from sim.field import UnreachableHead
 from sim.motion import (
     Limits,
+    MotionConfig,
     MotionPlan,
     Segment,
     approach_point,
@@ -51,7 +52,7 @@ from sim.motion import (
     sample_segment,
 )
 from sim.results import DriveResult, ExecutionResult, PickOutcome, PickRecord, Trace
-from sim.robot import Reach, check_reach, home_angles
+from sim.robot import DeltaGeometry, Reach, check_reach, home_angles
 
 PICKED_RGBA = (0.55, 0.55, 0.55, 0.35)
 SETTLE_CHUNK_S = 0.01
@@ -370,15 +371,16 @@ class Executor:
         stats = self._next_phase()
         samples = max(stats.samples, 1)
         return ExecutionResult(
+            # Both ends as steps x dt, as the drive's time is: results.csv holds these bits exactly.
             executed_time_s=self.steps * self.dt - start_steps * self.dt,
             predicted_time_s=plan.duration,
             path_length_m=stats.path,
             planned_path_length_m=float(sum(s.length for s in plan.segments)),
             planned_route=plan.route(),
-            picks=records,
-            unreachable=unreachable,
+            picks=tuple(records),
+            unreachable=tuple(unreachable),
             collateral_contacts=stats.collateral,
-            collateral_geoms=sorted(stats.collateral_geoms),
+            collateral_geoms=tuple(sorted(stats.collateral_geoms)),
             max_tracking_error_mm=1e3 * stats.track_max,
             rms_tracking_error_mm=1e3 * float(np.sqrt(stats.track_sq / samples)),
             max_loop_violation_mm=1e3 * stats.loop_max,
@@ -431,7 +433,12 @@ class Executor:
             if segment.kind == "retreat":
                 records.append(
                     PickRecord(
-                        point, int(head_ids[point]), outcome, arrive, float(self.data.time), 1e3 * error
+                        point=point,
+                        head=int(head_ids[point]),
+                        outcome=outcome,
+                        arrive_time_s=arrive,
+                        done_time_s=float(self.data.time),
+                        max_dwell_error_mm=1e3 * error,
                     )
                 )
                 arrive, error, outcome = np.nan, np.nan, PickOutcome.NOT_REACHED
@@ -441,12 +448,12 @@ class Executor:
             if int(target) not in done:  # the run stopped early
                 records.append(
                     PickRecord(
-                        int(target),
-                        int(head_ids[target]),
-                        PickOutcome.NOT_REACHED,
-                        np.nan,
-                        float(self.data.time),
-                        np.nan,
+                        point=int(target),
+                        head=int(head_ids[target]),
+                        outcome=PickOutcome.NOT_REACHED,
+                        arrive_time_s=np.nan,
+                        done_time_s=float(self.data.time),
+                        max_dwell_error_mm=np.nan,
                     )
                 )
         if not self.diverged:
@@ -462,7 +469,11 @@ class Executor:
 
 
 def _reach_filter(
-    geometry, motion, points: NDArray[np.float64], order: NDArray[np.int64], head_ids: NDArray[np.int64]
+    geometry: DeltaGeometry,
+    motion: MotionConfig,
+    points: NDArray[np.float64],
+    order: NDArray[np.int64],
+    head_ids: NDArray[np.int64],
 ) -> tuple[NDArray[np.int64], list[UnreachableHead]]:
     """The order without the points that fail the reach test (for the head or its approach point)."""
     head_reason = check_reach(geometry, points)

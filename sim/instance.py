@@ -63,6 +63,8 @@ def stop_problem(
     if len(heads) == 0:
         raise ValueError(f"stop {stop.index} has no reachable heads to sequence")
     if objective == "time":
+        if with_home is False:
+            raise ValueError("the time objective always starts and ends at the arm's home pose")
         with_home = True
     elif with_home is None:
         with_home = scenario.paper_mapping is None

@@ -28,7 +28,8 @@ import trimesh
 from numpy.typing import NDArray
 
 from sim.cell import Cell
-from sim.results import HeadKey, HeadStatus, Trace, TrialResult
+from sim.results import HeadKey, HeadStatus, StopKey, Trace, TrialResult
+from sim.scenario import Scenario
 from sim.trial import StopRun
 
 # Entity paths, stated once.
@@ -261,8 +262,8 @@ def record_run(path: Path | str, run: StopRun) -> Path:
     return path
 
 
-def record_trial(path: Path | str, scenario, result: TrialResult) -> Path:
-    """Write a replay of a whole field trial (``run_trial(..., keep_runs=True)``) to ``path``.
+def record_trial(path: Path | str, scenario: Scenario, result: TrialResult) -> Path:
+    """Write a replay of a whole field trial (``run_trial(..., record=True)``) to ``path``.
 
     Stops follow each other on one timeline, each from its start time on the
     trial's clock: the chassis drives in, the arm picks (a headland turn
@@ -271,7 +272,7 @@ def record_trial(path: Path | str, scenario, result: TrialResult) -> Path:
     """
     path = Path(path)
     if not result.replays:
-        raise ValueError("the trial kept no stop runs; run it with keep_runs=True")
+        raise ValueError("the trial kept nothing to replay; run it with record=True")
     path.parent.mkdir(parents=True, exist_ok=True)
     rec = _open(path, f"{result.scenario}-{result.planner}-{result.objective}-seed{result.seed}")
     bodies = _log_robot_geometry(rec, result.replays[0].cell)
@@ -299,11 +300,10 @@ def record_trial(path: Path | str, scenario, result: TrialResult) -> Path:
         rec.log(FLOWERS, rr.Points3D(heads, colors=[STATE_COLOURS[s] for s in state], radii=0.014))
 
     log_heads(0.0)
-    start_of = {(o.row, o.stop): t for o, t in zip(result.stops, result.stop_start_s, strict=True)}
     tcp_world_all = []
     for run in result.replays:
         cell, execution, row, trace = run.cell, run.execution, run.row, run.trace
-        offset = start_of[(row, run.stop.index)]
+        offset = result.stop_start_s[StopKey(row, run.stop.index)]
         if trace is None:
             continue
         shift = np.array([0.0, row * spacing, 0.0])

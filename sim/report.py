@@ -11,8 +11,10 @@ time), which differ from one machine and one run to the next.
 from __future__ import annotations
 
 import csv
+import dataclasses
 import io
 import math
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -98,15 +100,45 @@ MARKDOWN_INTRO = (
 )
 
 
-def markdown(summary: TrialSummary, meta: dict) -> str:
+@dataclass(frozen=True)
+class ReportMeta:
+    """What the report says about the sweep it reports (also results.json's ``meta``)."""
+
+    runs: int
+    scenarios: tuple[str, ...]
+    planners: tuple[str, ...]
+    """Planner labels, parameters included."""
+    objectives: tuple[str, ...]
+    seeds: str
+    """The seed range, as ``first..last``."""
+    row_length: str
+    """Each scenario's row length as worked, e.g. ``3 m, 3 m``."""
+    rows: str
+    command: str
+    """The command that ran the sweep, quoted for a shell."""
+
+
+@dataclass(frozen=True)
+class ReportFiles:
+    csv: Path
+    timings: Path
+    json: Path
+    summary: Path
+    plots: tuple[Path, ...]
+
+    def all(self) -> list[Path]:
+        return [self.csv, self.timings, self.json, self.summary, *self.plots]
+
+
+def markdown(summary: TrialSummary, meta: ReportMeta) -> str:
     lines = [
         "# Virtual field trial",
         "",
-        f"{meta['runs']} runs: scenarios {', '.join(meta['scenarios'])}; seeds {meta['seeds']}; "
-        f"row length {meta['row_length']}; rows {meta['rows']}.",
+        f"{meta.runs} runs: scenarios {', '.join(meta.scenarios)}; seeds {meta.seeds}; "
+        f"row length {meta.row_length}; rows {meta.rows}.",
         MARKDOWN_INTRO,
         "",
-        f"Command: `{meta['command']}`",
+        f"Command: `{meta.command}`",
         "",
     ]
     for group in summary.groups:
@@ -138,7 +170,7 @@ def _group_table(group: GroupSummary) -> list[str]:
     for planner, row in sorted(group.planners.items(), key=lambda kv: kv[1].executed_time_s.mean):
         diff = row.vs_best
         is_best = planner == best
-        vs = "best" if is_best else _fmt((diff.mean, diff.ci), 2) + _picked_note(diff.picked_diff)
+        vs = "best" if is_best else _fmt((diff.mean, diff.half_width), 2) + _picked_note(diff.picked_diff)
         tests = ["–"] * 3 if is_best else [_p(diff.t_p), _p(diff.t_p_holm), _p(diff.wilcoxon_p)]
         lines.append(
             f"| {planner} | {row.seeds} | {row.picked:.1f} / {row.reachable:.1f} | "
@@ -164,7 +196,7 @@ def _time_aware_table(changes: list[TimeAwareChange]) -> list[str]:
         c = t.change
         lines.append(
             f"| {t.scenario} | {t.planner} | {t.length_objective} | "
-            f"{_fmt((c.mean, c.ci), 2)}{_picked_note(c.picked_diff)} | "
+            f"{_fmt((c.mean, c.half_width), 2)}{_picked_note(c.picked_diff)} | "
             f"{_pct(t.reduction_pct)} | {_p(c.t_p)} | {_p(c.wilcoxon_p)} |"
         )
     lines.append("")
@@ -306,23 +338,24 @@ def _json_safe(value: object) -> object:
     return value
 
 
-def write_report(records: list[RunRecord], out: Path, meta: dict) -> dict[str, Path]:
-    """Every file of the report, each written atomically; returns them by kind."""
+def write_report(records: list[RunRecord], out: Path, meta: ReportMeta) -> ReportFiles:
+    """Every file of the report, each written atomically."""
     out = Path(out)
     stats = summarise(records)
-    files = {
-        "csv": out / "results.csv",
-        "timings": out / "timings.csv",
-        "json": out / "results.json",
-        "summary": out / "summary.md",
-    }
-    write_atomically(files["csv"], to_csv(csv_rows(records)))
-    write_atomically(files["timings"], to_csv(timing_rows(records)))
-    write_json_atomically(
-        files["json"],
-        _json_safe({"meta": meta, "summary": stats.to_json(), "runs": [r.to_json() for r in records]}),
+    files = ReportFiles(
+        csv=out / "results.csv",
+        timings=out / "timings.csv",
+        json=out / "results.json",
+        summary=out / "summary.md",
+        plots=(),
     )
-    write_atomically(files["summary"], markdown(stats, meta))
-    for k, png in enumerate(plot(records, out)):
-        files[f"plot{k}"] = png
-    return files
+    write_atomically(files.csv, to_csv(csv_rows(records)))
+    write_atomically(files.timings, to_csv(timing_rows(records)))
+    payload = {
+        "meta": dataclasses.asdict(meta),
+        "summary": stats.to_json(),
+        "runs": [r.to_json() for r in records],
+    }
+    write_json_atomically(files.json, _json_safe(payload))
+    write_atomically(files.summary, markdown(stats, meta))
+    return dataclasses.replace(files, plots=tuple(plot(records, out)))

@@ -17,15 +17,19 @@ from __future__ import annotations
 
 import dataclasses
 import enum
+import functools
+import json
 import typing
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
 
-from sim.cell import Cell
 from sim.field import Field, Stop, UnreachableHead
+
+if TYPE_CHECKING:  # a replay's cell; reading run records needs no MuJoCo
+    from sim.cell import Cell
 
 
 class PickOutcome(enum.StrEnum):
@@ -121,12 +125,12 @@ class ExecutionResult:
     planned_path_length_m: float
     planned_route: NDArray[np.float64]
     """(K, 3) the planned TCP polyline (arm frame, m), arches included."""
-    picks: list[PickRecord]
-    unreachable: list[UnreachableHead]
+    picks: tuple[PickRecord, ...]
+    unreachable: tuple[UnreachableHead, ...]
     """Heads skipped before execution (the reach test), with the reason."""
     collateral_contacts: int
     """Onsets of arm contact with crop geoms other than the capitulum being picked."""
-    collateral_geoms: list[str]
+    collateral_geoms: tuple[str, ...]
     max_tracking_error_mm: float
     rms_tracking_error_mm: float
     max_loop_violation_mm: float
@@ -141,7 +145,8 @@ class ExecutionResult:
     chassis_x: float
     """Where the chassis stood at the end of the picks (m, measured)."""
     started_at_s: float = 0.0
-    """Executor clock when the picks began (after the drive, in a trial); pick times count from 0."""
+    """Executor clock when the picks began: after the drive, in a trial (pick times are on the same
+    clock, so they include the drive)."""
     diverged: str | None = None
     """Why and when the simulation stopped early, or None."""
     trace: Trace | None = dataclasses.field(default=None, repr=False)
@@ -174,12 +179,14 @@ class ExecutionResult:
             "unreachable": len(self.unreachable),
             "unreachable_heads": [dataclasses.asdict(u) for u in self.unreachable],
             "collateral_contacts": self.collateral_contacts,
-            "collateral_geoms": self.collateral_geoms,
+            "collateral_geoms": list(self.collateral_geoms),
             "max_tracking_error_mm": self.max_tracking_error_mm,
             "rms_tracking_error_mm": self.rms_tracking_error_mm,
             "max_loop_violation_mm": self.max_loop_violation_mm,
             "effort_rms_nm": self.effort_rms_nm,
             "energy_j": self.energy_j,
+            # The keys a run's JSON has always had: without a drive, the chassis's work is its servo's.
+            "drive_time_s": self.started_at_s,
             "drive_energy_j": self.chassis_energy_j,
             "diverged": self.diverged,
             "pick_times_s": [p.done_time_s for p in self.picks],
@@ -196,6 +203,13 @@ class HeadKey(NamedTuple):
     head: int
 
 
+class StopKey(NamedTuple):
+    """A stop of a trial: its row and its index along that row."""
+
+    row: int
+    stop: int
+
+
 @dataclass(frozen=True)
 class HeadAccount:
     """How a trial left one head of the worked rows, and where that was decided."""
@@ -204,9 +218,11 @@ class HeadAccount:
     head: int
     status: HeadStatus
     reason: str
-    """The last attempt's outcome, or why it was never attempted."""
+    """Why, as text: the last attempt's outcome, or why it was never attempted."""
     stop: int
     """The stop that decided it (-1: outside every stop's workspace footprint)."""
+    outcome: PickOutcome | None = None
+    """The last attempt's outcome in the physics; None for a head never attempted."""
 
     @property
     def key(self) -> HeadKey:
@@ -245,7 +261,8 @@ class StopOutcome:
     energy_j: float
     """Shoulder actuators' mechanical work (J), arm weight excluded, the hold during the drive included."""
     drive_energy_j: float
-    """Chassis drive work (J)."""
+    """Chassis drive work during the drive to this stop (J); the servo's work holding the stop while
+    the arm picks is not counted."""
     max_tracking_error_mm: float
     """Of the picks (the drive's sway at home is far smaller)."""
     diverged: str = ""
@@ -257,6 +274,10 @@ class StopOutcome:
     def physics_columns(cls) -> list[str]:
         """The fields results.csv holds, in order: everything but the clock's."""
         return [f.name for f in dataclasses.fields(cls) if f.name not in cls.WALL_CLOCK]
+
+    @property
+    def key(self) -> StopKey:
+        return StopKey(self.row, self.stop)
 
     def physics(self) -> dict[str, object]:
         return {k: getattr(self, k) for k in self.physics_columns()}
@@ -283,7 +304,8 @@ class TrialTotals:
     predicted_time_s: float
     collateral_contacts: int
     energy_j: float
-    """Shoulder and chassis work together (J)."""
+    """Shoulder work (drives and picks) plus chassis work during the drives (J): the sum of the stops'
+    ``energy_j`` and ``drive_energy_j``."""
 
 
 @dataclass(frozen=True)
@@ -306,14 +328,14 @@ class TrialResult:
     seed: int
     fields: tuple[Field, ...]
     """Each worked row's field (row r drawn r row spacings to the side in replays)."""
-    stops: list[StopOutcome]
-    stop_start_s: list[float]
+    stops: tuple[StopOutcome, ...]
+    stop_start_s: dict[StopKey, float]
     """When each stop began on the trial's clock (its drive included), turns between rows counted."""
     heads: dict[HeadKey, HeadAccount]
     """Every head of the worked rows, once."""
     row_change_time_s: float
     wall_time_s: float
-    replays: list[StopReplay] = dataclasses.field(default_factory=list, repr=False)
+    replays: tuple[StopReplay, ...] = dataclasses.field(default=(), repr=False)
     """Per stop, for a replay (kept when asked)."""
 
     @property
@@ -326,7 +348,7 @@ class TrialResult:
         if not self.stops:
             return 0.0
         last = self.stops[-1]
-        return self.stop_start_s[-1] + last.driving_time_s + last.picking_time_s
+        return self.stop_start_s[last.key] + last.driving_time_s + last.picking_time_s
 
     def totals(self) -> TrialTotals:
         picked = sum(s.picked for s in self.stops)
@@ -387,12 +409,18 @@ class RunRecord:
     row_length: float
     rows: int
     totals: TrialTotals
-    stops: list[StopOutcome]
-    heads: list[HeadAccount]
+    stops: tuple[StopOutcome, ...]
+    heads: tuple[HeadAccount, ...]
+    """Every head of the worked rows, in the run file's order (:attr:`accounts` keys them)."""
     wall_time_s: float
     planning_time_s: float
     replay: str | None = None
     """Path of the run's Rerun replay, once stored."""
+
+    @property
+    def accounts(self) -> dict[HeadKey, HeadAccount]:
+        """The heads keyed by (row, head), as :attr:`TrialResult.heads`."""
+        return {h.key: h for h in self.heads}
 
     @property
     def completed(self) -> bool:
@@ -430,31 +458,38 @@ class RunRecord:
 
     @classmethod
     def from_json(cls, data: object) -> RunRecord:
-        """The record of a run file's JSON; :class:`RecordError` names what is missing or wrong."""
+        """The record of a run file's JSON, every field checked against its type (pydantic, strict);
+        :class:`RecordError` says which field is missing or wrong."""
+        import pydantic
+
         try:
             physics, clock = data["physics"], data["clock"]
-            stops = [
-                StopOutcome(**stop, **times)
-                for stop, times in zip(physics["stops"], clock["stops"], strict=True)
-            ]
-            heads = [HeadAccount(**{**h, "status": HeadStatus(h["status"])}) for h in physics["heads"]]
-            return cls(
-                run_id=str(data["run_id"]),
-                key=RunKey(**data["key"]),
-                scenario_sha256=str(data["scenario_sha256"]),
-                planner_params=dict(data["planner_params"]),
-                overrides=dict(data["overrides"]),
-                row_length=data["row_length"],
-                rows=data["rows"],
-                totals=TrialTotals(**physics["totals"]),
-                stops=stops,
-                heads=heads,
-                wall_time_s=clock["wall_time_s"],
-                planning_time_s=clock["planning_time_s"],
-                replay=data.get("replay"),
-            )
+            stops = [{**stop, **times} for stop, times in zip(physics["stops"], clock["stops"], strict=True)]
+            flat = {
+                **{k: data[k] for k in ("run_id", "key", "scenario_sha256", "planner_params", "overrides")},
+                **{k: data[k] for k in ("row_length", "rows")},
+                "totals": physics["totals"],
+                "stops": stops,
+                "heads": physics["heads"],
+                "wall_time_s": clock["wall_time_s"],
+                "planning_time_s": clock["planning_time_s"],
+                "replay": data.get("replay"),
+            }
+            # Validated as JSON text: strict there still reads objects as dataclasses and strings as enums.
+            return _run_record_adapter().validate_json(json.dumps(flat), strict=True)
+        except pydantic.ValidationError as exc:
+            error = exc.errors()[0]
+            where = ".".join(str(part) for part in error["loc"])
+            raise RecordError(f"not a run record ({where}: {error['msg']})") from None
         except (KeyError, TypeError, ValueError, AttributeError) as exc:
             raise RecordError(f"not a run record ({type(exc).__name__}: {exc})") from None
+
+
+@functools.cache
+def _run_record_adapter():
+    import pydantic
+
+    return pydantic.TypeAdapter(RunRecord)
 
 
 class RunOutput(NamedTuple):

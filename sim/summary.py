@@ -48,7 +48,7 @@ class PairedChange:
     """Paired differences of executed time (s) between two sets of runs on the same fields."""
 
     mean: float
-    ci: float
+    half_width: float
     """Half-width of the 95% t-interval of the mean difference."""
     t_p: float
     """Paired t-test p (nan where undefined: one field, or no spread in the differences)."""
@@ -272,9 +272,9 @@ def summarise(records: list[RunRecord]) -> TrialSummary:
             reduction = -100 * change.mean / mean_length if mean_length else math.nan
             time_aware.append(TimeAwareChange(scenario, planner, objective, change, reduction))
     return TrialSummary(
-        groups=[
+        groups=tuple(
             _group(scenario, objective, by_planner) for (scenario, objective), by_planner in groups.items()
-        ],
-        time_aware=time_aware,
-        problems=problems(records),
+        ),
+        time_aware=tuple(time_aware),
+        problems=tuple(problems(records)),
     )

@@ -186,7 +186,7 @@ def load_scenario_for(spec: RunSpec):
 def check(specs: list[RunSpec]) -> None:
     """Fail before any work: scenarios load, planners exist with valid parameters, objectives known."""
     import planner as planner_pkg
-    from sim.instance import OBJECTIVES
+    from sim.instance import check_objective
 
     if not specs:
         raise ValueError("the sweep has no runs")
@@ -202,9 +202,8 @@ def check(specs: list[RunSpec]) -> None:
             planner_pkg.get(p.name, **p.params)
         except (TypeError, ValueError) as exc:
             raise ValueError(f"planner {label}: {exc}") from None
-    for obj in sorted({s.objective for s in specs}):
-        if obj not in OBJECTIVES:
-            raise ValueError(f"unknown objective '{obj}' (known: {', '.join(OBJECTIVES)})")
+    for objective in sorted({s.objective for s in specs}):
+        check_objective(objective)
 
 
 def _check_unique(specs: list[RunSpec]) -> None:
@@ -233,7 +232,7 @@ def run_one(spec: RunSpec, replay: bool = False) -> RunOutput:
         spec.planner.params,
         seed=spec.seed,
         objective=spec.objective,
-        keep_runs=replay,
+        record=replay,
     )
     replay_bytes = None
     if replay:
@@ -251,7 +250,7 @@ def run_one(spec: RunSpec, replay: bool = False) -> RunOutput:
         rows=sc.trial.rows,
         totals=result.totals(),
         stops=result.stops,
-        heads=list(result.heads.values()),
+        heads=tuple(result.heads.values()),
         wall_time_s=result.wall_time_s,
         planning_time_s=result.planning_time_s,
     )
@@ -277,23 +276,27 @@ def _limit_threads() -> None:
 
 def finished_runs(out: Path) -> dict[str, RunRecord]:
     """Run files already in ``out`` (a resumed sweep skips them); unreadable or damaged ones are redone."""
-    runs = {}
+    return _read_run_files(out)[0]
+
+
+def _read_run_files(out: Path) -> tuple[dict[str, RunRecord], set[str]]:
+    """The run records in ``out``, and the ids of runs whose file an older safpick wrote (no scenario
+    SHA-256, so a resume cannot tell whether the scenario changed)."""
+    runs, legacy = {}, set()
     for path in sorted((out / RUNS_DIR).glob("*.json")):
         try:
             data = json.loads(path.read_text())
         except (ValueError, OSError):  # damaged: redo it
             continue
-        if isinstance(data, dict) and "run_id" in data and "scenario_sha256" not in data:
-            raise SweepError(
-                f"{path} was written by an older safpick that did not record its scenario's SHA-256; "
-                "use another --out folder"
-            )
+        if isinstance(data, dict) and "scenario_sha256" not in data and isinstance(data.get("run_id"), str):
+            legacy.add(data["run_id"])
+            continue
         try:
             record = RunRecord.from_json(data)
         except RecordError:  # damaged: redo it
             continue
         runs[record.run_id] = record
-    return runs
+    return runs, legacy
 
 
 def _matches(spec: RunSpec, record: RunRecord) -> bool:
@@ -359,9 +362,14 @@ def _resumed(
     on_done: Callable[[RunSpec, RunRecord, bool], None] | None,
 ) -> dict[str, RunRecord]:
     """The specs' runs already finished in ``out``; a file holding another sweep's run is refused."""
-    done = finished_runs(out)
+    done, legacy = _read_run_files(out)
     records: dict[str, RunRecord] = {}
     for spec in specs:
+        if spec.run_id in legacy:
+            raise SweepError(
+                f"{out / RUNS_DIR / spec.run_id}.json was written by an older safpick that did not record "
+                "its scenario's SHA-256; use another --out folder"
+            )
         record = done.get(spec.run_id)
         if record is None:
             continue
@@ -372,6 +380,8 @@ def _resumed(
             )
         if replay and not (record.replay and Path(record.replay).exists()):
             continue  # redo it to write the replay
+        # The same scenario may be spelt another way this time (./a.toml, a.toml): group it as now.
+        record = dataclasses.replace(record, key=spec.key())
         records[spec.run_id] = record
         if on_done:
             on_done(spec, record, True)

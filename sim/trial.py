@@ -23,7 +23,7 @@ import dataclasses
 import time
 import typing
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -41,6 +41,8 @@ from sim.results import (
     HeadAccount,
     HeadKey,
     HeadStatus,
+    PickOutcome,
+    StopKey,
     StopOutcome,
     StopReplay,
     TrialResult,
@@ -143,7 +145,7 @@ def run_stop(
     if stop.unreachable_heads:
         # Heads over the footprint that the stop's reach check already ruled out.
         execution = dataclasses.replace(
-            execution, unreachable=[*stop.unreachable_heads, *execution.unreachable]
+            execution, unreachable=(*stop.unreachable_heads, *execution.unreachable)
         )
     return StopRun(
         scenario=scenario.name,
@@ -175,7 +177,7 @@ def run_trial(
     *,
     seed: int = 0,
     objective: str = "euclidean",
-    keep_runs: bool = False,
+    record: bool = False,
     progress: typing.Callable[[int, int], None] | None = None,
 ) -> TrialResult:
     """Work ``scenario.trial.rows`` rows: at every stop drive there, plan the heads still in reach, pick.
@@ -188,7 +190,8 @@ def run_trial(
     in the arm frame of the measured chassis position (the executor checks
     reach again on those coordinates); a head the physics missed stays eligible
     at later stops. ``progress(done, total)`` is called after every stop.
-    ``keep_runs`` keeps each stop's cell, execution and trace for a replay.
+    ``record`` keeps each stop's cell, execution and trace for a replay
+    (:func:`sim.record.record_trial`).
     """
     if scenario.is_explicit:
         raise ValueError(
@@ -202,17 +205,17 @@ def run_trial(
     stops_per_row = [make_stops(scenario, f) for f in fields]
     total = sum(len(s) for s in stops_per_row)
     outcomes: list[StopOutcome] = []
-    starts: list[float] = []
+    starts: dict[StopKey, float] = {}
     heads: dict[HeadKey, HeadAccount] = {}
     replays: list[StopReplay] = []
     clock = 0.0
     for row, (field_, stops) in enumerate(zip(fields, stops_per_row, strict=True)):
         if row > 0:
             clock += tc.row_change_time  # the headland turn
-        work = _RowWork(scenario, field_, row, solver, seed, objective, keep_runs)
+        work = _RowWork(scenario, field_, row, solver, seed, objective, record)
         for stop in stops:
             outcome, replay = work.stop(stop)
-            starts.append(clock)
+            starts[outcome.key] = clock
             clock += outcome.driving_time_s + outcome.picking_time_s
             outcomes.append(outcome)
             if replay is not None:
@@ -226,13 +229,21 @@ def run_trial(
         objective=objective,
         seed=seed,
         fields=fields,
-        stops=outcomes,
+        stops=tuple(outcomes),
         stop_start_s=starts,
         heads=heads,
         row_change_time_s=tc.row_change_time * (tc.rows - 1),
         wall_time_s=time.perf_counter() - start,
-        replays=replays,
+        replays=tuple(replays),
     )
+
+
+class _Picks(NamedTuple):
+    """A stop's picks: what was planned and what the physics did with it."""
+
+    problem: StopProblem
+    plan: PlanResult
+    execution: ExecutionResult
 
 
 class _RowWork:
@@ -246,12 +257,12 @@ class _RowWork:
         solver: CyclePlanner,
         seed: int,
         objective: str,
-        keep_runs: bool,
+        record: bool,
     ) -> None:
         self.scenario, self.field, self.row = scenario, field_, row
-        self.solver, self.seed, self.objective, self.keep_runs = solver, seed, objective, keep_runs
+        self.solver, self.seed, self.objective, self.record = solver, seed, objective, record
         self.picked: set[int] = set()
-        self.attempts: dict[int, tuple[str, int]] = {}
+        self.attempts: dict[int, tuple[PickOutcome, int]] = {}
         """Head -> (outcome, stop) of its last attempt in the physics."""
         self.skips: dict[int, tuple[str, int]] = {}
         """Head -> (reason, stop) of the first time it was sequenced but not attempted."""
@@ -264,7 +275,7 @@ class _RowWork:
         executor = self._executor_to(stop)
         drive = executor.drive(stop.chassis_x)
         eligible = np.array([h for h in stop.reachable if int(h) not in self.picked], dtype=np.int64)
-        problem = plan = execution = None
+        picks = None
         if drive.problem:
             for h in eligible:
                 self.skips.setdefault(int(h), (f"not tried: {drive.problem}", stop.index))
@@ -278,14 +289,15 @@ class _RowWork:
                 heads=eligible,
                 chassis_x=drive.chassis_x,
             )
-            plan, execution = _plan_and_execute(self.solver, problem, executor, self.seed)
-            self._remember(execution, stop.index)
-        outcome = _stop_outcome(self.row, stop.index, drive, problem, plan, execution)
+            picks = _Picks(problem, *_plan_and_execute(self.solver, problem, executor, self.seed))
+            self._remember(picks.execution, stop.index)
+        outcome = _stop_outcome(self.row, stop.index, drive, picks)
         # The next stop starts from here, unless the physics failed: then from a fresh robot at this stop.
         self.x = drive.chassis_x if not outcome.diverged else stop.chassis_x
         self.robot = executor.robot_state() if not outcome.diverged else None
         replay = None
-        if self.keep_runs:
+        if self.record:
+            execution = picks.execution if picks is not None else None
             trace = execution.trace if execution is not None else executor.trace()
             replay = StopReplay(self.row, stop, executor.cell, trace, execution, self.solver.name)
         return outcome, replay
@@ -297,14 +309,14 @@ class _RowWork:
         reach = stop.chassis_x - low
         window = (min(x_from, stop.chassis_x) - reach, max(high, x_from + reach))
         cell = build_cell(self.scenario, self.field, crop_window=window, context=False, touch_sensors=True)
-        record_every = RECORD_EVERY_S if self.keep_runs else None
+        record_every = RECORD_EVERY_S if self.record else None
         return Executor(cell, x_from, record_every, start_state=self.robot, picked_heads=sorted(self.picked))
 
     def _remember(self, execution: ExecutionResult, stop_index: int) -> None:
         for pick in execution.picks:
             if pick.picked:
                 self.picked.add(pick.head)
-            self.attempts[pick.head] = (str(pick.outcome), stop_index)
+            self.attempts[pick.head] = (pick.outcome, stop_index)
         for skip in execution.unreachable:
             self.skips.setdefault(skip.head, (skip.reason, stop_index))
 
@@ -316,56 +328,48 @@ class _RowWork:
                 why_not.setdefault(entry.head, (entry.reason, stop.index))
         accounts = []
         for h in map(int, self.field.worked_row_heads()):
-            if h in self.picked:
-                status, (reason, where) = HeadStatus.PICKED, self.attempts[h]
-            elif h in self.attempts:
-                status, (reason, where) = HeadStatus.MISSED, self.attempts[h]
+            outcome = None
+            if h in self.attempts:
+                outcome, where = self.attempts[h]
+                status, reason = HeadStatus.PICKED if h in self.picked else HeadStatus.MISSED, str(outcome)
             elif h in self.skips:
                 status, (reason, where) = HeadStatus.UNREACHABLE, self.skips[h]
             else:
                 status = HeadStatus.UNREACHABLE
                 reason, where = why_not.get(h, ("outside every stop's workspace footprint", -1))
-            accounts.append(HeadAccount(row=self.row, head=h, status=status, reason=reason, stop=where))
+            accounts.append(HeadAccount(self.row, h, status, reason, where, outcome))
         return accounts
 
 
-def _stop_outcome(
-    row: int,
-    stop_index: int,
-    drive: DriveResult,
-    problem: StopProblem | None,
-    plan: PlanResult | None,
-    execution: ExecutionResult | None,
-) -> StopOutcome:
+def _stop_outcome(row: int, stop_index: int, drive: DriveResult, picks: _Picks | None) -> StopOutcome:
     """One stop's row of results.csv: the drive's figures, plus the picks' where any ran."""
-    if execution is None or problem is None or plan is None:
-        return StopOutcome(
-            row=row,
-            stop=stop_index,
-            chassis_x=drive.chassis_x,
-            heads=0,
-            picked=0,
-            missed=0,
-            skipped=0,
-            tour_length_m=0.0,
-            tour_cost=0.0,
-            predicted_time_s=0.0,
-            picking_time_s=0.0,
-            driving_time_s=drive.time_s,
-            planning_time_s=0.0,
-            path_length_m=0.0,
-            collateral_contacts=drive.collateral_contacts,
-            energy_j=drive.arm_energy_j,
-            drive_energy_j=drive.energy_j,
-            max_tracking_error_mm=0.0,
-            diverged=drive.problem,
-        )
-    instance = problem.instance
-    return StopOutcome(
+    driven = StopOutcome(
         row=row,
         stop=stop_index,
         chassis_x=drive.chassis_x,
-        heads=len(problem.heads),
+        heads=0,
+        picked=0,
+        missed=0,
+        skipped=0,
+        tour_length_m=0.0,
+        tour_cost=0.0,
+        predicted_time_s=0.0,
+        picking_time_s=0.0,
+        driving_time_s=drive.time_s,
+        planning_time_s=0.0,
+        path_length_m=0.0,
+        collateral_contacts=drive.collateral_contacts,
+        energy_j=drive.arm_energy_j,
+        drive_energy_j=drive.energy_j,
+        max_tracking_error_mm=0.0,
+        diverged=drive.problem,
+    )
+    if picks is None:
+        return driven
+    instance, plan, execution = picks.problem.instance, picks.plan, picks.execution
+    return dataclasses.replace(
+        driven,
+        heads=len(picks.problem.heads),
         picked=execution.picked,
         missed=execution.missed,
         skipped=len(execution.unreachable),
@@ -373,12 +377,10 @@ def _stop_outcome(
         tour_cost=plan.cost,
         predicted_time_s=execution.predicted_time_s,
         picking_time_s=execution.executed_time_s,
-        driving_time_s=drive.time_s,
         planning_time_s=plan.planning_time_s,
         path_length_m=execution.path_length_m,
         collateral_contacts=drive.collateral_contacts + execution.collateral_contacts,
         energy_j=drive.arm_energy_j + execution.energy_j,
-        drive_energy_j=drive.energy_j,
         max_tracking_error_mm=execution.max_tracking_error_mm,
         diverged=execution.diverged or "",
     )

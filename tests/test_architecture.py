@@ -84,3 +84,28 @@ def test_contracts_catch_a_forbidden_import(tmp_path: Path, module: str, line: s
     assert result.returncode != 0, report(result)
     # Only the copy holds this import, so seeing it reported also shows the copy was linted.
     assert edge in result.stdout, report(result)
+
+
+def test_the_trial_layer_loads_without_torch_and_records_without_mujoco() -> None:
+    """Indirect imports are allowed by the torch contract (the CLI reaches planner.ptrnet when asked),
+    so check the eager graph: the commands and the sweep start without torch, and reading run records
+    and their statistics (a notebook's work) needs neither torch nor MuJoCo."""
+    code = (
+        "import sys\n"
+        "import sim.results, sim.summary\n"
+        "assert 'mujoco' not in sys.modules and 'torch' not in sys.modules, 'records'\n"
+        "import sim.cli, sim.sweep, sim.trial, sim.report, sim.record\n"
+        "assert 'torch' not in sys.modules, 'commands'\n"
+    )
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr
+
+
+def test_the_readme_shows_the_layers_the_contract_enforces() -> None:
+    readme = (REPO / "README.md").read_text(encoding="utf-8")
+    block = readme.split("The `sim` modules form layers.", 1)[1].split("```text", 1)[1].split("```", 1)[0]
+    shown = [re.split(r"\s{2,}", line.strip())[0] for line in block.splitlines() if line.startswith("sim.")]
+    declared = [
+        " | ".join(f"sim.{m.strip()}" for m in layer.split("|")) for layer in contract("sim-layers")["layers"]
+    ]
+    assert shown == declared

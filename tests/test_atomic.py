@@ -138,3 +138,25 @@ def test_a_writer_that_wrote_nothing_commits_nothing(tmp_path):
     with atomic_path(path):
         pass
     assert path.read_bytes() == b"old"
+
+
+@pytest.mark.parametrize("writer", ["bytes", "path"])
+def test_the_file_and_its_folder_reach_the_disk(tmp_path, monkeypatch, writer):
+    synced: list[tuple[bool, str]] = []  # (is a folder, name), in the order fsync saw them
+    real_fsync = os.fsync
+
+    def recording_fsync(fd: int) -> None:
+        target = os.readlink(f"/proc/self/fd/{fd}")
+        synced.append((os.path.isdir(target), os.path.basename(target)))
+        real_fsync(fd)
+
+    monkeypatch.setattr(os, "fsync", recording_fsync)
+    target = tmp_path / "out" / "file.txt"
+    if writer == "bytes":
+        write_atomically(target, b"data")
+    else:
+        with atomic_path(target) as tmp:
+            tmp.write_text("data")
+    assert target.read_text() == "data"
+    # The file's contents first (under its temporary name), then the folder holding the rename.
+    assert synced[0][0] is False and synced[-1] == (True, "out")

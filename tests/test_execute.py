@@ -88,7 +88,7 @@ def test_unreachable_head_is_skipped_and_reported(tmp_path):
     _, cell = explicit_cell(tmp_path, points)
     result = execute_sequence(cell, np.array(points), np.array([3, 0, 1, 2]), head_ids=np.arange(4))
     assert result.picked == 3
-    assert result.unreachable == [UnreachableHead(head=3, reason="outside the workspace cylinder", point=3)]
+    assert result.unreachable == (UnreachableHead(head=3, reason="outside the workspace cylinder", point=3),)
     assert [p.point for p in result.picks] == [0, 1, 2]
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 
 import numpy as np
@@ -75,6 +76,19 @@ def _record(
     )
 
 
+def _meta(runs: int, seeds: str, command: str) -> report.ReportMeta:
+    return report.ReportMeta(
+        runs=runs,
+        scenarios=("f",),
+        planners=("a", "b"),
+        objectives=("euclidean",),
+        seeds=seeds,
+        row_length="3 m",
+        rows="1",
+        command=command,
+    )
+
+
 def test_holm_adjusts_in_order_and_keeps_the_adjusted_values_monotone():
     adjusted = summary_mod.holm({"a": 0.01, "b": 0.04, "c": 0.03, "d": math.nan})
     # Sorted 0.01, 0.03, 0.04 times 3, 2, 1, then made non-decreasing.
@@ -91,7 +105,7 @@ def test_paired_tests_match_scipy_and_are_undefined_without_spread():
     assert paired.t_p == pytest.approx(stats.ttest_rel(a, b).pvalue)
     assert paired.wilcoxon_p == pytest.approx(stats.wilcoxon(np.subtract(a, b)).pvalue)
     half = stats.t.ppf(0.975, 4) * np.std(np.subtract(a, b), ddof=1) / math.sqrt(5)
-    assert paired.ci == pytest.approx(half) and paired.n == 5
+    assert paired.half_width == pytest.approx(half) and paired.n == 5
     # The same change on every field: a t-test would say p = 0; the summary says undefined instead.
     constant = summary_mod.paired([10.0, 11.0, 12.0], [9.0, 10.0, 11.0])
     assert constant.mean == pytest.approx(1.0) and math.isnan(constant.t_p)
@@ -113,18 +127,8 @@ def test_the_summary_marks_unequal_work_and_leaves_out_runs_the_physics_did_not_
     assert group.planners["misser"].vs_best.picked_diff == pytest.approx(-2.0)
     assert group.planners["fast"].reachable == pytest.approx(42.0)
     assert math.isnan(group.planners["fast"].vs_best.t_p_holm)  # the best is not tested against itself
-    assert summary.problems == ["f fast euclidean seed 4: row 0 stop 0: physics diverged at t = 3 s"]
-    text = report.markdown(
-        summary,
-        {
-            "runs": 14,
-            "scenarios": ["f"],
-            "seeds": "0..4",
-            "row_length": "3 m",
-            "rows": "1",
-            "command": "safpick trial f",
-        },
-    )
+    assert list(summary.problems) == ["f fast euclidean seed 4: row 0 stop 0: physics diverged at t = 3 s"]
+    text = report.markdown(summary, _meta(runs=14, seeds="0..4", command="safpick trial f"))
     misser = next(line for line in text.splitlines() if line.startswith("| misser |"))
     assert "(-2.0 picked)" in misser
     assert "physics diverged" in text and "left out of the statistics" in text
@@ -133,15 +137,11 @@ def test_the_summary_marks_unequal_work_and_leaves_out_runs_the_physics_did_not_
 
 def test_a_field_with_no_reachable_head_does_not_break_the_report(tmp_path):
     records = [_record(p, s, 0.0, picked=0) for p in ("a", "b") for s in (0, 1)]
-    meta = {
-        "runs": 4,
-        "scenarios": ["f"],
-        "seeds": "0..1",
-        "row_length": "0.1 m",
-        "rows": "1",
-        "command": "x",
-    }
-    files = report.write_report(records, tmp_path, meta)
-    assert files["summary"].read_text().startswith("# Virtual field trial")
+    files = report.write_report(records, tmp_path, _meta(runs=4, seeds="0..1", command="x"))
+    assert files.summary.read_text().startswith("# Virtual field trial")
+    assert [p.name for p in files.plots] == ["executed_time.png", "time_vs_length.png", "per_stop.png"]
+    assert all(p.exists() for p in files.all())
+    meta = json.loads(files.json.read_text())["meta"]
+    assert meta["scenarios"] == ["f"] and meta["command"] == "x"
     assert (tmp_path / "executed_time.png").stat().st_size > 0
     assert not list(tmp_path.glob(".*"))

@@ -41,7 +41,9 @@ def test_physics_and_clock_are_kept_apart(record):
         lambda d: d.pop("physics"),
         lambda d: d["physics"]["stops"][0].pop("picked"),
         lambda d: d["physics"]["heads"][0].update(status="eaten"),
-        lambda d: d["physics"]["totals"].update(unknown=1),
+        lambda d: d["physics"]["totals"].update(picked=None),  # valid JSON, wrong type
+        lambda d: d["physics"]["stops"][0].update(chassis_x="0.25"),
+        lambda d: d["key"].update(seed=True),
         lambda d: d["clock"]["stops"].append({"planning_time_s": 0.0}),  # more clock rows than stops
         lambda d: d.update(key=[1, 2]),
     ],
@@ -62,3 +64,22 @@ def test_outcomes_read_as_the_text_reports_show():
 def test_a_record_is_immutable(record):
     with pytest.raises(dataclasses.FrozenInstanceError):
         record.totals.picked = 0  # type: ignore[misc]
+    assert isinstance(record.stops, tuple) and isinstance(record.heads, tuple)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        record.stops[0].picked = 0  # type: ignore[misc]
+
+
+def test_heads_are_keyed_by_row_and_head(record):
+    accounts = record.accounts
+    assert len(accounts) == len(record.heads)
+    for (row, head), account in accounts.items():
+        assert (account.row, account.head) == (row, head)
+
+
+def test_a_file_from_before_pick_outcomes_were_stored_still_reads(record):
+    data = json.loads(json.dumps(record.to_json()))
+    for head in data["physics"]["heads"]:
+        del head["outcome"]
+    old = RunRecord.from_json(data)
+    assert all(h.outcome is None for h in old.heads)
+    assert old.stops == record.stops and old.totals == record.totals

@@ -16,7 +16,7 @@ import pytest
 
 from sim import report, sweep
 from sim.cli import main
-from sim.results import HeadStatus
+from sim.results import HeadStatus, PickOutcome, StopKey
 from sim.scenario import load
 from sim.trial import run_trial
 
@@ -30,7 +30,7 @@ def short_scenario(length: float = SHORT, seed: int = 0):
 
 def test_a_short_row_picks_every_reachable_head_once_and_explains_the_rest():
     sc = short_scenario()
-    result = run_trial(sc, "nearest-neighbour", seed=0, keep_runs=True)
+    result = run_trial(sc, "nearest-neighbour", seed=0, record=True)
     from sim.cell import make_field, make_stops
 
     field_ = make_field(sc)
@@ -49,14 +49,16 @@ def test_a_short_row_picks_every_reachable_head_once_and_explains_the_rest():
     assert status[HeadStatus.PICKED] == len(reachable) and status[HeadStatus.MISSED] == 0
     for h in result.heads.values():
         if h.status is HeadStatus.UNREACHABLE:
-            assert h.head not in reachable and h.reason
+            assert h.head not in reachable and h.reason and h.outcome is None
+        else:
+            assert h.outcome is PickOutcome.PICKED and h.reason == "picked"
     totals = result.totals()
     assert totals.picked == sum(s.picked for s in result.stops) == len(reachable)
     assert totals.executed_time_s == pytest.approx(totals.picking_time_s + totals.driving_time_s)
     assert totals.heads_per_hour == pytest.approx(3600 * totals.picked / totals.executed_time_s)
     # Each stop starts when the one before it ended, on the trial's clock.
-    assert result.stop_start_s[0] == 0.0
-    assert result.stop_start_s[1] == pytest.approx(result.stops[0].picking_time_s)
+    assert result.stop_start_s[result.stops[0].key] == 0.0
+    assert result.stop_start_s[result.stops[1].key] == pytest.approx(result.stops[0].picking_time_s)
     assert result.end_time_s == pytest.approx(totals.executed_time_s)
     # The chassis really drove: the second stop needed time, and picking started where it settled.
     assert result.stops[0].driving_time_s == 0 and result.stops[1].driving_time_s > 1.0
@@ -80,7 +82,7 @@ def test_two_rows_are_two_fields_and_the_turn_counts_as_driving():
     drive = sum(s.driving_time_s for s in result.stops)
     assert totals.driving_time_s == pytest.approx(drive + sc.trial.row_change_time)
     # The second row starts after the first row's stop and the headland turn.
-    assert result.stop_start_s[1] == pytest.approx(
+    assert result.stop_start_s[StopKey(1, 0)] == pytest.approx(
         result.stops[0].driving_time_s + result.stops[0].picking_time_s + sc.trial.row_change_time
     )
 
@@ -303,3 +305,23 @@ def test_a_sweep_names_an_unnamed_scenario_file_after_the_file(tmp_path):
     spec = sweep.expand([str(path)], [sweep.PlannerSpec("lkh")], ["euclidean"], [0])[0]
     path.unlink()  # a worker elsewhere has only the text the run carries
     assert sweep.load_scenario_for(spec).name == "my-field"
+
+
+GOLDEN = Path(__file__).parent / "data" / "trial_results_golden.csv"
+
+
+def test_results_csv_is_byte_for_byte_what_the_first_stage_wrote(tmp_path):
+    """tests/data/trial_results_golden.csv was written by the code of commit 68c6093 (before the trial
+    layer was typed) from this sweep: two 1 m rows, so real drives and a headland turn, both objectives.
+    The physics and its float arithmetic must not drift: results.csv is compared bit for bit."""
+    specs = sweep.expand(
+        ["field-yuhong1"],
+        [sweep.PlannerSpec("nearest-neighbour"), sweep.PlannerSpec("lkh")],
+        ["euclidean", "time"],
+        [0],
+        row_length=1.0,
+        rows=2,
+    )
+    records = sweep.run_sweep(specs, tmp_path, workers=1)
+    assert sum(len(r.stops) for r in records) == 16 and all(r.completed for r in records)
+    assert _csv(records) == GOLDEN.read_text()
