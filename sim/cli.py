@@ -15,10 +15,16 @@ import shlex
 import sys
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from sim import __version__
 from sim.atomic import write_atomically
 from sim.scenario import DEFAULT_SCENARIO, ScenarioError, shipped_names
+
+if TYPE_CHECKING:  # the commands import their modules when they run, to start fast
+    from sim.results import RunRecord
+    from sim.sweep import PlannerSpec, RunSpec
+    from sim.trial import StopRun
 
 
 class UserError(Exception):
@@ -281,7 +287,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _write_run_replay(path: str, result) -> float | None:
+def _write_run_replay(path: str, result: StopRun) -> float | None:
     """Write the stop's replay to ``path`` whole or not at all; the seconds it took (None: no trace)."""
     from sim.atomic import atomic_path
     from sim.record import record_run
@@ -397,7 +403,9 @@ def cmd_trial(args: argparse.Namespace) -> int:
     return 0
 
 
-def _trial_specs(args: argparse.Namespace, out: Path) -> tuple[list[str], list, list[str], list]:
+def _trial_specs(
+    args: argparse.Namespace, out: Path
+) -> tuple[list[str], list[PlannerSpec], list[str], list[RunSpec]]:
     """The sweep ``trial`` asked for, every option checked and the folder made before any work."""
     import planner
     from sim import sweep
@@ -444,7 +452,7 @@ class _SweepProgress:
         self.resumed = 0
         self.finished = 0
 
-    def on_done(self, spec, record, was_resumed: bool) -> None:
+    def on_done(self, spec: RunSpec, record: RunRecord, was_resumed: bool) -> None:
         self.resumed += was_resumed
         self.finished += 1
         label = f"{spec.scenario} {spec.planner.label} {spec.objective} seed {spec.seed}"
@@ -464,7 +472,7 @@ class _SweepProgress:
         self.bar.close()
 
 
-def _replay_showcase(specs, records, out: Path) -> None:
+def _replay_showcase(specs: list[RunSpec], records: list[RunRecord], out: Path) -> None:
     """Re-run the fastest planner's first field with recording on, and check it reproduced the sweep."""
     from sim import summary, sweep
 
