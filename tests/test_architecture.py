@@ -109,3 +109,19 @@ def test_the_readme_shows_the_layers_the_contract_enforces() -> None:
         " | ".join(f"sim.{m.strip()}" for m in layer.split("|")) for layer in contract("sim-layers")["layers"]
     ]
     assert shown == declared
+
+
+def test_no_module_of_the_project_imports_itself_back() -> None:
+    """No import circle anywhere in sim or planner, inside a layer or across packages, lazy imports
+    included (grimp, import-linter's own graph, sees imports inside functions too)."""
+    import grimp
+
+    graph = grimp.build_graph("sim", "planner")
+    ours = sorted(m for m in graph.modules if m.split(".")[0] in ("sim", "planner"))
+    circles = [
+        (a, b)
+        for a in ours
+        for b in graph.find_modules_directly_imported_by(a)
+        if b.split(".")[0] in ("sim", "planner") and graph.chain_exists(importer=b, imported=a)
+    ]
+    assert not circles, f"import circles (module -> module that leads back): {circles}"
