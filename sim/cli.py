@@ -175,6 +175,9 @@ class _ProgressBar:
             self.seen = evaluations
         self.bar.set_postfix(best=f"{best_cost:.5g}", refresh=False)
 
+    def on_redo(self, path: Path, why: str) -> None:
+        self.bar.write(f"redo      {path}: {why}", file=sys.stderr)
+
     def close(self) -> None:
         self.bar.close()
 
@@ -360,11 +363,18 @@ def cmd_trial(args: argparse.Namespace) -> int:
     started = time.perf_counter()
     try:
         records = sweep.run_sweep(
-            specs, out, workers=workers, ray_address=args.ray, replay=args.rerun, on_done=progress.on_done
+            specs,
+            out,
+            workers=workers,
+            ray_address=args.ray,
+            replay=args.rerun,
+            on_done=progress.on_done,
+            on_redo=progress.on_redo,
         )
     except KeyboardInterrupt:
         progress.close()
-        done = len(sweep.finished_runs(out))
+        finished = sweep.finished_runs(out)
+        done = sum(s.run_id in finished for s in specs)
         print(
             f"safpick: interrupted; {done} finished run(s) are kept in {out}/runs: run the same command "
             "to resume",
@@ -467,6 +477,9 @@ class _SweepProgress:
             f"{totals.picked} picked ({state})",
             flush=True,
         )
+
+    def on_redo(self, path: Path, why: str) -> None:
+        self.bar.write(f"redo      {path}: {why}", file=sys.stderr)
 
     def close(self) -> None:
         self.bar.close()

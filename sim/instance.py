@@ -53,7 +53,10 @@ def stop_problem(
     heads: NDArray[np.int64] | None = None,
     chassis_x: float | None = None,
 ) -> StopProblem:
-    """The picks at ``stop``; ``with_home`` None means home for field scenarios only (always for ``time``).
+    """The picks at ``stop``; ``with_home`` None means home for field scenarios only.
+
+    The ``time`` objective always starts and ends at home (the arm's moves do):
+    ``with_home=False`` is refused for it.
 
     A trial passes the ``heads`` still to pick (default: every reachable one) and
     the measured ``chassis_x`` (default: the stop's nominal position).

@@ -182,7 +182,7 @@ def _group_table(group: GroupSummary) -> list[str]:
     return lines
 
 
-def _time_aware_table(changes: list[TimeAwareChange]) -> list[str]:
+def _time_aware_table(changes: tuple[TimeAwareChange, ...]) -> list[str]:
     lines = [
         "## Time-aware against length-optimal sequencing",
         "",

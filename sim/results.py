@@ -72,7 +72,7 @@ class PickRecord:
         return self.outcome is PickOutcome.PICKED
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Trace:
     """Sampled time series of an executor's run, for replays (arm frame, SI units)."""
 
@@ -114,7 +114,7 @@ class DriveResult:
         return ""
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class ExecutionResult:
     """A picking sequence executed at one stop; every figure is the picks' alone (not the drive's)."""
 
@@ -308,7 +308,7 @@ class TrialTotals:
     ``energy_j`` and ``drive_energy_j``."""
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class StopReplay:
     """What a replay needs of one stop: its cell, the executor's trace, the execution (if any ran)."""
 
@@ -320,7 +320,7 @@ class StopReplay:
     planner: str
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class TrialResult:
     scenario: str
     planner: str
@@ -392,6 +392,16 @@ class RunKey:
         return self.scenario, self.objective, self.seed
 
 
+@dataclass(frozen=True)
+class Overrides:
+    """What a sweep changed in its scenarios (None: the scenario's own)."""
+
+    row_length: float | None = None
+    """The worked row's length (m)."""
+    rows: int | None = None
+    """Rows worked."""
+
+
 class RecordError(ValueError):
     """A run file that does not hold a run record of this shape."""
 
@@ -404,8 +414,7 @@ class RunRecord:
     key: RunKey
     scenario_sha256: str
     planner_params: dict[str, object]
-    overrides: dict[str, float | int | None]
-    """The sweep's ``row_length`` and ``rows`` overrides (None: the scenario's own)."""
+    overrides: Overrides
     row_length: float
     rows: int
     totals: TrialTotals
@@ -417,7 +426,7 @@ class RunRecord:
     replay: str | None = None
     """Path of the run's Rerun replay, once stored."""
 
-    @property
+    @functools.cached_property
     def accounts(self) -> dict[HeadKey, HeadAccount]:
         """The heads keyed by (row, head), as :attr:`TrialResult.heads`."""
         return {h.key: h for h in self.heads}
@@ -444,7 +453,7 @@ class RunRecord:
             "key": dataclasses.asdict(self.key),
             "scenario_sha256": self.scenario_sha256,
             "planner_params": self.planner_params,
-            "overrides": self.overrides,
+            "overrides": dataclasses.asdict(self.overrides),
             "row_length": self.row_length,
             "rows": self.rows,
             "physics": self.physics(),
@@ -470,19 +479,49 @@ class RunRecord:
                 **{k: data[k] for k in ("row_length", "rows")},
                 "totals": physics["totals"],
                 "stops": stops,
-                "heads": physics["heads"],
+                "heads": [_with_outcome(h) for h in physics["heads"]],
                 "wall_time_s": clock["wall_time_s"],
                 "planning_time_s": clock["planning_time_s"],
                 "replay": data.get("replay"),
             }
             # Validated as JSON text: strict there still reads objects as dataclasses and strings as enums.
-            return _run_record_adapter().validate_json(json.dumps(flat), strict=True)
+            record = _run_record_adapter().validate_json(json.dumps(flat), strict=True)
         except pydantic.ValidationError as exc:
             error = exc.errors()[0]
             where = ".".join(str(part) for part in error["loc"])
             raise RecordError(f"not a run record ({where}: {error['msg']})") from None
         except (KeyError, TypeError, ValueError, AttributeError) as exc:
             raise RecordError(f"not a run record ({type(exc).__name__}: {exc})") from None
+        inconsistent = record.inconsistency()
+        if inconsistent:
+            raise RecordError(f"not a run record ({inconsistent})")
+        return record
+
+    def inconsistency(self) -> str:
+        """What in the record contradicts itself ('' when nothing does): a file edited by hand, or damaged
+        in a way its types do not show."""
+        picked = sum(s.picked for s in self.stops)
+        if self.totals.picked != picked:
+            return f"totals.picked = {self.totals.picked}, but its stops picked {picked}"
+        if len(self.accounts) != len(self.heads):
+            return "a head is accounted for twice"
+        for h in self.heads:
+            agrees = {
+                HeadStatus.PICKED: h.outcome is PickOutcome.PICKED,
+                HeadStatus.MISSED: h.outcome not in (None, PickOutcome.PICKED),
+                HeadStatus.UNREACHABLE: h.outcome is None,
+            }[h.status]
+            if not agrees:
+                return f"head {h.key}: status {h.status} with pick outcome {h.outcome}"
+        return ""
+
+
+def _with_outcome(head: object) -> object:
+    """A head of a run file written before pick outcomes were stored: for an attempted head the
+    reason is the outcome's text, so the outcome is recovered, not lost."""
+    if isinstance(head, dict) and "outcome" not in head and head.get("status") in ("picked", "missed"):
+        return {**head, "outcome": head.get("reason")}
+    return head
 
 
 @functools.cache

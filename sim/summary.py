@@ -100,13 +100,16 @@ class TimeAwareChange:
 
 @dataclass(frozen=True)
 class TrialSummary:
-    groups: list[GroupSummary]
-    time_aware: list[TimeAwareChange]
-    problems: list[str]
+    groups: tuple[GroupSummary, ...]
+    time_aware: tuple[TimeAwareChange, ...]
+    problems: tuple[str, ...]
     """One line per run whose physics did not complete; its field is left out of every group."""
 
     def group(self, scenario: str, objective: str) -> GroupSummary:
-        return next(g for g in self.groups if (g.scenario, g.objective) == (scenario, objective))
+        for g in self.groups:
+            if (g.scenario, g.objective) == (scenario, objective):
+                return g
+        raise KeyError(f"no runs of scenario {scenario!r} with objective {objective!r} in the summary")
 
     def to_json(self) -> dict[str, object]:
         return dataclasses.asdict(self)

@@ -38,7 +38,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from sim.atomic import write_atomically, write_json_atomically
-from sim.results import RecordError, RunKey, RunOutput, RunRecord
+from sim.results import Overrides, RecordError, RunKey, RunOutput, RunRecord
 
 RUNS_DIR = "runs"
 MAX_RETRIES = 3
@@ -114,8 +114,8 @@ class RunSpec:
         return RunKey(self.scenario, self.planner.label, self.objective, self.seed)
 
     @property
-    def overrides(self) -> dict[str, float | int | None]:
-        return {"row_length": self.row_length, "rows": self.rows}
+    def overrides(self) -> Overrides:
+        return Overrides(self.row_length, self.rows)
 
 
 def parse_value(raw: str) -> object:
@@ -274,29 +274,46 @@ def _limit_threads() -> None:
     limit_threads(1)
 
 
-def finished_runs(out: Path) -> dict[str, RunRecord]:
-    """Run files already in ``out`` (a resumed sweep skips them); unreadable or damaged ones are redone."""
-    return _read_run_files(out)[0]
+@dataclass(frozen=True)
+class RunFiles:
+    """What a sweep's ``runs/`` folder holds."""
+
+    records: dict[str, RunRecord]
+    """Readable run records by run id."""
+    legacy: frozenset[str]
+    """Runs whose file an older safpick wrote (no scenario SHA-256: a resume cannot tell whether the
+    scenario changed)."""
+    damaged: tuple[tuple[Path, str], ...]
+    """Files that are not a run record, and why; their runs are redone."""
 
 
-def _read_run_files(out: Path) -> tuple[dict[str, RunRecord], set[str]]:
-    """The run records in ``out``, and the ids of runs whose file an older safpick wrote (no scenario
-    SHA-256, so a resume cannot tell whether the scenario changed)."""
-    runs, legacy = {}, set()
-    for path in sorted((out / RUNS_DIR).glob("*.json")):
+def read_run_files(out: Path) -> RunFiles:
+    """Every run file in ``out``; reading a sweep's results this way loads neither torch nor MuJoCo."""
+    runs, legacy, damaged = {}, set(), []
+    for path in sorted((Path(out) / RUNS_DIR).glob("*.json")):
         try:
             data = json.loads(path.read_text())
-        except (ValueError, OSError):  # damaged: redo it
+        except (ValueError, OSError) as exc:
+            damaged.append((path, f"not JSON ({type(exc).__name__})"))
             continue
         if isinstance(data, dict) and "scenario_sha256" not in data and isinstance(data.get("run_id"), str):
             legacy.add(data["run_id"])
             continue
         try:
             record = RunRecord.from_json(data)
-        except RecordError:  # damaged: redo it
+        except RecordError as exc:
+            damaged.append((path, str(exc)))
+            continue
+        if record.run_id != path.stem:
+            damaged.append((path, f"holds run {record.run_id}, not the run its name says"))
             continue
         runs[record.run_id] = record
-    return runs, legacy
+    return RunFiles(runs, frozenset(legacy), tuple(damaged))
+
+
+def finished_runs(out: Path) -> dict[str, RunRecord]:
+    """Run files already in ``out`` (a resumed sweep skips them); unreadable or damaged ones are redone."""
+    return read_run_files(out).records
 
 
 def _matches(spec: RunSpec, record: RunRecord) -> bool:
@@ -322,19 +339,22 @@ def run_sweep(
     ray_address: str | None = None,
     replay: bool = False,
     on_done: Callable[[RunSpec, RunRecord, bool], None] | None = None,
+    on_redo: Callable[[Path, str], None] | None = None,
     runner: Callable[[RunSpec, bool], RunOutput] = run_one,
 ) -> list[RunRecord]:
     """Run every spec not finished in ``out``; returns all run records in ``specs`` order.
 
-    ``on_done(spec, record, resumed)`` is called per run (resumed runs first).
-    ``runner`` is the function a worker calls (tests swap in one that dies).
+    ``on_done(spec, record, resumed)`` is called per run (resumed runs first);
+    ``on_redo(path, why)`` for each of this sweep's run files that is damaged and
+    will be redone. ``runner`` is the function a worker calls (tests swap in one
+    that dies).
     """
     out = Path(out)
     _check_unique(specs)
     ids = [s.run_id for s in specs]
     (out / RUNS_DIR).mkdir(parents=True, exist_ok=True)
     replay_dir = out / "replays"
-    records = _resumed(specs, out, replay, on_done)
+    records = _resumed(specs, out, replay, on_done, on_redo)
     pending = [s for s in specs if s.run_id not in records]
 
     def finish(spec: RunSpec, output: RunOutput) -> None:
@@ -360,9 +380,15 @@ def _resumed(
     out: Path,
     replay: bool,
     on_done: Callable[[RunSpec, RunRecord, bool], None] | None,
+    on_redo: Callable[[Path, str], None] | None,
 ) -> dict[str, RunRecord]:
     """The specs' runs already finished in ``out``; a file holding another sweep's run is refused."""
-    done, legacy = _read_run_files(out)
+    files = read_run_files(out)
+    done, legacy = files.records, files.legacy
+    ids = {s.run_id for s in specs}
+    for path, why in files.damaged:
+        if on_redo and path.stem in ids:
+            on_redo(path, why)
     records: dict[str, RunRecord] = {}
     for spec in specs:
         if spec.run_id in legacy:

@@ -337,7 +337,9 @@ class _RowWork:
             else:
                 status = HeadStatus.UNREACHABLE
                 reason, where = why_not.get(h, ("outside every stop's workspace footprint", -1))
-            accounts.append(HeadAccount(self.row, h, status, reason, where, outcome))
+            accounts.append(
+                HeadAccount(row=self.row, head=h, status=status, reason=reason, stop=where, outcome=outcome)
+            )
         return accounts
 
 

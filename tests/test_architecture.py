@@ -90,9 +90,13 @@ def test_the_trial_layer_loads_without_torch_and_records_without_mujoco() -> Non
     """Indirect imports are allowed by the torch contract (the CLI reaches planner.ptrnet when asked),
     so check the eager graph: the commands and the sweep start without torch, and reading run records
     and their statistics (a notebook's work) needs neither torch nor MuJoCo."""
+    golden = REPO / "tests" / "data" / "run_record.json"
     code = (
-        "import sys\n"
-        "import sim.results, sim.summary\n"
+        "import json, sys\n"
+        "from sim.results import RunRecord\n"
+        "from sim.summary import summarise\n"
+        f"record = RunRecord.from_json(json.loads(open({str(golden)!r}).read()))\n"
+        "assert summarise([record]).groups[0].best == record.key.planner\n"
         "assert 'mujoco' not in sys.modules and 'torch' not in sys.modules, 'records'\n"
         "import sim.cli, sim.sweep, sim.trial, sim.report, sim.record\n"
         "assert 'torch' not in sys.modules, 'commands'\n"

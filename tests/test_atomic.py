@@ -142,15 +142,20 @@ def test_a_writer_that_wrote_nothing_commits_nothing(tmp_path):
 
 @pytest.mark.parametrize("writer", ["bytes", "path"])
 def test_the_file_and_its_folder_reach_the_disk(tmp_path, monkeypatch, writer):
-    synced: list[tuple[bool, str]] = []  # (is a folder, name), in the order fsync saw them
-    real_fsync = os.fsync
+    synced: list[tuple[str, str]] = []  # ("file" | "folder" | "rename", name), in the order they came
+    real_fsync, real_replace = os.fsync, os.replace
 
     def recording_fsync(fd: int) -> None:
         target = os.readlink(f"/proc/self/fd/{fd}")
-        synced.append((os.path.isdir(target), os.path.basename(target)))
+        synced.append(("folder" if os.path.isdir(target) else "file", os.path.basename(target)))
         real_fsync(fd)
 
+    def recording_replace(src, dst) -> None:
+        synced.append(("rename", os.path.basename(dst)))
+        real_replace(src, dst)
+
     monkeypatch.setattr(os, "fsync", recording_fsync)
+    monkeypatch.setattr(os, "replace", recording_replace)
     target = tmp_path / "out" / "file.txt"
     if writer == "bytes":
         write_atomically(target, b"data")
@@ -158,5 +163,7 @@ def test_the_file_and_its_folder_reach_the_disk(tmp_path, monkeypatch, writer):
         with atomic_path(target) as tmp:
             tmp.write_text("data")
     assert target.read_text() == "data"
-    # The file's contents first (under its temporary name), then the folder holding the rename.
-    assert synced[0][0] is False and synced[-1] == (True, "out")
+    # The file's contents first (under its temporary name), then the rename, then the folder holding it.
+    kinds = [kind for kind, _ in synced]
+    assert kinds.index("file") < kinds.index("rename") < len(kinds) - 1
+    assert synced[kinds.index("rename")] == ("rename", "file.txt") and synced[-1] == ("folder", "out")

@@ -212,8 +212,11 @@ def test_replay_is_written_and_reads_back(tmp_path, monkeypatch):
         "max_tracking_error_mm",
         "max_loop_violation_mm",
         "planning_time_s",
+        "drive_time_s",
+        "drive_energy_j",
     ):
         assert key in payload
+    assert payload["drive_time_s"] == 0.0  # run does not drive: the picks start at once
     assert payload["picked"] == len(payload["tour"]) > 0
     assert not list(out.parent.glob(".*tmp"))
 
@@ -252,8 +255,10 @@ def test_limits_the_shoulders_cannot_follow_are_refused(tmp_path):
 def test_executing_changes_nothing_it_is_given_and_repeats_exactly(tmp_path):
     _, cell = explicit_cell(tmp_path)
     rgba, contype = cell.model.geom_rgba.copy(), cell.model.geom_contype.copy()
-    points, order = np.array(THREE_HEADS), np.array([2, 0, 1])
-    first = execute_sequence(cell, points, order, head_ids=np.arange(3))
+    points, order, heads = np.array(THREE_HEADS), np.array([2, 0, 1]), np.arange(3)
+    first = execute_sequence(cell, points, order, head_ids=heads)
+    np.testing.assert_array_equal(points, THREE_HEADS)
+    np.testing.assert_array_equal(heads, [0, 1, 2])
     assert first.picked == 3
     # Picked heads were greyed and lost their collisions in the executor's own model, not the cell's.
     np.testing.assert_array_equal(cell.model.geom_rgba, rgba)
@@ -287,3 +292,16 @@ def test_a_drive_reports_what_it_measured_and_the_picks_count_from_its_end():
     # Pick times are on the executor's clock, which started with the drive.
     assert min(p.arrive_time_s for p in execution.picks) > drive.time_s
     assert execution.executed_time_s == pytest.approx(execution.predicted_time_s, rel=0.02)
+
+
+def test_the_time_objective_refuses_a_tour_without_home():
+    from sim.cell import make_field, make_stops
+    from sim.instance import stop_problem
+
+    sc = scenario_mod.load("paper-25")
+    field_ = make_field(sc)
+    stop = make_stops(sc, field_)[0]
+    assert not stop_problem(sc, field_, stop, "euclidean").instance.has_home  # the paper's own setting
+    assert stop_problem(sc, field_, stop, "time").instance.has_home
+    with pytest.raises(ValueError, match="home pose"):
+        stop_problem(sc, field_, stop, "time", with_home=False)

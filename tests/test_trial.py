@@ -288,8 +288,9 @@ def test_a_resume_refuses_runs_of_an_edited_scenario_file_but_not_another_spelli
         return sweep.run_one(spec, replay)
 
     again = sweep.expand(["./field.toml"], planners, ["euclidean"], [0], row_length=0.5)
-    sweep.run_sweep(again, out, runner=counting)
+    resumed = sweep.run_sweep(again, out, runner=counting)
     assert calls == []  # the same file, spelt differently: resumed
+    assert resumed[0].key.scenario == "./field.toml"  # grouped as this sweep names it
     Path("field.toml").write_text(text.replace("stop_overlap = 0.10", "stop_overlap = 0.12"))
     edited = sweep.expand(["field.toml"], planners, ["euclidean"], [0], row_length=0.5)
     with pytest.raises(sweep.SweepError, match="scenario file changed"):
@@ -325,3 +326,19 @@ def test_results_csv_is_byte_for_byte_what_the_first_stage_wrote(tmp_path):
     records = sweep.run_sweep(specs, tmp_path, workers=1)
     assert sum(len(r.stops) for r in records) == 16 and all(r.completed for r in records)
     assert _csv(records) == GOLDEN.read_text()
+
+
+def test_a_run_file_from_an_older_safpick_stops_only_the_sweep_that_names_it(tmp_path):
+    specs = _specs(planners=("nearest-neighbour",), seeds=(0,))
+    sweep.run_sweep(specs, tmp_path, workers=1)
+    # An older safpick's file of another run (no scenario SHA-256) in the same folder is no obstacle ...
+    older = {"run_id": "field-yuhong1__lkh__euclidean__seed9", "key": {}, "physics": {}, "clock": {}}
+    (tmp_path / "runs" / f"{older['run_id']}.json").write_text(json.dumps(older))
+    calls = []
+    sweep.run_sweep(specs, tmp_path, workers=1, runner=lambda s, r: calls.append(1) or sweep.run_one(s, r))
+    assert calls == []
+    # ... but a sweep that names that run cannot tell whether its scenario changed, and says so.
+    older["run_id"] = specs[0].run_id
+    (tmp_path / "runs" / f"{specs[0].run_id}.json").write_text(json.dumps(older))
+    with pytest.raises(sweep.SweepError, match="older safpick"):
+        sweep.run_sweep(specs, tmp_path, workers=1)
