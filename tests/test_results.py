@@ -11,10 +11,9 @@ from sim import report, sweep
 from sim.results import HeadKey, HeadStatus, PickOutcome, RecordError, RunRecord
 
 
-@pytest.fixture(scope="module")
-def record() -> RunRecord:
+def _spec() -> sweep.RunSpec:
     """Two half-metre rows: one stop each, so heads of both rows and a headland turn."""
-    spec = sweep.expand(
+    return sweep.expand(
         ["field-yuhong1"],
         [sweep.PlannerSpec("nearest-neighbour")],
         ["euclidean"],
@@ -22,7 +21,11 @@ def record() -> RunRecord:
         row_length=0.5,
         rows=2,
     )[0]
-    return sweep.run_one(spec).record
+
+
+@pytest.fixture(scope="module")
+def record() -> RunRecord:
+    return sweep.run_one(_spec()).record
 
 
 def _csv(records: list[RunRecord]) -> str:
@@ -136,16 +139,11 @@ def test_a_resume_names_and_redoes_a_damaged_file_of_its_own_and_ignores_others(
     assert "physics.totals.picked" not in why[f"{record.run_id}.json"]  # pydantic's own location
     assert "totals.picked" in why[f"{record.run_id}.json"] and "not JSON" in why["someone-else.json"]
     assert "not the run its name says" in why["renamed.json"]
-    spec = sweep.expand(
-        ["field-yuhong1"],
-        [sweep.PlannerSpec("nearest-neighbour")],
-        ["euclidean"],
-        [0],
-        row_length=0.5,
-        rows=2,
-    )[0]
     redone: list[str] = []
     records = sweep.run_sweep(
-        [spec], tmp_path, runner=lambda s, r: sweep.run_one(s, r), on_redo=lambda p, w: redone.append(p.name)
+        [_spec()],
+        tmp_path,
+        runner=lambda s, r: sweep.run_one(s, r),
+        on_redo=lambda p, w: redone.append(p.name),
     )
     assert redone == [f"{record.run_id}.json"] and records[0].physics() == record.physics()
