@@ -4,11 +4,19 @@ Planners register here in one place so the CLI, the benchmarks and the tests
 (which are parametrised over every registered name) see the same set. The
 pointer networks are registered by module path and imported on first use, so
 torch loads only when one of them is asked for.
+
+Planners of other installed packages join through the ``safpick.planners``
+entry-point group (``name = "module:Class"``, the class a
+:class:`~planner.base.CyclePlanner` whose ``name`` is the entry point's). They
+are found from the installed metadata in every process, so the CLI, spawned
+sweep workers and Ray workers all see them, and imported on first use.
 """
 
 from __future__ import annotations
 
+import functools
 import importlib
+from importlib import metadata
 from typing import Any
 
 from planner.aco import ACOPlanner
@@ -20,6 +28,8 @@ from planner.local_search import LocalSearchPlanner, TwoOptPlanner
 from planner.nsga import NSGAPlanner
 from planner.ortools import ORToolsPlanner
 from planner.pso import PSOPlanner
+
+ENTRY_POINT_GROUP = "safpick.planners"
 
 _PLANNERS: dict[str, type[CyclePlanner]] = {}
 _LAZY: dict[str, str] = {
@@ -51,22 +61,55 @@ for _cls in (
     register(_cls)
 
 
+@functools.cache
+def _plugins() -> dict[str, metadata.EntryPoint]:
+    """Planners other installed packages declare, by name (read once per process)."""
+    found: dict[str, metadata.EntryPoint] = {}
+    for entry in metadata.entry_points(group=ENTRY_POINT_GROUP):
+        where = entry.dist.name if entry.dist else entry.value
+        if entry.name in _PLANNERS or entry.name in _LAZY:
+            raise ValueError(f"planner '{entry.name}' of package {where}: the name is safpick's own")
+        if entry.name in found:
+            raise ValueError(f"planner '{entry.name}' is declared by two installed packages")
+        found[entry.name] = entry
+    return found
+
+
 def available() -> list[str]:
-    return [name for name in _PLANNERS if name not in _LAZY] + list(_LAZY)
+    """Every planner name: the built-in ones, the pointer networks, then installed packages' planners."""
+    shipped = [name for name in _PLANNERS if name not in _LAZY] + list(_LAZY)
+    return shipped + [name for name in _plugins() if name not in shipped]
 
 
 def planner_class(name: str) -> type[CyclePlanner]:
-    """The class registered as ``name``, importing a lazily registered one."""
+    """The class registered as ``name``, importing a lazily registered or an installed package's one."""
     if name not in _PLANNERS and name in _LAZY:
         module, attr = _LAZY[name].split(":")
-        cls = getattr(importlib.import_module(module), attr)
-        if cls.name != name:
-            raise RuntimeError(f"{_LAZY[name]} is named {cls.name!r}, registered as {name!r}")
-        _PLANNERS[name] = cls
+        _PLANNERS[name] = _checked(getattr(importlib.import_module(module), attr), name, _LAZY[name])
+    if name not in _PLANNERS and name in _plugins():
+        entry = _plugins()[name]
+        try:
+            cls = entry.load()
+        except Exception as exc:  # a broken plugin: say which package, whatever it raised
+            where = entry.dist.name if entry.dist else entry.value
+            raise ValueError(
+                f"planner '{name}' of package {where} ({entry.value}) cannot be loaded: "
+                f"{type(exc).__name__}: {exc}"
+            ) from None
+        _PLANNERS[name] = _checked(cls, name, entry.value)
     try:
         return _PLANNERS[name]
     except KeyError:
         raise ValueError(f"unknown planner '{name}' (known: {', '.join(available())})") from None
+
+
+def _checked(cls: object, name: str, where: str) -> type[CyclePlanner]:
+    """A registered class really is a planner of that name."""
+    if not (isinstance(cls, type) and issubclass(cls, CyclePlanner)):
+        raise ValueError(f"planner '{name}' ({where}) is not a planner.base.CyclePlanner subclass")
+    if cls.name != name:
+        raise ValueError(f"{where} is named {cls.name!r}, registered as {name!r}")
+    return cls
 
 
 def describe(name: str) -> str:

@@ -417,7 +417,6 @@ def _trial_specs(
     args: argparse.Namespace, out: Path
 ) -> tuple[list[str], list[PlannerSpec], list[str], list[RunSpec]]:
     """The sweep ``trial`` asked for, every option checked and the folder made before any work."""
-    import planner
     from sim import sweep
 
     for option, value, low in (("--seeds", args.seeds, 1), ("--first-seed", args.first_seed, 0)):
@@ -432,7 +431,7 @@ def _trial_specs(
     scenarios = args.scenarios or [DEFAULT_SCENARIO]
     texts = _split_planners(args.planners)
     if texts == ["all"]:
-        texts = planner.available()
+        texts = _planner_names()
     if not texts:
         raise UserError("--planners names no planner")
     try:
@@ -513,12 +512,27 @@ def _split_planners(text: str) -> list[str]:
     return [p.strip() for p in parts if p.strip()]
 
 
+def _planner_names() -> list[str]:
+    """Every planner, installed packages' included; a broken or clashing plugin is a one-line error."""
+    import planner
+
+    try:
+        return planner.available()
+    except ValueError as exc:
+        raise UserError(str(exc)) from None
+
+
 def cmd_planners(args: argparse.Namespace) -> int:
     import planner
 
-    width = max(len(n) for n in planner.available())
-    for name in planner.available():
-        print(f"{name:<{width}}  {planner.describe(name)}")
+    names = _planner_names()
+    width = max(len(n) for n in names)
+    for name in names:
+        try:
+            about = planner.describe(name)
+        except ValueError as exc:  # an installed package's planner that does not load
+            raise UserError(str(exc)) from None
+        print(f"{name:<{width}}  {about}")
     return 0
 
 

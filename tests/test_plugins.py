@@ -1,0 +1,108 @@
+"""Planners of other installed packages: listed, run by the CLI and by spawned sweep workers, and a
+broken or clashing one is a one-line error (the ``safpick.planners`` entry-point group)."""
+
+from __future__ import annotations
+
+import csv
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+PLUGIN = Path(__file__).parent / "plugins" / "safpick-polar-sweep"
+PIP_INSTALL = [
+    sys.executable,
+    "-m",
+    "pip",
+    "install",
+    "--quiet",
+    "--no-deps",
+    "--no-build-isolation",
+    "--no-index",
+]
+"""Offline: the plugin needs nothing but setuptools, which the environment has."""
+
+
+@pytest.fixture(scope="module")
+def site(tmp_path_factory) -> Path:
+    """The example plugin installed (a wheel built and unpacked by pip) into a folder of its own."""
+    target = tmp_path_factory.mktemp("site")
+    subprocess.run(
+        [*PIP_INSTALL, "--target", str(target), str(PLUGIN)],
+        check=True,
+        capture_output=True,
+        timeout=300,
+    )
+    assert list(target.glob("safpick_polar_sweep-*.dist-info"))
+    return target
+
+
+def safpick(args: list[str], site: Path, cwd: Path) -> subprocess.CompletedProcess[str]:
+    """The CLI in a fresh process that sees ``site`` as installed packages (as do its workers)."""
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(site), os.environ.get("PYTHONPATH", "")])}
+    return subprocess.run(
+        [sys.executable, "-m", "sim.cli", *args],
+        cwd=cwd,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+
+
+def test_an_installed_packages_planner_is_listed(site, tmp_path):
+    result = safpick(["planners"], site, tmp_path)
+    assert result.returncode == 0, result.stderr
+    line = next(line for line in result.stdout.splitlines() if line.startswith("polar-sweep"))
+    assert "Polar sweep" in line
+    assert result.stdout.splitlines()[0].startswith("nearest-neighbour")  # safpick's own come first
+
+
+def test_an_installed_packages_planner_runs_in_a_sweep_on_two_workers(site, tmp_path):
+    out = tmp_path / "trial"
+    args = [
+        "trial",
+        "--planners",
+        "polar-sweep[start_angle=1.0],nearest-neighbour",
+        "--objectives",
+        "euclidean",
+    ]
+    args += ["--seeds", "2", "--row-length", "0.5", "--workers", "2", "--no-replay", "--out", str(out)]
+    result = safpick(args, site, tmp_path)
+    assert result.returncode == 0, result.stderr
+    assert "on 2 worker(s)" in result.stdout
+    with open(out / "results.csv", newline="") as handle:
+        rows = list(csv.DictReader(handle))
+    swept = [r for r in rows if r["planner"] == "polar-sweep[start_angle=1.0]"]
+    assert len(swept) == 2 and all(int(r["picked"]) == int(r["heads"]) > 0 for r in swept)
+    # Its own order, costed by safpick: not nearest neighbour's on the same fields.
+    nearest = {r["seed"]: r["tour_length_m"] for r in rows if r["planner"] == "nearest-neighbour"}
+    assert any(r["tour_length_m"] != nearest[r["seed"]] for r in swept)
+
+
+def _fake_distribution(site: Path, name: str, entry_points: str) -> None:
+    """A package's installed metadata only, as importlib.metadata finds it."""
+    info = site / f"{name}-0.1.dist-info"
+    info.mkdir()
+    (info / "METADATA").write_text(f"Metadata-Version: 2.1\nName: {name}\nVersion: 0.1\n")
+    (info / "entry_points.txt").write_text(f"[safpick.planners]\n{entry_points}\n")
+
+
+@pytest.mark.parametrize(
+    ("entry", "fragment"),
+    [
+        ("broken = no_such_module:Planner", "planner 'broken' of package broken-plugin"),
+        ("lkh = no_such_module:Planner", "the name is safpick's own"),
+        ("wrong = os:path", "is not a planner.base.CyclePlanner subclass"),
+    ],
+)
+def test_a_broken_or_clashing_plugin_is_a_one_line_error(tmp_path, entry, fragment):
+    site = tmp_path / "site"
+    site.mkdir()
+    _fake_distribution(site, "broken-plugin", entry)
+    result = safpick(["planners"], site, tmp_path)
+    assert result.returncode == 2, result.stdout
+    err = result.stderr.strip()
+    assert err.startswith("safpick: error:") and fragment in err and "\n" not in err
