@@ -7,12 +7,18 @@ files are written whole or not at all.
 
 from __future__ import annotations
 
+import os
+import sys
+
+if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+    # No window system: MuJoCo renders offscreen through EGL (scene --png). MuJoCo reads this
+    # when it is imported, which the imports below do.
+    os.environ.setdefault("MUJOCO_GL", "egl")
+
 import argparse
 import json
 import math
-import os
 import shlex
-import sys
 import time
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -81,8 +87,10 @@ def cmd_scene(args: argparse.Namespace) -> int:
 
     if args.step is not None and not (math.isfinite(args.step) and 0 < args.step <= 3600):
         raise UserError(f"--step must be a number of seconds in (0, 3600], got {args.step}")
-    for out in (args.xml, args.json):
+    for out in (args.xml, args.json, args.png):
         _check_output(out)
+    if args.png and Path(args.png).suffix.lower() != ".png":
+        raise UserError(f"--png {args.png}: a picture file must end in .png")
     sc = _load_scenario(args.scenario, args.seed)
     cell = cell_mod.build_cell(sc)
     if not 0 <= args.stop < len(cell.stops):
@@ -97,11 +105,25 @@ def cmd_scene(args: argparse.Namespace) -> int:
     if args.json:
         _write_json(args.json, summary.to_json())
         print(f"wrote     {args.json}")
+    if args.png:
+        _write_picture(cell, args.stop, args.png)
+        print(f"wrote     {args.png} (the robot at stop {args.stop})")
     problems = summary.step.problems() if summary.step is not None else []
     if problems:
         print(f"safpick: error: {'; '.join(problems)} (try a smaller sim.timestep)", file=sys.stderr)
         return 1
     return 0
+
+
+def _write_picture(cell, stop: int, path: str) -> None:
+    from sim import render
+
+    try:
+        render.write_png(cell, stop, path)
+    except render.RenderError as exc:
+        raise UserError(str(exc)) from None
+    except OSError as exc:
+        raise UserError(f"{path}: cannot write ({exc.strerror})") from None
 
 
 def _has_display() -> bool:
@@ -605,6 +627,11 @@ def _add_scene(sub) -> None:
     )
     scene.add_argument("--xml", metavar="OUT", help="write the compiled cell as MJCF")
     scene.add_argument("--json", metavar="OUT", help="write the summary as JSON")
+    scene.add_argument(
+        "--png",
+        metavar="OUT",
+        help="write a picture of the robot at --stop among the rows (offscreen render)",
+    )
     scene.set_defaults(func=cmd_scene)
 
 

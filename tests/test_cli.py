@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 
 import mujoco
+import numpy as np
 import pytest
 
 from sim.cli import main
@@ -232,3 +234,30 @@ def test_train_refuses_a_bad_thread_count_before_any_work(tmp_path, capsys):
     assert main(["train", "--threads", "0", "--out", str(tmp_path / "t")]) == 2
     assert "--threads must be >= 1" in capsys.readouterr().err
     assert not (tmp_path / "t").exists()
+
+
+def test_scene_renders_a_picture_of_the_robot_among_the_rows(tmp_path):
+    # A fresh process: MuJoCo picks its GL backend when imported, and this one may have imported it.
+    out = tmp_path / "cell.png"
+    env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "DISPLAY", "WAYLAND_DISPLAY")}
+    result = subprocess.run(
+        [sys.executable, "-m", "sim.cli", "scene", "field-yuhong1", "--stop", "1", "--png", str(out)],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=300,
+    )
+    assert result.returncode == 0, result.stderr
+    from matplotlib import image
+
+    picture = image.imread(out)
+    assert picture.shape[:2] == (800, 1280)
+    # Not a blank frame: the chassis (orange), the ground and the crop give many distinct colours.
+    colours = np.unique((picture[..., :3] * 255).astype(np.uint8).reshape(-1, 3), axis=0)
+    assert len(colours) > 1000
+    assert not list(tmp_path.glob(".*"))
+
+
+def test_scene_refuses_a_picture_name_that_is_not_png(tmp_path, capsys):
+    assert main(["scene", "--png", str(tmp_path / "cell.jpg")]) == 2
+    assert "must end in .png" in capsys.readouterr().err
