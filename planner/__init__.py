@@ -4,7 +4,7 @@ import planner
 result = planner.get("lkh").solve(planner.PickInstance(points), seed=0)
 """
 
-from planner.registry import available, describe, get, register
+from planner.registry import available, describe, get, parameters, register
 from planner.types import PickInstance, PlanResult, ProgressCallback, Tour
 
 __all__ = [
@@ -15,5 +15,6 @@ __all__ = [
     "available",
     "describe",
     "get",
+    "parameters",
     "register",
 ]

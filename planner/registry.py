@@ -14,6 +14,7 @@ sweep workers and Ray workers all see them, and imported on first use.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import importlib
 from importlib import metadata
@@ -116,6 +117,12 @@ def describe(name: str) -> str:
     """First line of the planner's docstring."""
     doc = (planner_class(name).__doc__ or "").strip()
     return doc.splitlines()[0] if doc else ""
+
+
+def parameters(name: str) -> dict[str, Any]:
+    """The planner's parameters with their defaults (``name[key=value]`` sets them)."""
+    params = planner_class(name).Params
+    return {f.name: getattr(params(), f.name) for f in dataclasses.fields(params)}
 
 
 def get(name: str, **params: Any) -> CyclePlanner:

@@ -551,11 +551,21 @@ def cmd_planners(args: argparse.Namespace) -> int:
     width = max(len(n) for n in names)
     for name in names:
         try:
-            about = planner.describe(name)
+            about, params = planner.describe(name), planner.parameters(name)
         except ValueError as exc:  # an installed package's planner that does not load
             raise UserError(str(exc)) from None
         print(f"{name:<{width}}  {about}")
+        if params:
+            shown = ", ".join(f"{key}={_param_text(value)}" for key, value in params.items())
+            print(f"{'':<{width}}  [{shown}]")
     return 0
+
+
+def _param_text(value: object) -> str:
+    """A default as the command line writes it (name[key=value]): true/false, none, numbers as typed."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    return "none" if value is None else str(value)
 
 
 OBJECTIVE_CHOICES = ("euclidean", "squared", "time")
@@ -788,7 +798,15 @@ def _add_trial(sub) -> None:
 
 
 def _add_planners(sub) -> None:
-    planners = sub.add_parser("planners", help="list the registered planners")
+    planners = sub.add_parser(
+        "planners",
+        help="list the registered planners and their parameters",
+        description=(
+            "List every planner (safpick's own, then those of installed packages) with its parameters and "
+            "their defaults, as NAME[key=value,...] sets them. Example: safpick trial --planners "
+            "'lkh,aco[evaluations=5000]'."
+        ),
+    )
     planners.set_defaults(func=cmd_planners)
 
 
@@ -812,6 +830,9 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("safpick: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # the reader went away (safpick planners | head): stop quietly
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
 
 
 if __name__ == "__main__":

@@ -66,7 +66,7 @@ class PlannerSpec:
 def _format_value(value: object) -> str:
     if isinstance(value, bool):
         return "true" if value else "false"
-    return str(value)
+    return "none" if value is None else str(value)
 
 
 @dataclass(frozen=True)
@@ -141,7 +141,7 @@ def parse_planner(text: str) -> PlannerSpec:
         key, sep, raw = pair.partition("=")
         if not sep or not key.strip():
             raise ValueError(f"planner spec {text!r}: parameter {pair!r} must look like key=value")
-        params[key.strip()] = parse_value(raw)
+        params[key.strip()] = None if raw.strip() == "none" else parse_value(raw)  # as --param reads it
     return PlannerSpec(name, params)
 
 

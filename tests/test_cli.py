@@ -131,7 +131,21 @@ def test_planners_lists_every_registered_planner(capsys):
 
     assert main(["planners"]) == 0
     lines = capsys.readouterr().out.strip().splitlines()
-    assert [line.split()[0] for line in lines] == planner.available()
+    names = [line.split()[0] for line in lines if not line.startswith(" ")]
+    assert names == planner.available()
+    # Each planner's parameters follow it, with their defaults as NAME[key=value] writes them.
+    lkh = lines.index(next(line for line in lines if line.startswith("lkh ")))
+    assert lines[lkh + 1].strip() == "[runs=1, max_trials=none, max_candidates=8]"
+    assert not lines[lines.index(next(x for x in lines if x.startswith("greedy-edge"))) + 1].startswith(" ")
+
+
+def test_a_planner_spec_and_a_param_read_none_alike():
+    from sim.cli import _parse_params
+    from sim.sweep import parse_planner
+
+    spec = parse_planner("lkh[max_trials=none]")
+    assert spec.params == _parse_params(["max_trials=none"]) == {"max_trials": None}
+    assert spec.label == "lkh[max_trials=none]"
 
 
 @pytest.mark.parametrize(
