@@ -14,6 +14,7 @@ Every MuJoCo id the rest of the code needs is resolved once, here, into
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import mujoco
@@ -22,6 +23,7 @@ from numpy.typing import NDArray
 
 from sim import names
 from sim.arm_model import CROP_BIT, add_home_key, build_arm_spec
+from sim.detections import CsvField
 from sim.field import (
     BRANCH_RADIUS,
     HEAD_RADIUS,
@@ -205,13 +207,25 @@ class Cell:
         return float(np.arccos(np.clip(zz, -1.0, 1.0)))
 
 
-def make_field(scenario: Scenario) -> Field:
-    """The scenario's field in world coordinates, seeded by ``scenario.seed``."""
+def make_field(scenario: Scenario, row: int = 0) -> Field:
+    """The scenario's field in world coordinates: row ``row`` of a CSV of detected heads, else the
+    field sampled from ``scenario.seed`` (row 0) or given as explicit points."""
+    if isinstance(scenario.field, CsvField):
+        return csv_row_field(scenario.field, row)
     if isinstance(scenario.field, ExplicitFieldConfig):
         arm = scenario.field.arm_points(scenario.robot)
         world = arm + np.array([0.0, 0.0, scenario.chassis.mount_height])
         return explicit_field(world, metadata={"frame": scenario.field.frame})
     return sample_field(scenario.field, np.random.default_rng(scenario.seed))
+
+
+def csv_row_field(csv_field: CsvField, row: int) -> Field:
+    """One row of detected heads, free-standing (the detector saw heads, not stems)."""
+    heads = csv_field.heads
+    if not 0 <= row < heads.n_rows:
+        raise ValueError(f"{heads.source} has heads on rows 0..{heads.n_rows - 1}, not on row {row}")
+    field_ = explicit_field(heads.of_row(row), metadata={"kind": "csv", "source": heads.source, "row": row})
+    return dataclasses.replace(field_, row_length=csv_field.row_length)
 
 
 def make_stops(scenario: Scenario, field_: Field) -> list[Stop]:

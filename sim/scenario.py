@@ -3,9 +3,10 @@
 Tables (every key optional; defaults are the documented physical defaults)::
 
     [scenario]        name, description, seed
-    [field]           kind = "sampled" (sim.field.SampledFieldConfig keys) or "explicit"
+    [field]           kind = "sampled" (sim.field.SampledFieldConfig keys), "explicit"
                       (sim.field.ExplicitFieldConfig: points, frame = "arm" | "unit_cube",
-                      mapping_scale)
+                      mapping_scale) or "csv" (sim.detections.CsvFieldConfig: path,
+                      frame = "world" | "arm", row_length)
     [robot]           sim.robot.DeltaGeometry keys (SI units, angles in rad)
     [robot.dynamics]  sim.arm_model.ArmDynamics keys
     [robot.chassis]   sim.arm_model.ChassisGeometry keys
@@ -32,6 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from sim.arm_model import ArmDynamics, ChassisGeometry, SimConfig
+from sim.detections import CsvField, CsvFieldConfig, read_heads
 from sim.field import ExplicitFieldConfig, SampledFieldConfig, UnitCubeMapping
 from sim.motion import MotionConfig, motion_envelope
 from sim.robot import DeltaGeometry, Reach, check_reach, workspace_grid
@@ -48,7 +50,7 @@ class ScenarioError(ValueError):
 @dataclass(frozen=True)
 class Scenario:
     name: str
-    field: SampledFieldConfig | ExplicitFieldConfig
+    field: SampledFieldConfig | ExplicitFieldConfig | CsvField
     description: str = ""
     seed: int = 0
     robot: DeltaGeometry = field(default_factory=DeltaGeometry)
@@ -146,8 +148,10 @@ def loads(text: str, source: str = "<string>", path: Path | None = None) -> Scen
         if field_table.get("frame", "arm") == "arm" and "mapping_scale" in field_table:
             raise ScenarioError(f"{source}: field.mapping_scale applies only with field.frame = 'unit_cube'")
         field_cfg = _build(ExplicitFieldConfig, field_table, "field", source)
+    elif kind == "csv":
+        field_cfg = _csv_field(_build(CsvFieldConfig, field_table, "field", source), source, path)
     else:
-        raise ScenarioError(f"{source}: field.kind = {kind!r}: must be 'sampled' or 'explicit'")
+        raise ScenarioError(f"{source}: field.kind = {kind!r}: must be 'sampled', 'explicit' or 'csv'")
 
     robot_table = _take(data, "robot", source)
     dynamics_table = robot_table.pop("dynamics", {})
@@ -180,6 +184,24 @@ def loads(text: str, source: str = "<string>", path: Path | None = None) -> Scen
         trial=trial,
         path=path,
     )
+
+
+def _csv_field(config: CsvFieldConfig, source: str, path: Path | None) -> CsvField | ExplicitFieldConfig:
+    """The heads of a CSV field, read now so that every command reports a bad file before any work.
+
+    In the arm frame they are one stop's points, exactly as an explicit list."""
+    csv_path = Path(config.path)
+    if not csv_path.is_absolute() and path is not None:
+        csv_path = path.parent / csv_path
+    try:
+        heads = read_heads(csv_path, config.frame)
+    except ValueError as exc:
+        raise ScenarioError(f"{source}: field.path: {exc}") from None
+    if config.frame == "arm":
+        if config.row_length:
+            raise ScenarioError(f"{source}: field.row_length applies only with field.frame = 'world'")
+        return ExplicitFieldConfig(points=tuple(tuple(map(float, p)) for p in heads.positions))
+    return CsvField(config, heads)
 
 
 def _check_workspace(robot: DeltaGeometry, motion: MotionConfig, source: str) -> None:

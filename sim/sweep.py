@@ -38,6 +38,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from sim.atomic import write_atomically, write_json_atomically
+from sim.detections import CsvField
 from sim.results import Overrides, RecordError, RunKey, RunOutput, RunRecord
 
 RUNS_DIR = "runs"
@@ -177,7 +178,11 @@ def load_scenario_for(spec: RunSpec):
     if spec.row_length is not None:
         if sc.is_explicit:
             raise ValueError(f"{spec.scenario}: a fixed head list has no row length to override")
-        sc = dataclasses.replace(sc, field=dataclasses.replace(sc.field, row_length=spec.row_length))
+        if isinstance(sc.field, CsvField):
+            config = dataclasses.replace(sc.field.config, row_length=spec.row_length)
+            sc = dataclasses.replace(sc, field=CsvField(config, sc.field.heads))
+        else:
+            sc = dataclasses.replace(sc, field=dataclasses.replace(sc.field, row_length=spec.row_length))
     if spec.rows is not None:
         sc = dataclasses.replace(sc, trial=dataclasses.replace(sc.trial, rows=spec.rows))
     return sc
@@ -196,6 +201,11 @@ def check(specs: list[RunSpec]) -> None:
         if loaded.is_explicit:
             raise ValueError(
                 f"scenario '{sc}' is a fixed head list for one stop; trials need a sampled field"
+            )
+        if isinstance(loaded.field, CsvField) and loaded.trial.rows > loaded.field.heads.n_rows:
+            raise ValueError(
+                f"scenario '{sc}': trial.rows = {loaded.trial.rows}, but {loaded.field.heads.source} has "
+                f"heads on {loaded.field.heads.n_rows} row(s)"
             )
     for label, p in sorted({s.planner.label: s.planner for s in specs}.items()):
         try:

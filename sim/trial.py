@@ -32,6 +32,7 @@ from planner import PlanResult, ProgressCallback
 from planner.base import CyclePlanner
 from planner.types import closed_tour_length
 from sim.cell import Cell, build_cell, make_field, make_stops, stop_window
+from sim.detections import CsvField
 from sim.execute import Executor
 from sim.field import Field, Stop, sample_field
 from sim.instance import StopProblem, check_objective, stop_problem
@@ -164,9 +165,10 @@ def run_stop(
 
 
 def row_field(scenario: Scenario, row: int) -> Field:
-    """Row 0 is the scenario's field (as ``safpick scene`` shows it); row r > 0 its own sample."""
-    if row == 0 or scenario.is_explicit:
-        return make_field(scenario)
+    """Row 0 is the scenario's field (as ``safpick scene`` shows it); row r > 0 its own sample, or
+    the CSV's heads of row r."""
+    if row == 0 or scenario.is_explicit or isinstance(scenario.field, CsvField):
+        return make_field(scenario, row)
     return sample_field(scenario.field, np.random.default_rng([scenario.seed, row]))
 
 

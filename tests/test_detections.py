@@ -1,0 +1,148 @@
+"""Detected heads from a CSV: one stop in the arm frame, whole rows in the world frame, and every
+malformed file a one-line error naming the file, line and column."""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sim import scenario as scenario_mod
+from sim.cli import main
+from sim.trial import row_field, run_stop
+
+SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
+
+
+def _write_csv(path: Path, header: list[str], rows: list[list[object]]) -> Path:
+    with open(path, "w", newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(header)
+        writer.writerows(rows)
+    return path
+
+
+@pytest.fixture
+def two_rows(tmp_path) -> Path:
+    """The heads of two 1 m rows of field-yuhong1, as a detector would list them, and a scenario of them."""
+    sampled = scenario_mod.load("field-yuhong1")
+    sampled = dataclasses.replace(sampled, field=dataclasses.replace(sampled.field, row_length=1.0))
+    lines = []
+    for row in (0, 1):
+        field_ = row_field(sampled, row)
+        for h in field_.worked_row_heads():
+            x, y, z = field_.head_positions[h]
+            if x <= 1.0:
+                lines.append([f"{x:.4f}", f"{y:.4f}", f"{z:.4f}", row, int(field_.head_plant[h])])
+    _write_csv(tmp_path / "heads.csv", ["x", "y", "z", "row", "plant"], lines)
+    toml = tmp_path / "detected.toml"
+    toml.write_text(
+        '[scenario]\nname = "detected"\n[field]\nkind = "csv"\npath = "heads.csv"\nrow_length = 1.0\n'
+        "[trial]\nrows = 2\n"
+    )
+    return toml
+
+
+def test_a_csv_of_whole_rows_is_run_at_a_stop_and_trialled_row_by_row(two_rows, tmp_path, capsys):
+    sc = scenario_mod.load(two_rows)
+    heads = sc.field.heads
+    assert (
+        heads.n_rows == 2 and len(heads.positions) == len(list(csv.reader(open(tmp_path / "heads.csv")))) - 1
+    )
+    run = run_stop(sc, 1, "lkh")
+    assert run.execution.picked == run.problem.instance.n > 0 and run.execution.diverged is None
+    assert (
+        main(["run", str(two_rows), "--planner", "lkh", "--stop", "1", "--json", str(tmp_path / "r.json")])
+        == 0
+    )
+    assert json.loads((tmp_path / "r.json").read_text())["picked"] == run.execution.picked
+    out = tmp_path / "trial"
+    args = ["trial", str(two_rows), "--planners", "nearest-neighbour", "--objectives", "euclidean"]
+    assert main([*args, "--seeds", "1", "--workers", "1", "--no-replay", "--out", str(out)]) == 0
+    record = json.loads(next((out / "runs").glob("*.json")).read_text())
+    stops = record["physics"]["stops"]
+    assert {s["row"] for s in stops} == {0, 1}
+    # Every head of the file is accounted for on its own row, and the reachable ones are picked.
+    accounts = record["physics"]["heads"]
+    assert len(accounts) == len(heads.positions)
+    assert [sum(a["row"] == r for a in accounts) for r in (0, 1)] == [
+        int(np.sum(heads.rows == r)) for r in (0, 1)
+    ]
+    assert record["physics"]["totals"]["picked"] == sum(a["status"] == "picked" for a in accounts) > 0
+    assert all(a["status"] in ("picked", "unreachable") for a in accounts)
+    capsys.readouterr()
+
+
+def test_a_csv_in_the_arm_frame_is_one_stop_exactly_as_explicit_points(tmp_path):
+    explicit = scenario_mod.load("paper-25")
+    points = explicit.field.arm_points(explicit.robot)
+    _write_csv(tmp_path / "stop.csv", ["z", "x", "y"], [[z, x, y] for x, y, z in points])  # any column order
+    toml = tmp_path / "stop.toml"
+    toml.write_text('[field]\nkind = "csv"\npath = "stop.csv"\nframe = "arm"\n')
+    from_csv = scenario_mod.load(toml)
+    assert from_csv.is_explicit
+    np.testing.assert_allclose(from_csv.field.arm_points(from_csv.robot), points, rtol=0, atol=0)
+    a = run_stop(from_csv, 0, "lkh").execution.summary()
+    b = run_stop(explicit, 0, "lkh").execution.summary()
+    assert a == b
+
+
+@pytest.mark.parametrize(
+    ("text", "fragment"),
+    [
+        ("", "empty: the first line must name the columns"),
+        ("x,y,z\n", "no heads"),
+        ("x,y\n0.1,0.2\n", ":1: column 'z' is missing"),
+        ("x,y,z,colour\n0.1,0.2,0.7,red\n", ":1: unknown column 'colour'"),
+        ("x,y,z\n0.1,0.0,0.7\n0.2,abc,0.7\n", ":3: column 'y' = 'abc': not a number"),
+        ("x,y,z\n0.1,0.0,nan\n", ":2: column 'z' = 'nan': not a finite number"),
+        ("x,y,z\n0.1,0.0,1e400\n", ":2: column 'z' = '1e400': not a finite number"),
+        ("x,y,z\n0.1,0.0\n", ":2: 2 values for the 3 columns"),
+        ("x,y,z,row\n0.1,0.0,0.7,1.5\n", ":2: column 'row' = '1.5': must be an integer >= 0"),
+        ("x,y,z,row\n0.1,0.0,0.7,-1\n", "must be an integer >= 0"),
+        ("x,y,z,row\n0.1,0.0,0.7,0\n0.2,0.0,0.7,2\n", "column 'row' skips row 1"),
+        ("x,y,z,row\n0.1,0.0,0.7,10000000000000\n", "skips row 0"),
+        ("x,x,y,z\n1,1,0.0,0.7\n", "column 'x' appears twice"),
+    ],
+)
+def test_a_malformed_csv_is_one_line_naming_the_file_line_and_column(tmp_path, capsys, text, fragment):
+    (tmp_path / "heads.csv").write_text(text)
+    toml = tmp_path / "bad.toml"
+    toml.write_text('[field]\nkind = "csv"\npath = "heads.csv"\n')
+    assert main(["scene", str(toml)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("safpick: error:") and "\n" not in err
+    assert "heads.csv" in err and fragment in err
+
+
+@pytest.mark.parametrize(
+    ("field_table", "fragment"),
+    [
+        ('path = "missing.csv"', "missing.csv: file of detected heads not found"),
+        ('path = "."', "is a directory"),
+        ("", "field.path must name the CSV file"),
+        ('path = "heads.csv"\nframe = "unit_cube"', "field.frame must be one of world, arm"),
+        ('path = "heads.csv"\nframe = "arm"\nrow_length = 2.0', "row_length applies only"),
+        ('path = "heads.csv"\nrow_length = -1.0', "field.row_length must be >= 0"),
+    ],
+)
+def test_a_bad_csv_field_table_is_one_line(tmp_path, capsys, field_table, fragment):
+    (tmp_path / "heads.csv").write_text("x,y,z\n0.0,0.0,-0.7\n")
+    toml = tmp_path / "bad.toml"
+    toml.write_text(f'[field]\nkind = "csv"\n{field_table}\n')
+    assert main(["scene", str(toml)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert fragment in err and "\n" not in err
+
+
+def test_a_trial_of_more_rows_than_the_csv_holds_is_refused_before_any_work(two_rows, tmp_path, capsys):
+    text = two_rows.read_text().replace("rows = 2", "rows = 3")
+    two_rows.write_text(text)
+    out = tmp_path / "never"
+    assert main(["trial", str(two_rows), "--planners", "lkh", "--out", str(out)]) == 2
+    assert "has heads on 2 row(s)" in capsys.readouterr().err
+    assert not out.exists()
