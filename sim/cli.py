@@ -255,11 +255,11 @@ def cmd_run(args: argparse.Namespace) -> int:
     import planner
     from sim.trial import run_stop
 
-    for out in (args.json, args.rerun):
+    for out in (args.json, args.replay):
         _check_output(out)
-    if args.rerun and Path(args.rerun).suffix != ".rrd":
-        raise UserError(f"--rerun {args.rerun}: a replay file must end in .rrd")
-    if args.rerun and args.json and Path(args.rerun).resolve() == Path(args.json).resolve():
+    if args.replay and Path(args.replay).suffix != ".rrd":
+        raise UserError(f"--replay {args.replay}: a replay file must end in .rrd")
+    if args.replay and args.json and Path(args.replay).resolve() == Path(args.json).resolve():
         raise UserError("--rerun and --json name the same file")
     sc = _load_scenario(args.scenario, args.seed)
     params = _parse_params(args.param or [])
@@ -277,18 +277,18 @@ def cmd_run(args: argparse.Namespace) -> int:
             params,
             seed=seed,
             objective=args.objective,
-            record=bool(args.rerun),
+            record=bool(args.replay),
             callback=bar,
         )
     except (TypeError, ValueError, RuntimeError) as exc:
         raise UserError(str(exc)) from None
     finally:
         bar.close()
-    replay_time = _write_run_replay(args.rerun, result) if args.rerun else None
+    replay_time = _write_run_replay(args.replay, result) if args.replay else None
     print("\n".join(result.lines(replay_time)))
-    if args.rerun and replay_time is not None:
-        print(f"wrote     {args.rerun} (open with: rerun {args.rerun})")
-    elif args.rerun:
+    if args.replay and replay_time is not None:
+        print(f"wrote     {args.replay} (open with: rerun {args.replay})")
+    elif args.replay:
         print("replay    not written: the run kept no trace")
     ex = result.execution
     if args.json:
@@ -379,7 +379,7 @@ def cmd_trial(args: argparse.Namespace) -> int:
     where = f"Ray at {args.ray}" if args.ray else f"{min(workers, len(specs))} worker(s)"
     print(
         f"trial     {len(specs)} runs ({len(scenarios)} scenario(s) x {len(planner_specs)} planner(s) x "
-        f"{len(objectives)} objective(s) x {args.seeds} seed(s)) on {where}, results in {out}"
+        f"{len(objectives)} objective(s) x {args.n_seeds} seed(s)) on {where}, results in {out}"
     )
     progress = _SweepProgress(len(specs))
     started = time.perf_counter()
@@ -389,7 +389,7 @@ def cmd_trial(args: argparse.Namespace) -> int:
             out,
             workers=workers,
             ray_address=args.ray,
-            replay=args.rerun,
+            replay=args.replays == "all",
             on_done=progress.on_done,
             on_redo=progress.on_redo,
         )
@@ -418,7 +418,7 @@ def cmd_trial(args: argparse.Namespace) -> int:
         scenarios=tuple(scenarios),
         planners=tuple(p.label for p in planner_specs),
         objectives=tuple(objectives),
-        seeds=f"{args.first_seed}..{args.first_seed + args.seeds - 1}",
+        seeds=f"{args.first_seed}..{args.first_seed + args.n_seeds - 1}",
         row_length=", ".join(f"{sc.field.row_length:g} m" for sc in loaded),
         rows=", ".join(str(sc.trial.rows) for sc in loaded),
         command=shlex.join(["safpick", *args.argv]),
@@ -428,9 +428,9 @@ def cmd_trial(args: argparse.Namespace) -> int:
     print(files.summary.read_text())
     for path in files.all():
         print(f"wrote     {path}")
-    if args.rerun:
+    if args.replays == "all":
         print(f"wrote     {len(records)} replay(s) in {out / 'replays'} (open with: rerun FILE.rrd)")
-    elif not args.no_replay:
+    elif args.replays == "best":
         _replay_showcase(specs, records, out)
     return 0
 
@@ -441,7 +441,7 @@ def _trial_specs(
     """The sweep ``trial`` asked for, every option checked and the folder made before any work."""
     from sim import sweep
 
-    for option, value, low in (("--seeds", args.seeds, 1), ("--first-seed", args.first_seed, 0)):
+    for option, value, low in (("--n-seeds", args.n_seeds, 1), ("--first-seed", args.first_seed, 0)):
         if value < low:
             raise UserError(f"{option} must be >= {low}, got {value}")
     for option, value in (("--workers", args.workers), ("--rows", args.rows)):
@@ -459,7 +459,7 @@ def _trial_specs(
     try:
         planner_specs = [sweep.parse_planner(t) for t in texts]
         objectives = [o.strip() for o in args.objectives.split(",") if o.strip()]
-        seeds = range(args.first_seed, args.first_seed + args.seeds)
+        seeds = range(args.first_seed, args.first_seed + args.n_seeds)
         # A missing or bad scenario file fails here (reading, then loading), before any work.
         specs = sweep.expand(scenarios, planner_specs, objectives, seeds, args.row_length, args.rows)
         sweep.check(specs)
@@ -584,6 +584,11 @@ class _HelpFormatter(argparse.HelpFormatter):
             return action.help
         return f"{text} (default: %(default)s)"
 
+    def _fill_text(self, text: str, width: int, indent: str) -> str:
+        if text.startswith("Example: "):  # a command to copy: one line, as typed
+            return indent + text
+        return super()._fill_text(text, width, indent)
+
 
 class _Parser(argparse.ArgumentParser):
     """argparse, but a usage mistake is one line, like every other error here; help shows defaults."""
@@ -625,6 +630,7 @@ def _add_scene(sub) -> None:
             "heads reachable at every chassis stop; optionally step it and write the compiled MJCF "
             "and a JSON summary."
         ),
+        epilog="Example: safpick scene field-yuhong1 --stop 1 --step 2 --png cell.png",
     )
     _add_scenario_argument(scene)
     scene.add_argument("--seed", type=int, help="field seed (overrides the scenario's)")
@@ -650,6 +656,7 @@ def _add_view(sub) -> None:
         "view",
         help="open the cell in MuJoCo's interactive viewer",
         description="Open SCENARIO's cell in MuJoCo's interactive viewer (needs a display).",
+        epilog="Example: safpick view paper-25",
     )
     _add_scenario_argument(view)
     view.add_argument("--seed", type=int, help="field seed (overrides the scenario's)")
@@ -684,6 +691,7 @@ def _add_plan(sub) -> None:
             "lengths in the paper's units for paper scenarios), the gap to the proven optimum and "
             "the planning time."
         ),
+        epilog="Example: safpick plan paper-25 --planner lkh --objective time",
     )
     _add_stop_planning_options(plan)
     plan.add_argument(
@@ -713,9 +721,10 @@ def _add_run(sub) -> None:
             "simulated arm (headless) and print executed and predicted time, TCP path, picks, "
             "collateral contacts and tracking error; optionally write a Rerun replay."
         ),
+        epilog="Example: safpick run field-yuhong1 --planner aco --param evaluations=5000 --replay run.rrd",
     )
     _add_stop_planning_options(run)
-    run.add_argument("--rerun", metavar="OUT.rrd", help="write a Rerun replay")
+    run.add_argument("--replay", metavar="OUT.rrd", help="write a Rerun replay of the stop to OUT.rrd")
     run.add_argument("--json", metavar="OUT", help="write the metrics as JSON")
     run.set_defaults(func=cmd_run)
 
@@ -729,6 +738,7 @@ def _add_train(sub) -> None:
             "instances, with a progress bar, validation against LKH, checkpoints, a CSV log and a "
             "PNG of the curves in OUT. Settings given as options override the --config file's."
         ),
+        epilog="Example: safpick train --variant baseline --steps 200 --out out/train",
     )
     train.add_argument("--config", metavar="FILE", help="TOML with training settings (TrainConfig keys)")
     train.add_argument("--variant", choices=TRAIN_VARIANTS, help="model variant (default: full)")
@@ -754,6 +764,7 @@ def _add_trial(sub) -> None:
             "per hour, path and planning time per planner, paired tests against the best) and plots "
             "to OUT; a sweep that was stopped resumes where it left off."
         ),
+        epilog="Example: safpick trial field-yuhong1 --planners 'lkh,aco[evaluations=5000]' --n-seeds 6",
     )
     trial.add_argument(
         "scenarios",
@@ -773,8 +784,14 @@ def _add_trial(sub) -> None:
         metavar="A,B",
         help=f"what planners minimise: {', '.join(OBJECTIVE_CHOICES)} (default: %(default)s)",
     )
-    trial.add_argument("--seeds", type=int, default=3, help="seeds 0..N-1 per scenario")
-    trial.add_argument("--first-seed", type=int, default=0, help="first seed")
+    trial.add_argument(
+        "--n-seeds",
+        type=int,
+        default=3,
+        metavar="N",
+        help="how many seeds (sampled fields) per scenario: --first-seed .. --first-seed + N - 1",
+    )
+    trial.add_argument("--first-seed", type=int, default=0, metavar="SEED", help="the first seed")
     trial.add_argument("--row-length", type=float, metavar="M", help="override the scenarios' row length (m)")
     trial.add_argument("--rows", type=int, help="override the scenarios' number of rows worked")
     where = trial.add_mutually_exclusive_group()
@@ -787,12 +804,12 @@ def _add_trial(sub) -> None:
     trial.add_argument(
         "--out", default="out/trial", metavar="DIR", help="results folder (default: %(default)s)"
     )
-    replays = trial.add_mutually_exclusive_group()
-    replays.add_argument(
-        "--rerun", action="store_true", help="write a Rerun replay of every run (OUT/replays)"
-    )
-    replays.add_argument(
-        "--no-replay", action="store_true", help="skip the replay of the fastest planner's first run"
+    trial.add_argument(
+        "--replays",
+        choices=("best", "all", "none"),
+        default="best",
+        help="Rerun replays in OUT/replays: the fastest planner's first run (re-run with recording on), "
+        "every run, or none",
     )
     trial.set_defaults(func=cmd_trial)
 
@@ -803,9 +820,10 @@ def _add_planners(sub) -> None:
         help="list the registered planners and their parameters",
         description=(
             "List every planner (safpick's own, then those of installed packages) with its parameters and "
-            "their defaults, as NAME[key=value,...] sets them. Example: safpick trial --planners "
-            "'lkh,aco[evaluations=5000]'."
+            "their defaults, as NAME[key=value,...] sets them (safpick trial --planners "
+            "'lkh,aco[evaluations=5000]')."
         ),
+        epilog="Example: safpick planners",
     )
     planners.set_defaults(func=cmd_planners)
 

@@ -275,3 +275,15 @@ def test_scene_renders_a_picture_of_the_robot_among_the_rows(tmp_path):
 def test_scene_refuses_a_picture_name_that_is_not_png(tmp_path, capsys):
     assert main(["scene", "--png", str(tmp_path / "cell.jpg")]) == 2
     assert "must end in .png" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("command", ["scene", "view", "plan", "run", "train", "trial", "planners"])
+def test_every_command_help_has_defaults_and_an_example(command, capsys):
+    with pytest.raises(SystemExit) as exit_:
+        main([command, "--help"])
+    assert exit_.value.code == 0
+    text = capsys.readouterr().out
+    example = [line.strip() for line in text.splitlines() if line.strip().startswith("Example: safpick")]
+    assert example and example[0].split()[2] == command
+    if command in ("plan", "run", "trial"):
+        assert "(default:" in text

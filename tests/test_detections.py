@@ -62,7 +62,7 @@ def test_a_csv_of_whole_rows_is_run_at_a_stop_and_trialled_row_by_row(two_rows, 
     assert json.loads((tmp_path / "r.json").read_text())["picked"] == run.execution.picked
     out = tmp_path / "trial"
     args = ["trial", str(two_rows), "--planners", "nearest-neighbour", "--objectives", "euclidean"]
-    assert main([*args, "--seeds", "1", "--workers", "1", "--no-replay", "--out", str(out)]) == 0
+    assert main([*args, "--n-seeds", "1", "--workers", "1", "--replays", "none", "--out", str(out)]) == 0
     record = json.loads(next((out / "runs").glob("*.json")).read_text())
     stops = record["physics"]["stops"]
     assert {s["row"] for s in stops} == {0, 1}

@@ -188,7 +188,7 @@ def test_replay_is_written_and_reads_back(tmp_path, monkeypatch):
         "1",
         "--planner",
         "lkh",
-        "--rerun",
+        "--replay",
         str(out),
         "--json",
         str(summary),
@@ -226,7 +226,7 @@ def test_replay_is_written_and_reads_back(tmp_path, monkeypatch):
     [
         (["run", "paper-25", "--planner", "nope"], "unknown planner 'nope'"),
         (["run", "paper-25", "--planner", "lkh", "--stop", "4"], "stops 0..0"),
-        (["run", "paper-25", "--planner", "lkh", "--rerun", "x.txt"], "must end in .rrd"),
+        (["run", "paper-25", "--planner", "lkh", "--replay", "x.txt"], "must end in .rrd"),
     ],
 )
 def test_run_errors_are_one_line(args, fragment, capsys):

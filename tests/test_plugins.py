@@ -69,7 +69,18 @@ def test_an_installed_packages_planner_runs_in_a_sweep_on_two_workers(site, tmp_
         "--objectives",
         "euclidean",
     ]
-    args += ["--seeds", "2", "--row-length", "0.5", "--workers", "2", "--no-replay", "--out", str(out)]
+    args += [
+        "--n-seeds",
+        "2",
+        "--row-length",
+        "0.5",
+        "--workers",
+        "2",
+        "--replays",
+        "none",
+        "--out",
+        str(out),
+    ]
     result = safpick(args, site, tmp_path)
     assert result.returncode == 0, result.stderr
     assert "on 2 worker(s)" in result.stdout

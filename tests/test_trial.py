@@ -192,10 +192,10 @@ def test_trial_command_writes_the_report_and_replays(tmp_path, capsys, monkeypat
         "nearest-neighbour,2-opt",
         "--objectives",
         "euclidean,time",
-        "--seeds",
+        "--n-seeds",
         "2",
     ]
-    args += ["--row-length", "0.5", "--workers", "1", "--out", str(out), "--rerun"]
+    args += ["--row-length", "0.5", "--workers", "1", "--out", str(out), "--replays", "all"]
     assert main(args) == 0
     printed = capsys.readouterr().out
     assert "Time-aware against length-optimal" in printed and "| 2-opt |" in printed
@@ -213,10 +213,10 @@ def test_trial_command_writes_the_report_and_replays(tmp_path, capsys, monkeypat
     )
     assert verify.returncode == 0, verify.stderr
     assert not list(out.rglob(".*.tmp"))
-    # The same command again resumes every run; without --rerun it replays the fastest planner's first run.
+    # The same command again resumes every run; by default it replays the fastest planner's first run.
     for replay in replays:
         replay.unlink()
-    assert main(args[:-1]) == 0
+    assert main(args[:-2]) == 0
     captured = capsys.readouterr()
     assert "resumed   8 run(s)" in captured.out
     assert "differs" not in captured.err  # the replay's re-run reproduced the sweep's run
@@ -229,7 +229,7 @@ def test_trial_command_writes_the_report_and_replays(tmp_path, capsys, monkeypat
         (["--planners", "lkh,nope"], "unknown planner 'nope'"),
         (["--planners", "aco[ants=0]"], "planner aco[ants=0]:"),
         (["missing-scenario.toml"], "missing-scenario.toml"),
-        (["--seeds", "0"], "--seeds must be >= 1"),
+        (["--n-seeds", "0"], "--n-seeds must be >= 1"),
         (["--objectives", "euclidean,fast"], "unknown objective 'fast'"),
         (["paper-25"], "fixed head list"),
         (["--planners", "lkh,lkh[]"], "listed twice"),
