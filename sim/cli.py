@@ -260,7 +260,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.replay and Path(args.replay).suffix != ".rrd":
         raise UserError(f"--replay {args.replay}: a replay file must end in .rrd")
     if args.replay and args.json and Path(args.replay).resolve() == Path(args.json).resolve():
-        raise UserError("--rerun and --json name the same file")
+        raise UserError("--replay and --json name the same file")
     sc = _load_scenario(args.scenario, args.seed)
     params = _parse_params(args.param or [])
     seed = _planner_seed(args, sc)
