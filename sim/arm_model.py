@@ -40,7 +40,8 @@ CROP_BIT = 2
 ASSET_DIR = Path(__file__).resolve().parent.parent / "assets"
 DELTA_MESH_DIR = ASSET_DIR / "delta_arm" / "meshes"
 
-# Loop-closure settings known to hold the parallelograms (DESIGN.md).
+# Stiff loop closures hold the parallelograms: with MuJoCo's soft defaults a fast transient can flip
+# the platform into the other assembly mode (assets/delta_arm/README.md, "Loop closure").
 LOOP_SOLREF = (0.005, 1.0)
 LOOP_SOLIMP = (0.99, 0.999, 0.0001, 0.5, 2.0)
 

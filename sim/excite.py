@@ -1,7 +1,7 @@
 """Random smooth shoulder commands, for model checks and step-rate benchmarks.
 
-The reference is precomputed and vectorised (DESIGN.md: calling IK inside the
-physics loop costs 5x): random TCP waypoints inside the workspace cylinder are
+The reference is precomputed and vectorised (calling numpy IK inside the physics
+loop, once a step, cuts the step rate about fivefold): random TCP waypoints inside the workspace cylinder are
 joined by quintic (minimum-jerk) Cartesian segments, sampled at the control
 step, and mapped to shoulder angles with one vectorised IK call. Shoulder rates
 come from the Jacobian, so the velocity actuators get an exact feedforward.
