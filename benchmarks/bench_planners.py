@@ -183,7 +183,7 @@ def main() -> int:
     parser.add_argument("--sizes", type=int, nargs="+", default=[25, 40, 50])
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument(
-        "--seeds", type=int, default=10, help="seeds for the baselines on the paper instances"
+        "--n-seeds", type=int, default=10, help="seeds for the baselines on the paper instances"
     )
     parser.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "bench_planners.json"))
     args = parser.parse_args()
@@ -201,7 +201,7 @@ def main() -> int:
                 )
 
         seed_jobs = [
-            (n, name, seed) for n in ("25", "31", "43") for name in BASELINES for seed in range(args.seeds)
+            (n, name, seed) for n in ("25", "31", "43") for name in BASELINES for seed in range(args.n_seeds)
         ]
         seed_rows = list(pool.imap(_run_seed, seed_jobs))
 
@@ -210,7 +210,7 @@ def main() -> int:
     for g in groups[1:]:
         _print_group(f"Random uniform instances, {g} ({args.instances} instances)", summaries[g])
     paper_table = _print_paper(records)
-    seed_table = _print_seeds(seed_rows, args.seeds)
+    seed_table = _print_seeds(seed_rows, args.n_seeds)
 
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -225,7 +225,7 @@ def main() -> int:
         "budget": "pso, aco, nsga2: 20000 tour evaluations each, no polish; others: defaults",
         "summaries": summaries,
         "paper_instances": paper_table,
-        "paper_baselines_over_seeds": {"seeds": args.seeds, "table": seed_table, "runs": seed_rows},
+        "paper_baselines_over_seeds": {"seeds": args.n_seeds, "table": seed_table, "runs": seed_rows},
         "records": records,
         "wall_time_s": time.perf_counter() - start,
     }

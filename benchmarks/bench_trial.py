@@ -1,13 +1,13 @@
 """Field-trial benchmark: a 10 m row against the clock, time-aware sequencing, the motion model's accuracy.
 
-    python benchmarks/bench_trial.py [--seeds 10] [--workers 2]
+    python benchmarks/bench_trial.py [--n-seeds 10] [--workers 2]
 
 1. Speed: one 10 m row of the default field scenario with LKH on length, in
    this process: wall time, stops, heads, executed time, real-time factor; at
    the scenario's stop spacing and again with a stop at every plant.
 2. Time-aware against length-optimal sequencing: LKH over the motion model's
    time-cost matrix against LKH over Euclidean length, on every shipped field
-   scenario for ``--seeds`` fields (3 m rows, run as a sweep): executed time
+   scenario for ``--n-seeds`` fields (3 m rows, run as a sweep): executed time
    per objective, the paired change (also as a share of the transfer time,
    the part of picking time an order can change), a paired t-test.
 3. The motion model against the physics: (executed - predicted) / predicted
@@ -163,7 +163,7 @@ def plot(aware: dict, png: Path) -> None:
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seeds", type=int, default=10)
+    parser.add_argument("--n-seeds", type=int, default=10, help="fields (seeds) per scenario")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--row-length", type=float, default=10.0)
     parser.add_argument(
@@ -174,7 +174,7 @@ def main() -> int:
 
     # The scenario's spacing (a workspace diameter less 0.1 m), then one stop per plant (150 mm).
     fast = [speed(args.row_length), speed(args.row_length, stop_overlap=args.dense_overlap)]
-    aware, records = time_aware(args.seeds, args.workers)
+    aware, records = time_aware(args.n_seeds, args.workers)
     accuracy = prediction(records)
 
     print(f"\nSpeed: one {args.row_length:g} m row, field-yuhong1, LKH, one process")
@@ -185,7 +185,7 @@ def main() -> int:
             f"| {row['stop_overlap_m']:g} m | {row['stops']} | {row['heads']} ({row['picked']}) | "
             f"{row['executed_time_s']:.1f} s | {row['wall_time_s']:.1f} s | {row['real_time_factor']:.1f}x |"
         )
-    print(f"\nTime-aware against length-optimal sequencing (LKH, 3 m rows, {args.seeds} fields each)")
+    print(f"\nTime-aware against length-optimal sequencing (LKH, 3 m rows, {args.n_seeds} fields each)")
     print(
         "| scenario | executed, length obj. | executed, time obj. | change | of transfer time "
         "| t-test p | slower stops |"

@@ -68,7 +68,7 @@ def _plugins() -> dict[str, metadata.EntryPoint]:
     found: dict[str, metadata.EntryPoint] = {}
     for entry in metadata.entry_points(group=ENTRY_POINT_GROUP):
         where = entry.dist.name if entry.dist else entry.value
-        if entry.name in _PLANNERS or entry.name in _LAZY:
+        if entry.name in _BUILTIN or entry.name in _LAZY:
             raise ValueError(f"planner '{entry.name}' of package {where}: the name is safpick's own")
         if entry.name in found:
             raise ValueError(f"planner '{entry.name}' is declared by two installed packages")
@@ -76,10 +76,16 @@ def _plugins() -> dict[str, metadata.EntryPoint]:
     return found
 
 
+_BUILTIN = frozenset(_PLANNERS)
+"""safpick's own planners; an installed package may not take their names."""
+
+
 def available() -> list[str]:
     """Every planner name: the built-in ones, the pointer networks, then installed packages' planners."""
-    shipped = [name for name in _PLANNERS if name not in _LAZY] + list(_LAZY)
-    return shipped + [name for name in _plugins() if name not in shipped]
+    builtin = [name for name in _PLANNERS if name in _BUILTIN]
+    plugins = [name for name in _plugins() if name not in builtin]
+    registered = [name for name in _PLANNERS if name not in _BUILTIN and name not in _LAZY]
+    return [*builtin, *_LAZY, *plugins, *[n for n in registered if n not in plugins]]
 
 
 def planner_class(name: str) -> type[CyclePlanner]:
@@ -105,11 +111,21 @@ def planner_class(name: str) -> type[CyclePlanner]:
 
 
 def _checked(cls: object, name: str, where: str) -> type[CyclePlanner]:
-    """A registered class really is a planner of that name."""
+    """A registered class really is a planner of that name, with parameters that all have defaults."""
     if not (isinstance(cls, type) and issubclass(cls, CyclePlanner)):
         raise ValueError(f"planner '{name}' ({where}) is not a planner.base.CyclePlanner subclass")
     if cls.name != name:
-        raise ValueError(f"{where} is named {cls.name!r}, registered as {name!r}")
+        raise ValueError(f"planner '{name}' ({where}) calls itself {cls.name!r}")
+    params = cls.Params
+    if not (isinstance(params, type) and dataclasses.is_dataclass(params)):
+        raise ValueError(f"planner '{name}' ({where}): its Params must be a dataclass")
+    missing = [
+        f.name
+        for f in dataclasses.fields(params)
+        if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING
+    ]
+    if missing:
+        raise ValueError(f"planner '{name}' ({where}): parameter {missing[0]} needs a default")
     return cls
 
 

@@ -7,12 +7,18 @@ files are written whole or not at all.
 
 from __future__ import annotations
 
+import ctypes.util
 import os
 import sys
 
-if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
-    # No window system: MuJoCo renders offscreen through EGL (scene --png). MuJoCo reads this
-    # when it is imported, which the imports below do.
+if (
+    sys.platform.startswith("linux")
+    and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+    and ctypes.util.find_library("EGL")
+):
+    # No window system: MuJoCo renders offscreen through EGL (scene --png). MuJoCo reads this when it
+    # is imported, which the imports below do; without the EGL library the default stays, since a
+    # backend whose library is missing would break every command, not only the picture.
     os.environ.setdefault("MUJOCO_GL", "egl")
 
 import argparse
@@ -239,8 +245,8 @@ def cmd_plan(args: argparse.Namespace) -> int:
     bar = _ProgressBar(getattr(solver.params, "evaluations", None), args.planner)
     try:
         result = solver.solve(problem.instance, seed=_planner_seed(args, sc), callback=bar)
-    except (ValueError, RuntimeError) as exc:
-        raise UserError(f"planner '{args.planner}' failed: {exc}") from None
+    except Exception as exc:  # a planner (perhaps another package's) failing is one line, not a traceback
+        raise UserError(f"planner '{args.planner}' failed: {type(exc).__name__}: {exc}") from None
     finally:
         bar.close()
     planned = assess_plan(sc, problem, result, args.optimum_time)

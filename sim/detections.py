@@ -10,9 +10,9 @@ The file has a header line and one head per line. Columns (any order):
 * ``row`` (integer >= 0, optional, world frame only): which row the head is on;
   row r is the r-th row a trial works, its y measured from its own centre line.
   Without the column every head is on row 0.
-* ``plant`` (integer, optional): the detector's plant id, kept with the field's
-  metadata; the plants themselves are not modelled (heads stand free, as
-  detections do), so the arm meets only the heads.
+* ``plant`` (integer, optional): the detector's plant id, checked but not used
+  yet; the plants themselves are not modelled (heads stand free, as detections
+  do), so the arm meets only the heads.
 
 Every mistake is one line naming the file, the line and the column.
 """
@@ -30,6 +30,11 @@ from numpy.typing import NDArray
 REQUIRED_COLUMNS = ("x", "y", "z")
 OPTIONAL_COLUMNS = ("row", "plant")
 FRAMES = ("world", "arm")
+MAX_ROWS = 1000
+MAX_PLANT_ID = 2**62
+MAX_COORDINATE_M = 200.0
+"""No coordinate beyond this (m): a row of a sampled field is at most 200 m too, and a file in mm
+or a global frame would otherwise ask for thousands of stops."""
 ROW_END_MARGIN_M = 0.075
 """Without ``row_length``, the row ends this far beyond its last head (half the default plant spacing)."""
 
@@ -50,8 +55,11 @@ class CsvFieldConfig:
             raise ValueError("field.path must name the CSV file of detected heads")
         if self.frame not in FRAMES:
             raise ValueError(f"field.frame must be one of {', '.join(FRAMES)} for a CSV, got {self.frame!r}")
-        if not (math.isfinite(self.row_length) and self.row_length >= 0):
-            raise ValueError(f"field.row_length must be >= 0 (0: from the heads), got {self.row_length!r}")
+        if not (math.isfinite(self.row_length) and 0 <= self.row_length <= MAX_COORDINATE_M):
+            raise ValueError(
+                f"field.row_length must lie in [0, {MAX_COORDINATE_M:g}] m (0: from the heads), "
+                f"got {self.row_length!r}"
+            )
 
 
 @dataclass(frozen=True, eq=False)
@@ -113,9 +121,11 @@ def read_heads(path: Path, frame: str = "world") -> DetectedHeads:
     _check_header(path, header, frame)
     columns = {name: header.index(name) for name in header}
     values: dict[str, list[float]] = {name: [] for name in header}
+    line_of: list[int] = []  # the file's line of each head
     for number, cells in enumerate(lines[1:], start=2):
         if not any(cell.strip() for cell in cells):
             continue  # a blank line
+        line_of.append(number)
         if len(cells) != len(header):
             raise ValueError(f"{path}:{number}: {len(cells)} values for the {len(header)} columns {header}")
         for name, k in columns.items():
@@ -130,6 +140,10 @@ def read_heads(path: Path, frame: str = "world") -> DetectedHeads:
     if len(gaps):
         raise ValueError(
             f"{path}: column 'row' skips row {int(gaps[0])}: rows must be 0, 1, ... with heads on each"
+        )
+    if frame == "world" and max(values["x"]) + ROW_END_MARGIN_M <= 0:
+        raise ValueError(
+            f"{path}: every head has x < 0: in the world frame x runs along the row from its start"
         )
     return DetectedHeads(
         source=str(path),
@@ -162,7 +176,14 @@ def _number(path: Path, line: int, column: str, text: str) -> float:
         raise ValueError(f"{path}:{line}: column '{column}' = {raw!r}: not a number") from None
     if not math.isfinite(value):
         raise ValueError(f"{path}:{line}: column '{column}' = {raw!r}: not a finite number")
-    if column in OPTIONAL_COLUMNS and (value != int(value) or (column == "row" and value < 0)):
-        what = "an integer >= 0" if column == "row" else "an integer"
-        raise ValueError(f"{path}:{line}: column '{column}' = {raw!r}: must be {what}")
+    if column in OPTIONAL_COLUMNS:
+        low, high = (0, MAX_ROWS - 1) if column == "row" else (-MAX_PLANT_ID, MAX_PLANT_ID)
+        if value != int(value) or not low <= value <= high:
+            raise ValueError(
+                f"{path}:{line}: column '{column}' = {raw!r}: must be an integer in {low}..{high}"
+            )
+    elif abs(value) > MAX_COORDINATE_M:
+        raise ValueError(
+            f"{path}:{line}: column '{column}' = {raw!r}: beyond {MAX_COORDINATE_M:g} m (units?)"
+        )
     return value

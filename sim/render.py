@@ -7,6 +7,7 @@ MuJoCo is imported, which is when MuJoCo reads it.
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import mujoco
@@ -46,9 +47,11 @@ def render(cell: Cell, stop_index: int, width: int = 1280, height: int = 800) ->
     camera.elevation = VIEW_ELEVATION_DEG
     try:
         renderer = mujoco.Renderer(model, height=height, width=width)
-    except (mujoco.FatalError, RuntimeError) as exc:
+    except Exception as exc:  # MuJoCo and PyOpenGL raise several types when no context can be made
+        backend = os.environ.get("MUJOCO_GL", "unset: a window through GLFW")
         raise RenderError(
-            f"cannot render offscreen ({exc}); install EGL (libegl1) or set MUJOCO_GL=osmesa"
+            f"cannot render offscreen with MUJOCO_GL={backend} ({type(exc).__name__}: {exc}); "
+            "install libegl1 (EGL), or libosmesa6 and set MUJOCO_GL=osmesa"
         ) from None
     try:
         renderer.update_scene(data, camera=camera)
@@ -59,9 +62,6 @@ def render(cell: Cell, stop_index: int, width: int = 1280, height: int = 800) ->
 
 def write_png(cell: Cell, stop_index: int, path: Path | str, width: int = 1280, height: int = 800) -> Path:
     """:func:`render` written to ``path`` as a PNG, whole or not at all."""
-    import matplotlib
-
-    matplotlib.use("Agg")
     from matplotlib import image
 
     picture = render(cell, stop_index, width, height)

@@ -165,7 +165,10 @@ def loads(text: str, source: str = "<string>", path: Path | None = None) -> Scen
     motion = _build(MotionConfig, _take(data, "motion", source), "motion", source)
     _check_workspace(robot, motion, source)
 
-    trial = _build(TrialConfig, _take(data, "trial", source), "trial", source)
+    trial_table = _take(data, "trial", source)
+    trial = _build(TrialConfig, trial_table, "trial", source)
+    if isinstance(field_cfg, CsvField) and "rows" not in trial_table:
+        trial = dataclasses.replace(trial, rows=field_cfg.heads.n_rows)  # every row the file holds
     if trial.stop_overlap >= 2 * robot.workspace_radius:
         raise ScenarioError(
             f"{source}: trial.stop_overlap = {trial.stop_overlap}: must be below the workspace diameter "

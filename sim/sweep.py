@@ -379,7 +379,11 @@ def run_sweep(
             _run_on_ray(pending, ray_address, replay, finish, runner)
         elif workers <= 1:
             for spec in pending:
-                finish(spec, runner(spec, replay))
+                try:
+                    output = runner(spec, replay)
+                except Exception as exc:  # as the pool and Ray report a run that raised
+                    raise SweepError(f"run {spec.run_id} failed: {type(exc).__name__}: {exc}") from exc
+                finish(spec, output)
         else:
             _run_on_pool(pending, workers, replay, finish, runner)
     return [records[i] for i in ids]

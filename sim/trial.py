@@ -54,6 +54,10 @@ RECORD_EVERY_S = 1 / 50
 """Trace sampling for replays (50 Hz)."""
 
 
+class PlannerError(ValueError):
+    """A planner raised while planning a stop (the message names it and what it raised)."""
+
+
 @dataclass(frozen=True)
 class StopRun:
     """One stop planned and executed (``safpick run``)."""
@@ -110,7 +114,10 @@ def _plan_and_execute(
     callback: ProgressCallback | None = None,
 ) -> tuple[PlanResult, ExecutionResult]:
     """Plan the stop's instance, then pick the planned order from where the executor's robot stands."""
-    plan = solver.solve(problem.instance, seed=seed, callback=callback)
+    try:
+        plan = solver.solve(problem.instance, seed=seed, callback=callback)
+    except Exception as exc:  # a planner (perhaps another package's) failing is the planner's error
+        raise PlannerError(f"planner '{solver.name}' failed: {type(exc).__name__}: {exc}") from exc
     execution = executor.execute(problem.instance.points, plan.tour.order, problem.heads)
     return plan, execution
 

@@ -102,10 +102,13 @@ def test_a_csv_in_the_arm_frame_is_one_stop_exactly_as_explicit_points(tmp_path)
         ("x,y,z\n0.1,0.0,nan\n", ":2: column 'z' = 'nan': not a finite number"),
         ("x,y,z\n0.1,0.0,1e400\n", ":2: column 'z' = '1e400': not a finite number"),
         ("x,y,z\n0.1,0.0\n", ":2: 2 values for the 3 columns"),
-        ("x,y,z,row\n0.1,0.0,0.7,1.5\n", ":2: column 'row' = '1.5': must be an integer >= 0"),
-        ("x,y,z,row\n0.1,0.0,0.7,-1\n", "must be an integer >= 0"),
+        ("x,y,z,row\n0.1,0.0,0.7,1.5\n", ":2: column 'row' = '1.5': must be an integer in 0..999"),
+        ("x,y,z,row\n0.1,0.0,0.7,-1\n", "must be an integer in 0..999"),
         ("x,y,z,row\n0.1,0.0,0.7,0\n0.2,0.0,0.7,2\n", "column 'row' skips row 1"),
-        ("x,y,z,row\n0.1,0.0,0.7,10000000000000\n", "skips row 0"),
+        ("x,y,z,row\n0.1,0.0,0.7,1e20\n", ":2: column 'row' = '1e20': must be an integer in 0..999"),
+        ("x,y,z,plant\n0.1,0.0,0.7,1e30\n", ":2: column 'plant' = '1e30': must be an integer in"),
+        ("x,y,z\n5000,0.0,0.7\n", ":2: column 'x' = '5000': beyond 200 m"),
+        ("x,y,z\n-0.3,0.0,0.7\n\n-0.2,0.0,0.7\n", "every head has x < 0"),
         ("x,x,y,z\n1,1,0.0,0.7\n", "column 'x' appears twice"),
     ],
 )
@@ -127,7 +130,7 @@ def test_a_malformed_csv_is_one_line_naming_the_file_line_and_column(tmp_path, c
         ("", "field.path must name the CSV file"),
         ('path = "heads.csv"\nframe = "unit_cube"', "field.frame must be one of world, arm"),
         ('path = "heads.csv"\nframe = "arm"\nrow_length = 2.0', "row_length applies only"),
-        ('path = "heads.csv"\nrow_length = -1.0', "field.row_length must be >= 0"),
+        ('path = "heads.csv"\nrow_length = -1.0', "field.row_length must lie in [0, 200] m"),
     ],
 )
 def test_a_bad_csv_field_table_is_one_line(tmp_path, capsys, field_table, fragment):
@@ -146,3 +149,11 @@ def test_a_trial_of_more_rows_than_the_csv_holds_is_refused_before_any_work(two_
     assert main(["trial", str(two_rows), "--planners", "lkh", "--out", str(out)]) == 2
     assert "has heads on 2 row(s)" in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_a_trial_works_every_row_of_the_file_unless_told_fewer(two_rows):
+    without = two_rows.read_text().replace("[trial]\nrows = 2\n", "")
+    two_rows.write_text(without)
+    assert scenario_mod.load(two_rows).trial.rows == 2
+    two_rows.write_text(without + "[trial]\nrows = 1\n")
+    assert scenario_mod.load(two_rows).trial.rows == 1

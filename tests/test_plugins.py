@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import csv
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -29,8 +30,10 @@ PIP_INSTALL = [
 def site(tmp_path_factory) -> Path:
     """The example plugin installed (a wheel built and unpacked by pip) into a folder of its own."""
     target = tmp_path_factory.mktemp("site")
+    source = tmp_path_factory.mktemp("source") / PLUGIN.name  # built away from the repository's tree
+    shutil.copytree(PLUGIN, source, ignore=shutil.ignore_patterns("*.egg-info", "build", "__pycache__"))
     subprocess.run(
-        [*PIP_INSTALL, "--target", str(target), str(PLUGIN)],
+        [*PIP_INSTALL, "--target", str(target), str(source)],
         check=True,
         capture_output=True,
         timeout=300,
@@ -117,3 +120,83 @@ def test_a_broken_or_clashing_plugin_is_a_one_line_error(tmp_path, entry, fragme
     assert result.returncode == 2, result.stdout
     err = result.stderr.strip()
     assert err.startswith("safpick: error:") and fragment in err and "\n" not in err
+
+
+BROKEN_PLANNERS = """
+from dataclasses import dataclass
+
+from planner.base import CyclePlanner
+
+
+class NotADataclass:
+    pass
+
+
+class BadParams(CyclePlanner):
+    \"\"\"Params that are not a dataclass.\"\"\"
+
+    name = "bad-params"
+    Params = NotADataclass
+
+
+@dataclass(frozen=True)
+class NeedsValue:
+    k: int
+
+
+class NoDefault(CyclePlanner):
+    \"\"\"A parameter without a default.\"\"\"
+
+    name = "no-default"
+    Params = NeedsValue
+
+
+class Raising(CyclePlanner):
+    \"\"\"Raises while planning.\"\"\"
+
+    name = "raising"
+
+    def solve_cycle(self, instance, rng, callback):
+        raise KeyError("lost the heads")
+"""
+
+
+@pytest.fixture
+def broken_site(tmp_path) -> Path:
+    site = tmp_path / "site"
+    site.mkdir()
+    (site / "broken_planners.py").write_text(BROKEN_PLANNERS)
+    return site
+
+
+@pytest.mark.parametrize(
+    ("entry", "fragment"),
+    [
+        ("bad-params = broken_planners:BadParams", "its Params must be a dataclass"),
+        ("no-default = broken_planners:NoDefault", "parameter k needs a default"),
+        ("misnamed = broken_planners:Raising", "calls itself 'raising'"),
+    ],
+)
+def test_a_plugin_breaking_the_planner_contract_is_named_in_one_line(broken_site, tmp_path, entry, fragment):
+    _fake_distribution(broken_site, "broken-planners", entry)
+    result = safpick(["planners"], broken_site, tmp_path)
+    assert result.returncode == 2 and fragment in result.stderr and result.stderr.count("\n") == 1
+
+
+@pytest.mark.parametrize(
+    "command",
+    [
+        ["run", "paper-25", "--planner", "raising"],
+        ["plan", "paper-25", "--planner", "raising"],
+        ["trial", "--planners", "raising", "--n-seeds", "1", "--row-length", "0.5", "--workers", "1"],
+    ],
+)
+def test_a_plugin_raising_while_planning_is_one_line_naming_it(broken_site, tmp_path, command):
+    _fake_distribution(broken_site, "broken-planners", "raising = broken_planners:Raising")
+    result = safpick(
+        [*command, "--out", str(tmp_path / "t")] if command[0] == "trial" else command, broken_site, tmp_path
+    )
+    assert result.returncode == 2, result.stderr
+    err = result.stderr.strip().splitlines()[-1]
+    assert err.startswith("safpick: error:") and "'raising' failed: KeyError" in err
+    assert "Traceback" not in result.stderr
