@@ -100,10 +100,10 @@ class CsvField:
         return float(self.heads.positions[:, 0].max()) + ROW_END_MARGIN_M
 
 
-def read_heads(path: Path, frame: str = "world") -> DetectedHeads:
-    """Read and check a CSV of detected heads; a ``ValueError`` names the file, line and column."""
+def read_text(path: Path) -> str:
+    """A CSV file's text, with one-line errors for a missing or unreadable file."""
     try:
-        text = path.read_text(encoding="utf-8-sig")
+        return path.read_text(encoding="utf-8-sig")
     except FileNotFoundError:
         raise ValueError(f"{path}: file of detected heads not found") from None
     except IsADirectoryError:
@@ -112,7 +112,14 @@ def read_heads(path: Path, frame: str = "world") -> DetectedHeads:
         raise ValueError(f"{path}: not UTF-8 text (byte {exc.start})") from None
     except OSError as exc:
         raise ValueError(f"{path}: cannot read ({exc.strerror})") from None
-    lines = list(csv.reader(text.splitlines()))
+
+
+def read_heads(path: Path, frame: str = "world", text: str | None = None) -> DetectedHeads:
+    """Read and check a CSV of detected heads (``text``: its contents, already read); a ``ValueError``
+    names the file, line and column."""
+    if text is None:
+        text = read_text(path)
+    lines = list(csv.reader(text.removeprefix("\ufeff").splitlines()))
     if not lines or not any(cell.strip() for cell in lines[0]):
         raise ValueError(
             f"{path}: empty: the first line must name the columns ({', '.join(REQUIRED_COLUMNS)})"

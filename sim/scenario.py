@@ -33,7 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from sim.arm_model import ArmDynamics, ChassisGeometry, SimConfig
-from sim.detections import CsvField, CsvFieldConfig, read_heads
+from sim.detections import CsvField, CsvFieldConfig, read_heads, read_text
 from sim.field import ExplicitFieldConfig, SampledFieldConfig, UnitCubeMapping
 from sim.motion import MotionConfig, motion_envelope
 from sim.robot import DeltaGeometry, Reach, check_reach, workspace_grid
@@ -116,7 +116,12 @@ def read(name_or_path: str | Path) -> tuple[Path, str]:
 _TOP_TABLES = ("scenario", "field", "robot", "motion", "sim", "trial")
 
 
-def loads(text: str, source: str = "<string>", path: Path | None = None) -> Scenario:
+def loads(
+    text: str, source: str = "<string>", path: Path | None = None, field_text: str | None = None
+) -> Scenario:
+    """A scenario from its TOML ``text``; ``path`` (the file it came from) names an unnamed scenario
+    and anchors a CSV field's relative path; ``field_text`` is that CSV's contents where they travel
+    with the text (a sweep's run) instead of being read from disk."""
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -149,7 +154,8 @@ def loads(text: str, source: str = "<string>", path: Path | None = None) -> Scen
             raise ScenarioError(f"{source}: field.mapping_scale applies only with field.frame = 'unit_cube'")
         field_cfg = _build(ExplicitFieldConfig, field_table, "field", source)
     elif kind == "csv":
-        field_cfg = _csv_field(_build(CsvFieldConfig, field_table, "field", source), source, path)
+        config = _build(CsvFieldConfig, field_table, "field", source)
+        field_cfg = _csv_field(config, source, path, field_text)
     else:
         raise ScenarioError(f"{source}: field.kind = {kind!r}: must be 'sampled', 'explicit' or 'csv'")
 
@@ -189,15 +195,36 @@ def loads(text: str, source: str = "<string>", path: Path | None = None) -> Scen
     )
 
 
-def _csv_field(config: CsvFieldConfig, source: str, path: Path | None) -> CsvField | ExplicitFieldConfig:
+def csv_path(config: CsvFieldConfig, path: Path | None) -> Path:
+    """Where a CSV field's file is: a relative path is taken from the scenario file's folder."""
+    where = Path(config.path)
+    return path.parent / where if not where.is_absolute() and path is not None else where
+
+
+def field_data_text(text: str, path: Path) -> str | None:
+    """The CSV a scenario's ``[field]`` reads (its text), or None for other fields: what a sweep's run
+    carries beside the scenario's TOML, so that workers need no file and a resume sees an edit."""
+    try:
+        table = tomllib.loads(text).get("field", {})
+        config = CsvFieldConfig(path=table["path"]) if table.get("kind") == "csv" else None
+    except (tomllib.TOMLDecodeError, KeyError, TypeError, ValueError, AttributeError):
+        return None  # not a readable CSV field: loading the scenario says what is wrong
+    if config is None:
+        return None
+    try:
+        return read_text(csv_path(config, path))
+    except ValueError as exc:
+        raise ScenarioError(f"{path}: field.path: {exc}") from None
+
+
+def _csv_field(
+    config: CsvFieldConfig, source: str, path: Path | None, text: str | None
+) -> CsvField | ExplicitFieldConfig:
     """The heads of a CSV field, read now so that every command reports a bad file before any work.
 
     In the arm frame they are one stop's points, exactly as an explicit list."""
-    csv_path = Path(config.path)
-    if not csv_path.is_absolute() and path is not None:
-        csv_path = path.parent / csv_path
     try:
-        heads = read_heads(csv_path, config.frame)
+        heads = read_heads(csv_path(config, path), config.frame, text)
     except ValueError as exc:
         raise ScenarioError(f"{source}: field.path: {exc}") from None
     if config.frame == "arm":

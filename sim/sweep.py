@@ -84,12 +84,16 @@ class RunSpec:
     scenario_text: str | None = dataclasses.field(default=None, compare=False, repr=False)
     """The scenario's TOML, read where the sweep starts (a Ray worker need not have the file);
     read from ``scenario`` when not given."""
+    field_text: str | None = dataclasses.field(default=None, compare=False, repr=False)
+    """The CSV of detected heads a ``kind = "csv"`` field reads, read with the TOML (None otherwise)."""
 
     def __post_init__(self) -> None:
         if self.scenario_text is None:
             from sim import scenario as scenario_mod
 
-            object.__setattr__(self, "scenario_text", scenario_mod.read(self.scenario)[1])
+            path, text = scenario_mod.read(self.scenario)
+            object.__setattr__(self, "scenario_text", text)
+            object.__setattr__(self, "field_text", scenario_mod.field_data_text(text, path))
 
     @property
     def run_id(self) -> str:
@@ -109,7 +113,11 @@ class RunSpec:
 
     @property
     def scenario_sha256(self) -> str:
-        return hashlib.sha256(self.scenario_text.encode()).hexdigest()
+        """Of the scenario text, and of its CSV of heads where it has one: a resume refuses either edited."""
+        content = self.scenario_text
+        if self.field_text is not None:
+            content += "\n[field data]\n" + self.field_text
+        return hashlib.sha256(content.encode()).hexdigest()
 
     def key(self) -> RunKey:
         return RunKey(self.scenario, self.planner.label, self.objective, self.seed)
@@ -158,9 +166,10 @@ def expand(
     from sim import scenario as scenario_mod
 
     planners, objectives, scenarios = list(planners), list(objectives), list(scenarios)
-    texts = {sc: scenario_mod.read(sc)[1] for sc in dict.fromkeys(scenarios)}  # each file once
+    files = {sc: scenario_mod.read(sc) for sc in dict.fromkeys(scenarios)}  # each file once
+    texts = {sc: (text, scenario_mod.field_data_text(text, path)) for sc, (path, text) in files.items()}
     return [
-        RunSpec(sc, p, obj, seed, row_length, rows, texts[sc])
+        RunSpec(sc, p, obj, seed, row_length, rows, *texts[sc])
         for sc in scenarios
         for seed in seeds
         for obj in objectives
@@ -174,7 +183,9 @@ def load_scenario_for(spec: RunSpec):
 
     # The path names an unnamed scenario after its file; the file itself is not read here.
     path = Path(spec.scenario) if spec.scenario.endswith(".toml") else None
-    sc = scenario_mod.loads(spec.scenario_text, source=spec.scenario, path=path).with_seed(spec.seed)
+    sc = scenario_mod.loads(
+        spec.scenario_text, source=spec.scenario, path=path, field_text=spec.field_text
+    ).with_seed(spec.seed)
     if spec.row_length is not None:
         if sc.is_explicit:
             raise ValueError(f"{spec.scenario}: a fixed head list has no row length to override")
@@ -416,7 +427,7 @@ def _resumed(
         if not _matches(spec, record):
             raise SweepError(
                 f"{out / RUNS_DIR / spec.run_id}.json holds a different run (another sweep's settings, or "
-                "the scenario file changed since); use another --out folder"
+                "the scenario file changed since, or its CSV of heads did); use another --out folder"
             )
         if replay and not (record.replay and Path(record.replay).exists()):
             continue  # redo it to write the replay

@@ -157,3 +157,24 @@ def test_a_trial_works_every_row_of_the_file_unless_told_fewer(two_rows):
     assert scenario_mod.load(two_rows).trial.rows == 2
     two_rows.write_text(without + "[trial]\nrows = 1\n")
     assert scenario_mod.load(two_rows).trial.rows == 1
+
+
+def test_a_sweep_carries_the_csv_and_a_resume_refuses_it_edited(two_rows, tmp_path, monkeypatch):
+    from sim import sweep
+
+    specs = sweep.expand([str(two_rows)], [sweep.PlannerSpec("nearest-neighbour")], ["euclidean"], [0])
+    csv_text = (tmp_path / "heads.csv").read_text()
+    assert specs[0].field_text == csv_text
+    # The run needs no file: the heads travel with it (a Ray worker, another folder).
+    (tmp_path / "heads.csv").rename(tmp_path / "moved.csv")
+    monkeypatch.chdir(tmp_path.parent)
+    out = tmp_path / "out"
+    first = sweep.run_sweep(specs, out, workers=1)
+    assert first[0].totals.picked > 0
+    # The same scenario with one head fewer is another run: the resume refuses it.
+    lines = csv_text.splitlines()
+    (tmp_path / "heads.csv").write_text("\n".join(lines[:-1]) + "\n")
+    edited = sweep.expand([str(two_rows)], [sweep.PlannerSpec("nearest-neighbour")], ["euclidean"], [0])
+    assert edited[0].scenario_sha256 != specs[0].scenario_sha256
+    with pytest.raises(sweep.SweepError, match="scenario file changed"):
+        sweep.run_sweep(edited, out, workers=1)
