@@ -596,6 +596,17 @@ class _HelpFormatter(argparse.HelpFormatter):
         return super()._fill_text(text, width, indent)
 
 
+class _Renamed(argparse.Action):
+    """A flag that was renamed: one line saying to what, not argparse's 'unrecognized arguments'."""
+
+    def __init__(self, option_strings, dest, new: str, **kwargs) -> None:
+        self.new = new
+        super().__init__(option_strings, dest, nargs=kwargs.pop("nargs", 0), help=argparse.SUPPRESS, **kwargs)
+
+    def __call__(self, parser, namespace, values, option_string=None) -> None:
+        parser.error(f"{option_string} was renamed: use {self.new}")
+
+
 class _Parser(argparse.ArgumentParser):
     """argparse, but a usage mistake is one line, like every other error here; help shows defaults."""
 
@@ -731,6 +742,7 @@ def _add_run(sub) -> None:
     )
     _add_stop_planning_options(run)
     run.add_argument("--replay", metavar="OUT.rrd", help="write a Rerun replay of the stop to OUT.rrd")
+    run.add_argument("--rerun", action=_Renamed, new="--replay OUT.rrd", nargs="?")
     run.add_argument("--json", metavar="OUT", help="write the metrics as JSON")
     run.set_defaults(func=cmd_run)
 
@@ -798,6 +810,9 @@ def _add_trial(sub) -> None:
         help="how many seeds (sampled fields) per scenario: --first-seed .. --first-seed + N - 1",
     )
     trial.add_argument("--first-seed", type=int, default=0, metavar="SEED", help="the first seed")
+    trial.add_argument("--seeds", action=_Renamed, new="--n-seeds N (a number of seeds)", nargs="?")
+    trial.add_argument("--rerun", action=_Renamed, new="--replays all")
+    trial.add_argument("--no-replay", action=_Renamed, new="--replays none")
     trial.add_argument("--row-length", type=float, metavar="M", help="override the scenarios' row length (m)")
     trial.add_argument("--rows", type=int, help="override the scenarios' number of rows worked")
     where = trial.add_mutually_exclusive_group()

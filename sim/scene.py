@@ -129,6 +129,8 @@ class SceneSummary:
         """The summary as ``safpick scene`` prints it."""
         m, f = self.model, self.field
         plants = f" on {f.plants} plants" if f.plants else " (explicit list)"
+        if f.kind == "csv":
+            plants = " (detected, from a CSV: row 0 shown)"
         lines = [
             f"scenario  {self.scenario} (seed {self.seed})  {self.file or ''}",
             f"model     {m.bodies} bodies, {m.dof} dof (nq {m.nq}), "
@@ -188,7 +190,13 @@ def summarise_scene(cell: Cell, step_report: StepReport | None = None, stop_inde
         field=_field_size(cell),
         stops=[_stop_summary(stop) for stop in cell.stops],
         paper_units_per_metre=(1.0 / sc.paper_mapping.scale) if sc.paper_mapping else None,
-        seed_note="the explicit field does not depend on the seed" if sc.is_explicit else None,
+        seed_note=(
+            "the explicit field does not depend on the seed"
+            if sc.is_explicit
+            else "the detected heads do not depend on the seed"
+            if cell.field.metadata.get("kind") == "csv"
+            else None
+        ),
         step=_step_check(step_report, stop_index) if step_report is not None else None,
     )
 

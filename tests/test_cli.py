@@ -287,3 +287,20 @@ def test_every_command_help_has_defaults_and_an_example(command, capsys):
     assert example and example[0].split()[2] == command
     if command in ("plan", "run", "trial"):
         assert "(default:" in text
+
+
+@pytest.mark.parametrize(
+    ("args", "new"),
+    [
+        (["trial", "--seeds", "2"], "--n-seeds"),
+        (["trial", "--rerun"], "--replays all"),
+        (["trial", "--no-replay"], "--replays none"),
+        (["run", "--planner", "lkh", "--rerun", "x.rrd"], "--replay OUT.rrd"),
+    ],
+)
+def test_a_renamed_flag_says_what_it_is_called_now(args, new, capsys):
+    with pytest.raises(SystemExit) as exit_:
+        main(args)
+    assert exit_.value.code == 2
+    err = capsys.readouterr().err.strip()
+    assert "was renamed" in err and new in err and "\n" not in err

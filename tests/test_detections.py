@@ -178,3 +178,9 @@ def test_a_sweep_carries_the_csv_and_a_resume_refuses_it_edited(two_rows, tmp_pa
     assert edited[0].scenario_sha256 != specs[0].scenario_sha256
     with pytest.raises(sweep.SweepError, match="scenario file changed"):
         sweep.run_sweep(edited, out, workers=1)
+
+
+def test_scene_says_the_field_is_detected_heads(two_rows, capsys):
+    assert main(["scene", str(two_rows)]) == 0
+    printed = capsys.readouterr().out
+    assert "detected, from a CSV" in printed and "do not depend on the seed" in printed
