@@ -1,4 +1,5 @@
-"""Whole-or-nothing file writes: a reader, or a resumed run, never sees half a file.
+"""Files: whole-or-nothing writes (a reader, or a resumed run, never sees half a file), and the
+reading of a user's text files with one-line errors.
 
 Every writer goes through a temporary file in the target's own folder (a rename
 is only atomic within one file system), fsyncs it, renames it onto the target
@@ -17,7 +18,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
-__all__ = ["atomic_path", "write_atomically", "write_json_atomically"]
+__all__ = ["atomic_path", "read_user_text", "write_atomically", "write_json_atomically"]
 
 # Errors meaning "this platform or file system cannot fsync a folder", not "the disk failed".
 _NO_FOLDER_FSYNC = {errno.EINVAL, errno.ENOTSUP, errno.EOPNOTSUPP, errno.EBADF, errno.EISDIR}
@@ -139,3 +140,19 @@ def _fsync_folder(folder: Path) -> None:
             raise
     finally:
         os.close(fd)
+
+
+def read_user_text(path: Path, kind: str, missing: str = "file", error: type[ValueError] = ValueError) -> str:
+    """A file the user named (a scenario, a CSV of heads) as UTF-8 text; every failure is an ``error``
+    with one line naming the file: ``{path}: {missing} not found``, ``is a directory, not a {kind}``,
+    ``cannot read (...)``, ``not UTF-8 text (byte N)``."""
+    try:
+        return path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise error(f"{path}: {missing} not found") from None
+    except IsADirectoryError:
+        raise error(f"{path}: is a directory, not a {kind}") from None
+    except OSError as exc:
+        raise error(f"{path}: cannot read ({exc.strerror})") from None
+    except UnicodeDecodeError as exc:
+        raise error(f"{path}: not UTF-8 text (byte {exc.start})") from None

@@ -27,6 +27,8 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from sim.atomic import read_user_text
+
 REQUIRED_COLUMNS = ("x", "y", "z")
 OPTIONAL_COLUMNS = ("row", "plant")
 FRAMES = ("world", "arm")
@@ -102,16 +104,7 @@ class CsvField:
 
 def read_text(path: Path) -> str:
     """A CSV file's text, with one-line errors for a missing or unreadable file."""
-    try:
-        return path.read_text(encoding="utf-8-sig")
-    except FileNotFoundError:
-        raise ValueError(f"{path}: file of detected heads not found") from None
-    except IsADirectoryError:
-        raise ValueError(f"{path}: is a directory, not a CSV of detected heads") from None
-    except UnicodeDecodeError as exc:
-        raise ValueError(f"{path}: not UTF-8 text (byte {exc.start})") from None
-    except OSError as exc:
-        raise ValueError(f"{path}: cannot read ({exc.strerror})") from None
+    return read_user_text(path, "CSV of detected heads", missing="file of detected heads")
 
 
 def read_heads(path: Path, frame: str = "world", text: str | None = None) -> DetectedHeads:

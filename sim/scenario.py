@@ -33,6 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from sim.arm_model import ArmDynamics, ChassisGeometry, SimConfig
+from sim.atomic import read_user_text
 from sim.detections import CsvField, CsvFieldConfig, read_heads, read_text
 from sim.field import ExplicitFieldConfig, SampledFieldConfig, UnitCubeMapping
 from sim.motion import MotionConfig, motion_envelope
@@ -100,17 +101,7 @@ def load(name_or_path: str | Path) -> Scenario:
 def read(name_or_path: str | Path) -> tuple[Path, str]:
     """A scenario file's path and TOML text, with one-line errors for a missing or unreadable file."""
     path = resolve_path(name_or_path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ScenarioError(f"{path}: file not found") from None
-    except IsADirectoryError:
-        raise ScenarioError(f"{path}: is a directory, not a scenario file") from None
-    except OSError as exc:
-        raise ScenarioError(f"{path}: cannot read ({exc.strerror})") from None
-    except UnicodeDecodeError as exc:
-        raise ScenarioError(f"{path}: not UTF-8 text (byte {exc.start})") from None
-    return path, text
+    return path, read_user_text(path, "scenario file", error=ScenarioError)
 
 
 _TOP_TABLES = ("scenario", "field", "robot", "motion", "sim", "trial")
