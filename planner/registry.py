@@ -62,12 +62,17 @@ for _cls in (
     register(_cls)
 
 
+def _package(entry: metadata.EntryPoint) -> str:
+    """The installed package an entry point comes from (its target where metadata does not say)."""
+    return entry.dist.name if entry.dist else entry.value
+
+
 @functools.cache
 def _plugins() -> dict[str, metadata.EntryPoint]:
     """Planners other installed packages declare, by name (read once per process)."""
     found: dict[str, metadata.EntryPoint] = {}
     for entry in metadata.entry_points(group=ENTRY_POINT_GROUP):
-        where = entry.dist.name if entry.dist else entry.value
+        where = _package(entry)
         if entry.name in _BUILTIN or entry.name in _LAZY:
             raise ValueError(f"planner '{entry.name}' of package {where}: the name is safpick's own")
         if entry.name in found:
@@ -98,7 +103,7 @@ def planner_class(name: str) -> type[CyclePlanner]:
         try:
             cls = entry.load()
         except Exception as exc:  # a broken plugin: say which package, whatever it raised
-            where = entry.dist.name if entry.dist else entry.value
+            where = _package(entry)
             raise ValueError(
                 f"planner '{name}' of package {where} ({entry.value}) cannot be loaded: "
                 f"{type(exc).__name__}: {exc}"

@@ -184,7 +184,7 @@ def _parse_params(pairs: list[str]) -> dict[str, object]:
         key, sep, raw = pair.partition("=")
         if not sep or not key.strip():
             raise UserError(f"--param must look like key=value, got {pair!r}")
-        params[key.strip()] = None if raw == "none" else parse_value(raw)
+        params[key.strip()] = parse_value(raw)
     return params
 
 
@@ -552,6 +552,7 @@ def _planner_names() -> list[str]:
 
 def cmd_planners(args: argparse.Namespace) -> int:
     import planner
+    from sim.sweep import format_value
 
     names = _planner_names()
     width = max(len(n) for n in names)
@@ -562,16 +563,9 @@ def cmd_planners(args: argparse.Namespace) -> int:
             raise UserError(str(exc)) from None
         print(f"{name:<{width}}  {about}")
         if params:
-            shown = ", ".join(f"{key}={_param_text(value)}" for key, value in params.items())
+            shown = ", ".join(f"{key}={format_value(value)}" for key, value in params.items())
             print(f"{'':<{width}}  [{shown}]")
     return 0
-
-
-def _param_text(value: object) -> str:
-    """A default as the command line writes it (name[key=value]): true/false, none, numbers as typed."""
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    return "none" if value is None else str(value)
 
 
 OBJECTIVE_CHOICES = ("euclidean", "squared", "time")

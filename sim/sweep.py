@@ -60,11 +60,12 @@ class PlannerSpec:
     def label(self) -> str:
         if not self.params:
             return self.name
-        inner = ",".join(f"{k}={_format_value(v)}" for k, v in sorted(self.params.items()))
+        inner = ",".join(f"{k}={format_value(v)}" for k, v in sorted(self.params.items()))
         return f"{self.name}[{inner}]"
 
 
-def _format_value(value: object) -> str:
+def format_value(value: object) -> str:
+    """A parameter value as the command line writes it (``name[key=value]``, ``--param``)."""
     if isinstance(value, bool):
         return "true" if value else "false"
     return "none" if value is None else str(value)
@@ -128,10 +129,13 @@ class RunSpec:
 
 
 def parse_value(raw: str) -> object:
-    """A parameter value typed on a command line: a TOML literal (number, boolean), else the string."""
+    """A parameter value typed on a command line: ``none`` (None), a TOML literal (number, boolean),
+    else the string. :func:`format_value` writes it back."""
     import tomllib
 
     raw = raw.strip()
+    if raw == "none":
+        return None
     try:
         return tomllib.loads(f"v = {raw}")["v"]
     except tomllib.TOMLDecodeError:
@@ -150,7 +154,7 @@ def parse_planner(text: str) -> PlannerSpec:
         key, sep, raw = pair.partition("=")
         if not sep or not key.strip():
             raise ValueError(f"planner spec {text!r}: parameter {pair!r} must look like key=value")
-        params[key.strip()] = None if raw.strip() == "none" else parse_value(raw)  # as --param reads it
+        params[key.strip()] = parse_value(raw)
     return PlannerSpec(name, params)
 
 
