@@ -30,15 +30,15 @@ from pathlib import Path
 
 import mujoco
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import NDArray
 
 from safpick.sim import names
 from safpick.sim.drives import ShoulderDrive
+from safpick.sim.dynamics import TUBE_MASS_SHARE, ArmDynamics
 from safpick.sim.robot import (
     DeltaGeometry,
     elbow_positions,
     home_angles,
-    jacobian,
     platform_offsets,
     shoulder_positions,
 )
@@ -53,65 +53,6 @@ DELTA_MESH_DIR = ASSET_DIR / "delta_arm" / "meshes"
 # the platform into the other assembly mode (assets/delta_arm/README.md, "Loop closure").
 LOOP_SOLREF = (0.005, 1.0)
 LOOP_SOLIMP = (0.99, 0.999, 0.0001, 0.5, 2.0)
-
-
-@dataclass(frozen=True)
-class ArmDynamics:
-    """Masses, drive gains and limits of the arm (SI units). Derived in assets/delta_arm/README.md."""
-
-    upper_arm_mass: float = 0.55
-    """Carbon tube, elbow crossbar and clamp of one upper arm (kg)."""
-    rod_mass: float = 0.06
-    """One forearm rod with its two ball cups (kg)."""
-    platform_mass: float = 0.35
-    """Platform plate (kg)."""
-    nozzle_mass: float = 0.15
-    """Suction nozzle and hose coupling (kg)."""
-    shoulder_armature: float = 0.03
-    """Motor rotor inertia reflected through the gearbox (kg m^2); ideal drives only (a gearmotor's
-    comes from its [robot.drive] figures)."""
-    shoulder_damping: float = 0.05
-    """Gearbox viscous friction (N m s/rad); ideal drives only."""
-    rod_spin_damping: float = 1e-4
-    """Damping on the rods' ball joints; only spins the rods about their axes (N m s/rad)."""
-    kp: float = 4000.0
-    """Shoulder position gain (N m/rad)."""
-    kv: float = 80.0
-    """Shoulder velocity gain, fed the reference velocity as feedforward (N m s/rad)."""
-    max_torque: float = 150.0
-    """Shoulder torque limit per actuator, position and velocity parts each (N m); ideal drives only."""
-
-    def __post_init__(self) -> None:
-        for key, value in asdict(self).items():
-            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
-                raise ValueError(f"ArmDynamics.{key} must be a positive finite number, got {value!r}")
-
-
-TUBE_MASS_SHARE = 0.8
-"""Of an upper arm's mass, the carbon tube's (centred on the arm); the rest is the elbow crossbar."""
-GRAVITY = 9.81
-"""m/s^2: MuJoCo's default, which the cell keeps."""
-
-
-def holding_torques(geometry: DeltaGeometry, dynamics: ArmDynamics, angles: ArrayLike) -> NDArray[np.float64]:
-    """The shoulder torques that hold the arm still against gravity at ``angles`` (N, 3): N m, (N, 3).
-
-    Closed-form statics by virtual work: tau = dV/dtheta for the arm's potential energy V. The
-    platform (with the nozzle) only translates, so its height moves as the Jacobian's z row says;
-    an upper arm's tube weighs at its middle and its crossbar at the elbow; a forearm rod, uniform,
-    weighs at the midpoint of its ends, so half of it moves with the elbow and half with the platform
-    (exact in statics). The elbow's height is -L sin(theta) (sim.robot).
-    """
-    theta = np.asarray(angles, dtype=np.float64).reshape(-1, 3)
-    rods_per_arm = len(names.RODS)
-    platform_mass = dynamics.platform_mass + dynamics.nozzle_mass + 3 * rods_per_arm * dynamics.rod_mass / 2
-    arm_moment = geometry.upper_arm * (
-        TUBE_MASS_SHARE * dynamics.upper_arm_mass / 2
-        + (1 - TUBE_MASS_SHARE) * dynamics.upper_arm_mass
-        + rods_per_arm * dynamics.rod_mass / 2
-    )
-    vertical = jacobian(geometry, theta)[:, 2, :]  # d(platform z)/d(theta_i)
-    return GRAVITY * (platform_mass * vertical - arm_moment * np.cos(theta))
 
 
 @dataclass(frozen=True)

@@ -34,6 +34,7 @@ Jacobian, for the split-PD servos' feedforward.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -41,7 +42,11 @@ import numpy as np
 from numpy.typing import NDArray
 from ruckig import InputParameter, Result, Ruckig, Trajectory
 
+from safpick.sim.paths import TcpPath, arch, line
 from safpick.sim.robot import DeltaGeometry, ik, jacobian
+from safpick.sim.topp import ArmTiming, TimedMove, batch_durations, time_path
+
+TIMINGS = ("drive", "cartesian")
 
 
 @dataclass(frozen=True)
@@ -70,10 +75,17 @@ class MotionConfig:
     approach_jerk: float = 60.0
     settle_timeout: float = 0.5
     """Longest wait for the TCP to come within pick_tolerance before a dwell (s); then the pick fails."""
+    timing: str = "cartesian"
+    """'drive': every path timed time-optimally under the shoulders' speed, acceleration and torque
+    limits (sim.topp), arches blended; 'cartesian': the TCP limits above, rest to rest per line."""
+    blend_radius: float = 0.03
+    """Drive timing: an arch's corner blend starts and ends this far from the corner (m)."""
 
     def __post_init__(self) -> None:
         if self.transfer not in ("direct", "arch"):
             raise ValueError(f"motion.transfer must be 'direct' or 'arch', got {self.transfer!r}")
+        if self.timing not in TIMINGS:
+            raise ValueError(f"motion.timing must be one of {', '.join(TIMINGS)}, got {self.timing!r}")
         for key in (
             "tcp_max_speed",
             "tcp_max_acceleration",
@@ -82,6 +94,7 @@ class MotionConfig:
             "approach_acceleration",
             "approach_jerk",
             "settle_timeout",
+            "blend_radius",
         ):
             value = getattr(self, key)
             if not (math.isfinite(value) and value > 0):
@@ -153,7 +166,8 @@ def on_control_grid(duration: NDArray[np.float64] | float, control_dt: float | N
 
 @dataclass(frozen=True)
 class Segment:
-    """A straight, rest-to-rest TCP move (or a hold when ``start == end``)."""
+    """A rest-to-rest TCP move: straight and timed by ruckig within ``limits`` (Cartesian timing), or
+    along ``move``'s path with its time-optimal timing (drive timing); a hold when neither."""
 
     kind: str
     """'transfer', 'lift', 'traverse', 'descend', 'approach', 'retreat', 'dwell', 'home'."""
@@ -163,10 +177,28 @@ class Segment:
     limits: Limits | None
     target: int = -1
     """Index (into the instance's points) of the head this segment serves; -1 for home moves."""
+    move: TimedMove | None = None
+    """The drive-timed path this segment runs (None: a straight line or a hold)."""
+    reverse: bool = False
+    """Run ``move`` from its end to its start (a retreat up its approach's line)."""
 
     @property
     def length(self) -> float:
+        if self.move is not None:
+            return self.move.joints.path.length()
         return float(np.linalg.norm(self.end - self.start))
+
+    def waypoints(self) -> NDArray[np.float64]:
+        """Points along the planned TCP path, start included, end excluded (for the route)."""
+        if self.move is None or self.move.joints.path.kind == "line":
+            return self.start[None]
+        path = self.move.joints.path
+        points = path.at(np.linspace(0.0, path.span, ROUTE_POINTS_PER_PATH + 1))
+        return (points[::-1] if self.reverse else points)[:-1]
+
+
+ROUTE_POINTS_PER_PATH = 24
+"""Points of a drive-timed arch in the planned route (MotionPlan.route)."""
 
 
 def _line(kind: str, start, end, limits: Limits, target: int) -> Segment:
@@ -243,11 +275,12 @@ class MotionPlan:
         return steps * self.control_dt
 
     def route(self) -> NDArray[np.float64]:
-        """The planned TCP polyline: every segment's start, then the final end, (K, 3)."""
+        """The planned TCP polyline: every segment's start (and points along a blended arch), then
+        the final end, (K, 3)."""
         moves = [s for s in self.segments if s.length > 0]
         if not moves:
             return self.home[None]
-        return np.vstack([*(s.start for s in moves), moves[-1].end])
+        return np.vstack([*(s.waypoints() for s in moves), moves[-1].end[None]])
 
     def pick_time_per_head(self) -> dict[int, float]:
         """Planned time spent on each head: its transfer, approach, dwell and retreat."""
@@ -258,38 +291,149 @@ class MotionPlan:
         return times
 
 
+def _drive_timing(motion: MotionConfig, arm: ArmTiming | None) -> ArmTiming | None:
+    """The arm to time by, or None for the Cartesian timing; refuses drive timing without one."""
+    if motion.timing == "cartesian":
+        return None
+    if arm is None:
+        raise ValueError("motion.timing = 'drive' needs the robot's drives (an ArmTiming) to time the moves")
+    return arm
+
+
+def _drive_transfer(start, end, motion: MotionConfig, arm: ArmTiming, kind: str, target: int) -> Segment:
+    move = timed_transfer(
+        tuple(start), tuple(end), motion.transfer, motion.arch_clearance, motion.blend_radius, arm
+    )
+    return Segment(kind, np.asarray(start, float), np.asarray(end, float), move.duration, None, target, move)
+
+
+def _drive_pick(
+    head: NDArray[np.float64], motion: MotionConfig, arm: ArmTiming, target: int
+) -> list[Segment]:
+    above = approach_point(head, motion)
+    move = timed_approach(tuple(above), tuple(head), motion.approach_speed, arm)
+    head = np.asarray(head, float)
+    return [
+        Segment("approach", above, head, move.duration, None, target, move),
+        Segment("dwell", head, head, motion.dwell_time, None, target),
+        Segment("retreat", head, above, move.duration, None, target, move, reverse=True),
+    ]
+
+
 def plan_motion(
     heads: NDArray[np.float64],
     order: NDArray[np.int64],
     home: NDArray[np.float64],
     motion: MotionConfig,
     control_dt: float | None = None,
+    arm: ArmTiming | None = None,
 ) -> MotionPlan:
-    """Segments for picking ``heads[order]`` from ``home`` and returning there."""
+    """Segments for picking ``heads[order]`` from ``home`` and returning there; ``arm`` (the robot's
+    drives) is needed for ``motion.timing = 'drive'``."""
     heads = np.asarray(heads, dtype=np.float64).reshape(-1, 3)
     home = np.asarray(home, dtype=np.float64)
+    drive = _drive_timing(motion, arm)
     segments: list[Segment] = []
     here = home
     for target in np.asarray(order, dtype=np.int64):
         head = heads[target]
-        segments += transfer_segments(here, approach_point(head, motion), motion, int(target))
-        segments += pick_segments(head, motion, int(target))
-        here = approach_point(head, motion)
-    segments += [
-        Segment(s.kind if s.kind != "transfer" else "home", s.start, s.end, s.duration, s.limits, -1)
-        for s in transfer_segments(here, home, motion, -1)
-    ]
+        above = approach_point(head, motion)
+        if drive is None:
+            segments += transfer_segments(here, above, motion, int(target))
+            segments += pick_segments(head, motion, int(target))
+        else:
+            segments.append(_drive_transfer(here, above, motion, drive, "transfer", int(target)))
+            segments += _drive_pick(head, motion, drive, int(target))
+        here = above
+    if drive is None:
+        segments += [
+            Segment(s.kind if s.kind != "transfer" else "home", s.start, s.end, s.duration, s.limits, -1)
+            for s in transfer_segments(here, home, motion, -1)
+        ]
+    else:
+        segments.append(_drive_transfer(here, home, motion, drive, "home", -1))
     return MotionPlan(
         segments=segments, home=home, order=np.asarray(order), heads=heads, control_dt=control_dt
     )
 
 
+def transfer_path(start, end, transfer: str, arch_clearance: float, blend_radius: float) -> TcpPath:
+    """The drive timing's path between two approach points (or home): a line, or a blended arch."""
+    start, end = np.asarray(start, np.float64), np.asarray(end, np.float64)
+    if transfer == "direct":
+        return line(start, end)
+    return arch(start, end, max(start[2], end[2]) + arch_clearance, blend_radius)
+
+
+@functools.lru_cache(maxsize=20_000)
+def timed_transfer(
+    start: tuple, end: tuple, transfer: str, arch_clearance: float, blend_radius: float, arm: ArmTiming
+) -> TimedMove:
+    """A transfer's time-optimal timing, kept: every planner of a trial asks for many of the same."""
+    return time_path(transfer_path(start, end, transfer, arch_clearance, blend_radius), arm)
+
+
+@functools.lru_cache(maxsize=5_000)
+def timed_approach(above: tuple, head: tuple, approach_speed: float, arm: ArmTiming) -> TimedMove:
+    """The approach down the nozzle axis, within the gentle TCP speed; its retreat runs it backwards
+    (the inverse dynamics are the same reversed in time, so is its optimal timing)."""
+    return time_path(line(above, head), arm, path_speed=approach_speed)
+
+
 def pick_cycle_time(motion: MotionConfig, control_dt: float | None = None) -> float:
-    """One head's approach, dwell and retreat (s): the same for every head and every order."""
+    """One head's approach, dwell and retreat (s) under the Cartesian timing: the same for every
+    head and every order. (Under the drive timing it depends on where the head is:
+    :func:`pick_cycle_times`.)"""
     approach = on_control_grid(
         rest_to_rest_duration(motion.approach_distance, approach_limits(motion)), control_dt
     )
     return 2.0 * float(approach) + float(on_control_grid(motion.dwell_time, control_dt))
+
+
+def pick_cycle_times(
+    heads: NDArray[np.float64],
+    motion: MotionConfig,
+    control_dt: float | None = None,
+    arm: ArmTiming | None = None,
+) -> NDArray[np.float64]:
+    """Each head's approach, dwell and retreat (s), (N,): no order changes them."""
+    heads = np.asarray(heads, dtype=np.float64).reshape(-1, 3)
+    drive = _drive_timing(motion, arm)
+    if drive is None:
+        return np.full(len(heads), pick_cycle_time(motion, control_dt))
+    above = heads + np.array([0.0, 0.0, motion.approach_distance])
+    approach = batch_durations(
+        [line(a, h) for a, h in zip(above, heads, strict=True)], drive, path_speed=motion.approach_speed
+    )
+    return 2.0 * on_control_grid(approach, control_dt) + float(on_control_grid(motion.dwell_time, control_dt))
+
+
+def _transfer_times(
+    points: NDArray[np.float64], motion: MotionConfig, control_dt: float | None, arm: ArmTiming | None
+) -> NDArray[np.float64]:
+    """(K, K) transfer times between points (approach points, home first), symmetric."""
+    drive = _drive_timing(motion, arm)
+    tl = transfer_limits(motion)
+
+    def timed(distance: NDArray[np.float64]) -> NDArray[np.float64]:
+        return on_control_grid(rest_to_rest_duration(distance, tl), control_dt)
+
+    if drive is not None:
+        # The inverse dynamics are the same reversed in time: one timing per unordered pair.
+        i, j = np.triu_indices(len(points), k=1)
+        paths = [
+            transfer_path(points[a], points[b], motion.transfer, motion.arch_clearance, motion.blend_radius)
+            for a, b in zip(i, j, strict=True)
+        ]
+        matrix = np.zeros((len(points), len(points)))
+        matrix[i, j] = matrix[j, i] = on_control_grid(batch_durations(paths, drive), control_dt)
+        return matrix
+    if motion.transfer == "direct":
+        return timed(np.linalg.norm(points[:, None] - points[None], axis=-1))
+    z = points[:, 2]
+    apex = np.maximum(z[:, None], z[None, :]) + motion.arch_clearance
+    flat = np.linalg.norm(points[:, None, :2] - points[None, :, :2], axis=-1)
+    return timed(apex - z[:, None]) + timed(flat) + timed(apex - z[None, :])
 
 
 def time_cost_matrix(
@@ -298,56 +442,47 @@ def time_cost_matrix(
     motion: MotionConfig,
     control_dt: float | None = None,
     include_pick: bool = True,
+    arm: ArmTiming | None = None,
 ) -> NDArray[np.float64]:
     """Predicted motion time (s) between picks, home as node 0: shape (N + 1, N + 1).
 
     ``T[i, j]`` (i, j >= 1) is the transfer from head i's approach point to head
     j's plus head j's approach, dwell and retreat; ``T[0, j]`` starts at home;
     ``T[i, 0]`` is the transfer from head i back home. A closed tour's cost over
-    ``T`` is then exactly the planned duration of the whole sequence
+    ``T`` is then the planned duration of the whole sequence
     (:attr:`MotionPlan.duration`), on the same control grid if ``control_dt`` is
-    given. Computed for all pairs at once.
+    given: exactly under the Cartesian timing (closed form), and within the
+    batched timing's error under the drive timing (sim.topp; ``arm`` needed).
 
-    ``include_pick=False`` leaves out the pick cycle, which every order pays
-    once per head (:func:`pick_cycle_time`): the transfers alone, a symmetric
-    matrix whose tour cost plus ``N`` pick cycles is the planned duration.
+    ``include_pick=False`` leaves out the pick cycles, which every order pays
+    once per head (:func:`pick_cycle_times`): the transfers alone, a symmetric
+    matrix whose tour cost plus the pick cycles is the planned duration.
     """
     heads = np.asarray(heads, dtype=np.float64).reshape(-1, 3)
     points = np.vstack([home, heads + np.array([0.0, 0.0, motion.approach_distance])])
-    tl = transfer_limits(motion)
-
-    def timed(distance: NDArray[np.float64]) -> NDArray[np.float64]:
-        return on_control_grid(rest_to_rest_duration(distance, tl), control_dt)
-
-    if motion.transfer == "direct":
-        transfer = timed(np.linalg.norm(points[:, None] - points[None], axis=-1))
-    else:
-        z = points[:, 2]
-        apex = np.maximum(z[:, None], z[None, :]) + motion.arch_clearance
-        flat = np.linalg.norm(points[:, None, :2] - points[None, :, :2], axis=-1)
-        transfer = timed(apex - z[:, None]) + timed(flat) + timed(apex - z[None, :])
-    pick = pick_cycle_time(motion, control_dt) if include_pick else 0.0
-    matrix = transfer + pick
+    transfer = _transfer_times(points, motion, control_dt, arm)
+    pick = pick_cycle_times(heads, motion, control_dt, arm) if include_pick else np.zeros(len(heads))
+    matrix = transfer + np.concatenate([[0.0], pick])[None, :]
     matrix[:, 0] = transfer[:, 0]  # returning home picks nothing
     np.fill_diagonal(matrix, 0.0)
     return matrix
 
 
 def planning_time_matrix(
-    heads: NDArray[np.float64], home: NDArray[np.float64], motion: MotionConfig
+    heads: NDArray[np.float64], home: NDArray[np.float64], motion: MotionConfig, arm: ArmTiming | None = None
 ) -> NDArray[np.float64]:
     """The time objective as planners get it: transfers less the shortest transfer (s), home as node 0.
 
-    Every closed tour from home through the N heads pays the pick cycle N times
-    and has N + 1 transfers, so dropping the cycle and subtracting the shortest
-    transfer from every transfer ranks all tours exactly as the full
-    :func:`time_cost_matrix` does (a tour's full cost is its cost here plus
-    ``N * pick_cycle_time + (N + 1) * shortest``). What is left is the part an
-    order changes, which heuristics that read the scale of a cost need: ACO's
+    Every closed tour from home through the N heads pays each head's pick cycle
+    once and has N + 1 transfers, so dropping the cycles and subtracting the
+    shortest transfer from every transfer ranks all tours exactly as the full
+    :func:`time_cost_matrix` does (a tour's full cost is its cost here plus the
+    pick cycles and ``(N + 1) * shortest``). What is left is the part an order
+    changes, which heuristics that read the scale of a cost need: ACO's
     ``eta = 1 / c`` over raw transfer times, all of which include the arch's
     lift and descent, barely tells a neighbour from a far head.
     """
-    matrix = time_cost_matrix(heads, home, motion, include_pick=False)
+    matrix = time_cost_matrix(heads, home, motion, include_pick=False, arm=arm)
     off_diagonal = ~np.eye(len(matrix), dtype=bool)
     if off_diagonal.any():
         matrix[off_diagonal] -= matrix[off_diagonal].min()
@@ -426,24 +561,33 @@ def _check_joint_limits(qdot: NDArray[np.float64], dt: float, geometry: DeltaGeo
 
 
 def joint_reference(plan: MotionPlan, geometry: DeltaGeometry, dt: float) -> JointReference:
-    """Sample every segment at ``dt`` and map the TCP path to shoulder angles and rates."""
-    tcp_parts, vel_parts, index_parts, bounds = [], [], [], []
+    """Sample every segment at ``dt`` and map the TCP path to shoulder angles and rates (a
+    drive-timed segment gives them itself)."""
+    q_parts, qdot_parts, tcp_parts, index_parts, bounds = [], [], [], [], []
     count = 0
     for k, segment in enumerate(plan.segments):
-        pos, vel = sample_segment(segment, dt)
-        tcp_parts.append(pos)
-        vel_parts.append(vel)
-        index_parts.append(np.full(len(pos), k))
-        bounds.append((count, count + len(pos)))
-        count += len(pos)
-    tcp = np.vstack(tcp_parts)
-    vel = np.vstack(vel_parts)
-    q, ok = ik(geometry, tcp)
-    if not np.all(ok):
-        bad = int(np.flatnonzero(~ok)[0])
-        raise ValueError(f"the motion passes an unreachable point {tcp[bad].round(4).tolist()}")
-    qdot = np.linalg.solve(jacobian(geometry, q), vel[..., None])[..., 0]
+        if segment.move is not None:
+            q, qdot, tcp = segment.move.sample(dt, segment.reverse)
+        else:
+            tcp, vel = sample_segment(segment, dt)
+            q, ok = ik(geometry, tcp)
+            if not np.all(ok):
+                bad = int(np.flatnonzero(~ok)[0])
+                raise ValueError(f"the motion passes an unreachable point {tcp[bad].round(4).tolist()}")
+            qdot = np.linalg.solve(jacobian(geometry, q), vel[..., None])[..., 0]
+        q_parts.append(q)
+        qdot_parts.append(qdot)
+        tcp_parts.append(tcp)
+        index_parts.append(np.full(len(tcp), k))
+        bounds.append((count, count + len(tcp)))
+        count += len(tcp)
+    qdot = np.vstack(qdot_parts)
     _check_joint_limits(qdot, dt, geometry)
     return JointReference(
-        dt=dt, q=q, qdot=qdot, tcp=tcp, segment_index=np.concatenate(index_parts), segment_bounds=bounds
+        dt=dt,
+        q=np.vstack(q_parts),
+        qdot=qdot,
+        tcp=np.vstack(tcp_parts),
+        segment_index=np.concatenate(index_parts),
+        segment_bounds=bounds,
     )

@@ -77,8 +77,10 @@ class DeltaGeometry:
     """Shoulder speed limit (rad/s)."""
     max_joint_acceleration: float = 50.0
     """Shoulder acceleration limit (rad/s^2)."""
-    max_joint_jerk: float = 1000.0
-    """Shoulder jerk limit (rad/s^3)."""
+    max_joint_jerk: float = 5000.0
+    """Shoulder jerk limit (rad/s^3). The drive timing's moving average lasts
+    2 x max_joint_acceleration / max_joint_jerk (20 ms) so that a switch from full acceleration to
+    full braking stays within it (sim.topp); assumed, a fraction of what servo current loops allow."""
     workspace_radius: float = 0.30
     """Radius of the workspace cylinder around the base z axis (m)."""
     workspace_height: float = 0.30
@@ -320,7 +322,7 @@ def _constraint_rows(
     return s, b
 
 
-def jacobian(geometry: DeltaGeometry, angles: ArrayLike) -> NDArray[np.float64]:
+def jacobian(geometry: DeltaGeometry, angles: ArrayLike, tcp: ArrayLike | None = None) -> NDArray[np.float64]:
     """TCP velocity per shoulder rate, ``J`` with ``v = J @ theta_dot``; shape (N, 3, 3).
 
     From differentiating ``|p + c_i - E_i(theta_i)|^2 = l^2``:
@@ -328,7 +330,7 @@ def jacobian(geometry: DeltaGeometry, angles: ArrayLike) -> NDArray[np.float64]:
     configurations give inf/NaN entries rather than an exception.
     """
     theta = np.asarray(angles, dtype=np.float64).reshape(-1, 3)
-    tcp = fk(geometry, theta)
+    tcp = fk(geometry, theta) if tcp is None else np.asarray(tcp, dtype=np.float64).reshape(-1, 3)
     s, b = _constraint_rows(geometry, theta, tcp)
     with np.errstate(divide="ignore", invalid="ignore"):
         s_inv = np.linalg.inv(s)

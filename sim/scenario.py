@@ -8,7 +8,7 @@ Tables (every key optional; defaults are the documented physical defaults)::
                       mapping_scale) or "csv" (sim.detections.CsvFieldConfig: path,
                       frame = "world" | "arm", row_length)
     [robot]           sim.robot.DeltaGeometry keys (SI units, angles in rad)
-    [robot.dynamics]  sim.arm_model.ArmDynamics keys
+    [robot.dynamics]  sim.dynamics.ArmDynamics keys
     [robot.chassis]   sim.arm_model.ChassisGeometry keys
     [robot.drive]     sim.drives.ShoulderDrive keys (model = "ideal" | "gearmotor")
     [motion]          sim.motion.MotionConfig keys
@@ -34,10 +34,11 @@ from pathlib import Path
 
 import numpy as np
 
-from safpick.sim.arm_model import ArmDynamics, ChassisGeometry, SimConfig
+from safpick.sim.arm_model import ChassisGeometry, SimConfig
 from safpick.sim.atomic import read_user_text
 from safpick.sim.detections import CsvField, CsvFieldConfig, read_heads, read_text
 from safpick.sim.drives import ShoulderDrive
+from safpick.sim.dynamics import ArmDynamics
 from safpick.sim.field import ExplicitFieldConfig, SampledFieldConfig, UnitCubeMapping
 from safpick.sim.motion import MotionConfig, motion_envelope
 from safpick.sim.robot import DeltaGeometry, Reach, check_reach, workspace_grid

@@ -10,9 +10,10 @@ import numpy as np
 import pytest
 
 from safpick.sim import names
-from safpick.sim.arm_model import ArmDynamics, build_arm_spec, holding_torques
+from safpick.sim.arm_model import build_arm_spec
 from safpick.sim.cli import main
 from safpick.sim.drives import ShoulderDrive
+from safpick.sim.dynamics import ArmDynamics, holding_torques
 from safpick.sim.robot import DeltaGeometry, ik, workspace_grid
 
 GEARMOTOR = ShoulderDrive(model="gearmotor")
