@@ -398,7 +398,9 @@ class Executor:
         points = np.asarray(points, dtype=np.float64)
         head_ids = self._check_head_ids(head_ids, len(points))
         keep, unreachable = _reach_filter(self.geometry, self.motion, points, order, head_ids)
-        plan = plan_motion(points, keep, self.geometry.home_tcp, self.motion, self.control_dt)
+        plan = plan_motion(
+            points, keep, self.geometry.home_tcp, self.motion, self.control_dt, self.cell.scenario.arm_timing
+        )
         start_steps = self.steps
         records = self._play(plan, head_ids)
         stats = self._next_phase()

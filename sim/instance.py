@@ -68,7 +68,7 @@ def stop_problem(
     home = scenario.robot.home_tcp if with_home else None
     name = f"{scenario.name}/stop{stop.index}"
     if objective == "time":
-        matrix = planning_time_matrix(points, home, scenario.motion)
+        matrix = planning_time_matrix(points, home, scenario.motion, scenario.arm_timing)
         instance = PickInstance(
             points, home=home, objective="matrix", cost_matrix=matrix, name=name + "/time"
         )

@@ -38,12 +38,13 @@ from safpick.sim.arm_model import ChassisGeometry, SimConfig
 from safpick.sim.atomic import read_user_text
 from safpick.sim.detections import CsvField, CsvFieldConfig, read_heads, read_text
 from safpick.sim.drives import ShoulderDrive
-from safpick.sim.dynamics import ArmDynamics
+from safpick.sim.dynamics import ArmDynamics, holding_torques
 from safpick.sim.field import ExplicitFieldConfig, SampledFieldConfig, UnitCubeMapping
 from safpick.sim.motion import MotionConfig, motion_envelope
-from safpick.sim.robot import DeltaGeometry, Reach, check_reach, workspace_grid
+from safpick.sim.robot import DeltaGeometry, Reach, check_reach, ik, workspace_grid
 from safpick.sim.rows import TrialConfig
 from safpick.sim.shipped import SCENARIO_DIR
+from safpick.sim.topp import ArmTiming
 
 DEFAULT_SCENARIO = "field-yuhong1"
 
@@ -77,6 +78,11 @@ class Scenario:
         if isinstance(self.field, ExplicitFieldConfig) and self.field.frame == "unit_cube":
             return self.field.mapping(self.robot)
         return None
+
+    @property
+    def arm_timing(self) -> ArmTiming:
+        """What the drive timing may ask of the shoulders (motion.timing = 'drive')."""
+        return ArmTiming.of(self.robot, self.dynamics, self.drive)
 
     def with_seed(self, seed: int) -> Scenario:
         return dataclasses.replace(self, seed=seed)
@@ -215,6 +221,8 @@ def loads(
     robot, dynamics, chassis, drive = _robot(_take(data, "robot", source), source)
     motion = _build(MotionConfig, _take(data, "motion", source), "motion", source)
     _check_workspace(robot, motion, source)
+    if motion.timing == "drive":
+        _check_drives_hold(robot, dynamics, drive, motion, source)
 
     trial_table = _take(data, "trial", source)
     trial = _build(TrialConfig, trial_table, "trial", source)
@@ -323,6 +331,25 @@ def _check_drive(
         raise ScenarioError(
             f"{source}: robot.dynamics.kv = {dynamics.kv}: below the drive's back-EMF damping "
             f"({back_emf:.3g} N m s/rad, peak torque / no-load speed), which the loop's damping includes"
+        )
+
+
+def _check_drives_hold(
+    robot: DeltaGeometry, dynamics: ArmDynamics, drive: ShoulderDrive, motion: MotionConfig, source: str
+) -> None:
+    """Drive timing plans within what the drives give: they must at least hold the arm still
+    everywhere picks move (the physics would sag, the timing has no feasible move)."""
+    timing = ArmTiming.of(robot, dynamics, drive)
+    if not timing.carries_weight:
+        return
+    grid = workspace_grid(motion_envelope(robot, motion), spacing=0.03)
+    angles, _ = ik(robot, grid)
+    need = float(np.abs(holding_torques(robot, dynamics, angles)).max())
+    if need >= timing.torque_at_rest:
+        raise ScenarioError(
+            f"{source}: robot.drive: the shoulders need up to {need:.3g} N m to hold the arm, above the "
+            f"{timing.torque_at_rest:.3g} N m the drive gives at rest (peak torque less Coulomb friction); "
+            "motion.timing = 'drive' cannot plan a move (raise motor_peak_torque or gearbox_ratio)"
         )
 
 

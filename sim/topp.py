@@ -59,8 +59,10 @@ from safpick.sim.dynamics import ArmDynamics, LumpedDynamics
 from safpick.sim.paths import TcpPath, sample_alike
 from safpick.sim.robot import DeltaGeometry, fk, ik, jacobian
 
-MATRIX_STEPS = (8, 10)
-"""Grid steps per line and per blend in the batched timing of the time matrix."""
+MATRIX_LINE_SPACING = 0.02
+MATRIX_BLEND_STEPS = 10
+"""The batched timing of the time matrix: a line's grid steps at most this far apart (m), rounded up
+to a multiple of 4 (so that paths fall into few batches), and so many steps on each blend."""
 RETIME_ATTEMPTS = 6
 
 
@@ -458,31 +460,41 @@ def initial_scale(path: TcpPath, grid: NDArray[np.float64]) -> NDArray[np.float6
     return scale
 
 
+def toppra_speeds(
+    joints: JointPath, grid: NDArray[np.float64], arm: ArmTiming, path_speed: float | None, scale: NDArray
+) -> NDArray[np.float64]:
+    """toppra's time-optimal path speeds ``sdot`` at ``grid``, rest to rest, under the rows of
+    :func:`_constraint_rows` (interpolation scheme, seidel solver)."""
+    toppra_path, drive_constraint, algorithm_class = _toppra()
+    algorithm = algorithm_class(
+        [drive_constraint(arm, path_speed, scale)],
+        toppra_path(joints),
+        gridpoints=grid,
+        solver_wrapper="seidel",
+    )
+    algorithm.compute_parameterization(0.0, 0.0)
+    sdot = algorithm.problem_data.sd_vec
+    if sdot is None or not np.all(np.isfinite(sdot)):
+        path = joints.path
+        raise ValueError(
+            f"the drives cannot move the arm along a {path.kind} from {path.start.round(4).tolist()} to "
+            f"{path.end.round(4).tolist()} (time-optimal parameterisation found no feasible timing): "
+            "the drives are too weak to hold the arm there"
+        )
+    return np.maximum(sdot, 0.0)
+
+
 def time_path(path: TcpPath, arm: ArmTiming, path_speed: float | None = None) -> TimedMove:
     """The time-optimal, jerk-filtered, rest-to-rest timing of ``path`` (module docstring).
 
     ``path_speed`` caps the TCP's speed along the path (m/s) on top of the drives' limits.
     """
-    toppra_path, drive_constraint, algorithm_class = _toppra()
     joints = JointPath(path, arm.geometry)
     grid = path_grid(path)
     scale = initial_scale(path, grid)
     for _ in range(RETIME_ATTEMPTS):
-        algorithm = algorithm_class(
-            [drive_constraint(arm, path_speed, scale)],
-            toppra_path(joints),
-            gridpoints=grid,
-            solver_wrapper="seidel",
-        )
-        algorithm.compute_parameterization(0.0, 0.0)
-        sdot = algorithm.problem_data.sd_vec
-        if sdot is None or not np.all(np.isfinite(sdot)):
-            raise ValueError(
-                f"the drives cannot move the arm along a {path.kind} from "
-                f"{path.start.round(4).tolist()} to {path.end.round(4).tolist()} (time-optimal "
-                "parameterisation found no feasible timing): the drives are too weak to hold the arm there"
-            )
-        move = TimedMove(joints, grid, np.maximum(sdot, 0.0), arm.filter_time, scale.copy())
+        sdot = toppra_speeds(joints, grid, arm, path_speed, scale)
+        move = TimedMove(joints, grid, sdot, arm.filter_time, scale.copy())
         s, sd, ratios = limit_ratios(move, arm, path_speed)
         if not np.any(ratios > 1.0 + 1e-9):
             return move
@@ -491,9 +503,8 @@ def time_path(path: TcpPath, arm: ArmTiming, path_speed: float | None = None) ->
             over = ratios[:, kind] > 1.0 + 1e-9
             window = sd[over, None] * arm.filter_time + np.diff(grid).max()
             reach = np.abs(grid[None, :] - s[over, None]) <= window
-            scale[:, kind] *= np.where(reach, 1.0 / (ratios[over, kind, None] * 1.001), 1.0).min(
-                axis=0, initial=1.0
-            )
+            factor = np.where(reach, 1.0 / (ratios[over, kind, None] * 1.001), 1.0)
+            scale[:, kind] *= factor.min(axis=0, initial=1.0)
     return move
 
 
@@ -633,15 +644,20 @@ def batch_durations(
     paths: list[TcpPath], arm: ArmTiming, path_speed: float | None = None
 ) -> NDArray[np.float64]:
     """Time-optimal, filtered rest-to-rest durations (s) of many paths at once (module docstring):
-    TOPP-RA on a grid of ``MATRIX_STEPS`` per piece, plus the filter's ``arm.filter_time``. Paths of
-    the same make (the same pieces) are timed together."""
+    TOPP-RA on a coarser grid (``MATRIX_LINE_SPACING``, ``MATRIX_BLEND_STEPS``), plus the filter's
+    ``arm.filter_time``. Paths whose pieces get the same steps are timed together."""
     durations = np.zeros(len(paths))
     groups: dict[tuple[int, ...], list[int]] = {}
     for k, path in enumerate(paths):
         if path.span > 0:
-            groups.setdefault(tuple(len(p.control) for p in path.pieces), []).append(k)
-    for make, members in groups.items():
-        steps = tuple(MATRIX_STEPS[0] if n == 2 else MATRIX_STEPS[1] for n in make)
+            steps = tuple(
+                4 * max(2, int(np.ceil(p.span / MATRIX_LINE_SPACING / 4)))
+                if len(p.control) == 2
+                else MATRIX_BLEND_STEPS
+                for p in path.pieces
+            )
+            groups.setdefault(steps, []).append(k)
+    for steps, members in groups.items():
         grid, points, d_points, dd_points = sample_alike([paths[k] for k in members], steps)
         found = joint_derivatives(arm.geometry, points, d_points, dd_points)
         ds = np.diff(grid, axis=1)

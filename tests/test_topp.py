@@ -1,0 +1,240 @@
+"""The drive timing: limits hold on what is played, it beats the Cartesian limits where the drives
+allow more, it differs across the workspace as the Jacobian says, the batched time matrix matches
+the full timing, and the inverse dynamics it uses match the physics."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import mujoco
+import numpy as np
+import pytest
+
+from safpick.sim import names
+from safpick.sim.arm_model import build_arm_spec
+from safpick.sim.drives import ShoulderDrive
+from safpick.sim.dynamics import ArmDynamics, LumpedDynamics
+from safpick.sim.excite import random_workspace_points
+from safpick.sim.motion import (
+    MotionConfig,
+    approach_point,
+    joint_reference,
+    on_control_grid,
+    plan_motion,
+    rest_to_rest_duration,
+    time_cost_matrix,
+    transfer_limits,
+    transfer_path,
+)
+from safpick.sim.paths import arch, line
+from safpick.sim.robot import DeltaGeometry, fk, ik, jacobian
+from safpick.sim.topp import (
+    ArmTiming,
+    JointPath,
+    _constraint_rows,
+    initial_scale,
+    parameterise_batch,
+    path_grid,
+    time_path,
+    toppra_speeds,
+)
+
+GEOMETRY = DeltaGeometry()
+GEARMOTOR = ShoulderDrive(model="gearmotor")
+ARM = ArmTiming.of(GEOMETRY, ArmDynamics(), GEARMOTOR)
+DRIVE = MotionConfig(timing="drive")
+DT = 0.002
+
+
+def _played_limits(q: np.ndarray, qdot: np.ndarray, arm: ArmTiming, dt: float) -> tuple[float, float, float]:
+    """The largest ratio of speed, acceleration and torque to its limit along a played reference
+    (angles and rates every ``dt``), the acceleration by differencing the rates and the torque by the
+    inverse dynamics at those rates."""
+    qdd = np.gradient(qdot, dt, axis=0)
+    torque = arm.torques(q, qdot, qdd)
+    return (
+        float(np.abs(qdot).max() / arm.max_speed),
+        float(np.abs(qdd).max() / arm.max_acceleration),
+        float(np.max(np.abs(torque) / arm.torque_limit(qdot))),
+    )
+
+
+@pytest.mark.parametrize(
+    "drive",
+    [GEARMOTOR, dataclasses.replace(GEARMOTOR, motor_peak_torque=0.7, motor_rated_torque=0.3)],
+    ids=["default", "small"],
+)
+def test_the_played_reference_keeps_every_joint_limit(drive):
+    """Along a whole plan (arches, approaches, retreats), sampled at the control step: joint speed,
+    acceleration and torque (the lumped inverse dynamics, weight included) stay within their
+    limits. With the small drive (15 % of the torque) the torque is what binds, and still holds."""
+    arm = ArmTiming.of(GEOMETRY, ArmDynamics(), drive)
+    rng = np.random.default_rng(4)
+    heads = random_workspace_points(GEOMETRY, 10, rng)
+    plan = plan_motion(heads, rng.permutation(10), GEOMETRY.home_tcp, DRIVE, DT, arm)
+    reference = joint_reference(plan, GEOMETRY, DT)
+    speed, accel, torque = _played_limits(reference.q, reference.qdot, arm, DT)
+    # Differencing at 2 ms smears a 20 ms jerk ramp by at most a few per mille.
+    assert speed <= 1 + 1e-6 and accel <= 1.01 and torque <= 1.01
+    # Something binds: the timing is not merely slow.
+    assert max(speed, accel, torque) > 0.97
+    if drive is not GEARMOTOR:
+        assert torque > 0.97
+    # The TCP follows the planned path: the reference's points lie on the segments' paths.
+    np.testing.assert_allclose(fk(GEOMETRY, reference.q), reference.tcp, atol=1e-9)
+
+
+def test_the_timing_law_meets_every_limit_by_inverse_dynamics_on_random_arches():
+    """The timing's own check, sampled at 0.5 ms on 25 random arches across the workspace."""
+    rng = np.random.default_rng(5)
+    points = random_workspace_points(GEOMETRY, 50, rng) + np.array([0.0, 0.0, 0.03])
+    for a, b in points.reshape(25, 2, 3):
+        move = time_path(arch(a, b, max(a[2], b[2]) + 0.04, 0.03), ARM)
+        times = np.arange(0.0, move.duration, 0.5e-3)
+        q, qd, qdd = move.joint_motion(times)
+        torque = ARM.torques(q, qd, qdd)
+        assert np.abs(qd).max() <= ARM.max_speed * (1 + 1e-6)
+        assert np.abs(qdd).max() <= ARM.max_acceleration * (1 + 1e-6)
+        assert np.all(np.abs(torque) <= ARM.torque_limit(qd) + 1e-6)
+
+
+def test_the_drive_timing_is_no_slower_than_the_cartesian_where_the_drives_allow_more():
+    """At 5 rad/s and 50 rad/s^2 the shoulders allow more than the Cartesian 0.55 m/s and 4.5 m/s^2
+    everywhere in the workspace (the Jacobian's smallest singular value there is 0.12 m/rad): every
+    transfer and approach is at least as fast under the drive timing, on the same control grid."""
+    rng = np.random.default_rng(6)
+    heads = random_workspace_points(GEOMETRY, 20, rng)
+    cartesian = MotionConfig()
+    for timing, arm in ((cartesian, None), (DRIVE, ARM)):
+        matrix = time_cost_matrix(heads, GEOMETRY.home_tcp, timing, DT, arm=arm)
+        if arm is None:
+            slow = matrix
+        else:
+            fast = matrix
+    off = ~np.eye(len(slow), dtype=bool)
+    assert np.all(fast[off] <= slow[off])
+    assert np.median(fast[off] / slow[off]) < 0.8
+
+
+def test_a_fixed_length_transfer_takes_as_long_as_the_jacobian_says_where_it_happens():
+    """A 10 cm straight move, centred at several places and in several directions: its time falls
+    as the shoulders' speed limit, mapped through the Jacobian, lets the TCP move faster along it.
+    The drive timing's durations differ by over 20 % across the workspace, where the Cartesian
+    timing gives one duration for all; the ranking follows the TCP speed the Jacobian allows."""
+    rng = np.random.default_rng(7)
+    centres = random_workspace_points(GEOMETRY, 12, rng)
+    directions = rng.normal(size=(12, 3))
+    directions /= np.linalg.norm(directions, axis=1, keepdims=True)
+    durations, allowed = [], []
+    for centre, direction in zip(centres, directions, strict=True):
+        a, b = centre - 0.05 * direction, centre + 0.05 * direction
+        durations.append(time_path(line(a, b), ARM).duration)
+        q, _ = ik(GEOMETRY, centre[None])
+        rates = np.linalg.solve(jacobian(GEOMETRY, q)[0], direction)
+        allowed.append(ARM.max_speed / np.abs(rates).max())  # the TCP speed the shoulders allow there
+    durations, allowed = np.array(durations), np.array(allowed)
+    assert durations.max() / durations.min() > 1.2
+    cartesian = rest_to_rest_duration(0.1, transfer_limits(MotionConfig()))
+    assert np.all(durations < cartesian)
+    # Rank correlation between time and the allowed speed: strongly negative.
+    rank = lambda v: np.argsort(np.argsort(v))  # noqa: E731
+    assert np.corrcoef(rank(durations), rank(allowed))[0, 1] < -0.8
+
+
+def test_the_batched_passes_equal_toppra_on_the_same_grid():
+    """The time matrix's numpy TOPP-RA is TOPP-RA: on toppra's own grid, the same durations."""
+    rng = np.random.default_rng(8)
+    points = random_workspace_points(GEOMETRY, 16, rng) + np.array([0.0, 0.0, 0.03])
+    for a, b in points.reshape(8, 2, 3):
+        path = arch(a, b, max(a[2], b[2]) + 0.04, 0.03)
+        unfiltered = dataclasses.replace(ARM, filter_time=0.0)
+        grid = path_grid(path)
+        samples = JointPath(path, GEOMETRY).samples(grid)
+        rows = _constraint_rows(unfiltered, samples, None, initial_scale(path, grid))
+        with_axis = dataclasses.replace(
+            rows, **{f.name: getattr(rows, f.name)[None] for f in dataclasses.fields(rows)}
+        )
+        x = parameterise_batch(with_axis, np.diff(grid)[None])[0]
+        batched = float(np.sum(2 * np.diff(grid) / (np.sqrt(x[1:]) + np.sqrt(x[:-1]))))
+        sdot = toppra_speeds(JointPath(path, GEOMETRY), grid, unfiltered, None, initial_scale(path, grid))
+        assert batched == pytest.approx(float(np.sum(2 * np.diff(grid) / (sdot[1:] + sdot[:-1]))), rel=1e-6)
+
+
+def test_the_time_matrix_matches_the_full_timing_within_two_percent():
+    """Every entry of the drive-timed matrix (transfer and pick cycle, on the control grid) against
+    the plan's own toppra timing of the same moves: within 2 % per pair, 1 % on average."""
+    rng = np.random.default_rng(9)
+    heads = random_workspace_points(GEOMETRY, 12, rng)
+    home = GEOMETRY.home_tcp
+    matrix = time_cost_matrix(heads, home, DRIVE, DT, arm=ARM)
+    points = np.vstack([home, [approach_point(h, DRIVE) for h in heads]])
+    errors = []
+    for i in range(len(points)):
+        for j in range(len(points)):
+            if i == j:
+                continue
+            path = transfer_path(points[i], points[j], "arch", DRIVE.arch_clearance, DRIVE.blend_radius)
+            exact = float(on_control_grid(time_path(path, ARM).duration, DT))
+            if j > 0:
+                above, head = points[j], heads[j - 1]
+                approach = time_path(line(above, head), ARM, path_speed=DRIVE.approach_speed).duration
+                exact += 2 * float(on_control_grid(approach, DT)) + DRIVE.dwell_time
+            errors.append(matrix[i, j] / exact - 1)
+    errors = np.array(errors)
+    assert np.abs(errors).max() <= 0.02 and np.abs(errors).mean() <= 0.01
+
+
+def test_the_time_matrix_of_fifty_heads_is_one_batch():
+    """n = 50: 1275 transfers timed together, every one finite and positive (the timing itself is
+    benchmarks/bench_timing.py's to measure)."""
+    rng = np.random.default_rng(10)
+    heads = random_workspace_points(GEOMETRY, 50, rng)
+    matrix = time_cost_matrix(heads, GEOMETRY.home_tcp, DRIVE, DT, arm=ARM)
+    off = ~np.eye(51, dtype=bool)
+    assert np.all(np.isfinite(matrix)) and np.all(matrix[off] > 0)
+    np.testing.assert_allclose(matrix[1:, 1:] - np.diag(np.diag(matrix[1:, 1:])), matrix[1:, 1:], atol=0)
+
+
+def test_the_lumped_model_predicts_the_torques_the_physics_takes():
+    """The arm alone, gearmotor without friction, driven along a fast 3D Lissajous path (up to
+    5.5 rad/s, 230 rad/s^2): the lumped model's torques at the measured angles, rates and
+    accelerations match the actuators' within 10 % RMS of the torque. MuJoCo integrates the servo
+    damping implicitly, so the torque that acted is the actuators' force less kv times the step's
+    change in rate."""
+    drive = dataclasses.replace(GEARMOTOR, coulomb_friction=0.0, viscous_friction=0.0)
+    dynamics = ArmDynamics()
+    model = build_arm_spec(drive=drive).compile()
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, 0)
+    ident = lambda kind, name: mujoco.mj_name2id(model, kind, name)  # noqa: E731
+    joints = [ident(mujoco.mjtObj.mjOBJ_JOINT, names.shoulder_joint(a)) for a in names.ARMS]
+    position = [ident(mujoco.mjtObj.mjOBJ_ACTUATOR, names.position_actuator(a)) for a in names.ARMS]
+    velocity = [ident(mujoco.mjtObj.mjOBJ_ACTUATOR, names.velocity_actuator(a)) for a in names.ARMS]
+    qpos, dofs = model.jnt_qposadr[joints], model.jnt_dofadr[joints]
+    dt = model.opt.timestep
+    t = np.arange(round(1.5 / dt)) * dt
+    ramp = np.minimum(1.0, t / 0.3)[:, None]
+    w = 2 * np.pi / 0.75
+    wiggle = np.stack([0.15 * np.sin(w * t), 0.12 * np.sin(2 * w * t), 0.05 * np.cos(w * t)], axis=1)
+    reference, ok = ik(GEOMETRY, GEOMETRY.home_tcp + np.array([0.0, 0.0, -0.12]) + ramp * wiggle)
+    assert ok.all()
+    rates = np.gradient(reference, dt, axis=0)
+    lead = dynamics.kv / dynamics.kp
+    angles, speeds, forces = [], [], []
+    for k in range(len(t)):
+        data.ctrl[position] = reference[k] + lead * rates[k]
+        data.ctrl[velocity] = 0.0
+        angles.append(data.qpos[qpos].copy())
+        speeds.append(data.qvel[dofs].copy())
+        mujoco.mj_step(model, data)
+        forces.append(data.actuator_force[position] + data.actuator_force[velocity])
+    angles, speeds, forces = np.array(angles), np.array(speeds), np.array(forces)
+    change = np.diff(speeds, axis=0, append=speeds[-1:])
+    acted = forces - dynamics.kv * change
+    predicted = LumpedDynamics.of(GEOMETRY, dynamics, drive).torques(
+        angles, speeds, np.gradient(speeds, dt, axis=0)
+    )
+    settled = slice(round(0.4 / dt), None)
+    error = predicted[settled] - acted[settled]
+    assert np.abs(acted[settled]).max() > 10.0  # the path asks something of the drives
+    assert np.sqrt(np.mean(error**2)) <= 0.10 * np.sqrt(np.mean(acted[settled] ** 2))
