@@ -33,7 +33,7 @@ DRIVE_MODELS = ("gearmotor", "ideal")
 class ShoulderDrive:
     """One shoulder's motor and gearbox (SI units; motor-side figures at the motor shaft)."""
 
-    model: str = "ideal"
+    model: str = "gearmotor"
     """``gearmotor`` or ``ideal`` (module docstring)."""
     motor_rated_torque: float = 1.27
     """SGM7J-04A rated torque (N m), Sigma-7 product manual, ratings table."""

@@ -75,7 +75,7 @@ class MotionConfig:
     approach_jerk: float = 60.0
     settle_timeout: float = 0.5
     """Longest wait for the TCP to come within pick_tolerance before a dwell (s); then the pick fails."""
-    timing: str = "cartesian"
+    timing: str = "drive"
     """'drive': every path timed time-optimally under the shoulders' speed, acceleration and torque
     limits (sim.topp), arches blended; 'cartesian': the TCP limits above, rest to rest per line."""
     blend_radius: float = 0.03

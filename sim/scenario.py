@@ -219,7 +219,9 @@ def loads(
         raise ScenarioError(f"{source}: field.kind = {kind!r}: must be 'sampled', 'explicit' or 'csv'")
 
     robot, dynamics, chassis, drive = _robot(_take(data, "robot", source), source)
-    motion = _build(MotionConfig, _take(data, "motion", source), "motion", source)
+    motion_table = _take(data, "motion", source)
+    motion = _build(MotionConfig, motion_table, "motion", source)
+    _check_timing_keys(motion, motion_table, source)
     _check_workspace(robot, motion, source)
     if motion.timing == "drive":
         _check_drives_hold(robot, dynamics, drive, motion, source)
@@ -332,6 +334,25 @@ def _check_drive(
             f"{source}: robot.dynamics.kv = {dynamics.kv}: below the drive's back-EMF damping "
             f"({back_emf:.3g} N m s/rad, peak torque / no-load speed), which the loop's damping includes"
         )
+
+
+CARTESIAN_ONLY = (
+    "tcp_max_speed",
+    "tcp_max_acceleration",
+    "tcp_max_jerk",
+    "approach_acceleration",
+    "approach_jerk",
+)
+"""[motion] keys that only the Cartesian timing reads (the drive timing's limits are the robot's)."""
+DRIVE_ONLY = ("blend_radius",)
+
+
+def _check_timing_keys(motion: MotionConfig, table: dict, source: str) -> None:
+    """A [motion] key the chosen timing does not read is refused: it would be silently unused."""
+    unused = CARTESIAN_ONLY if motion.timing == "drive" else DRIVE_ONLY
+    other = "cartesian" if motion.timing == "drive" else "drive"
+    if found := [key for key in unused if key in table]:
+        raise ScenarioError(f"{source}: motion.{found[0]} applies only with motion.timing = '{other}'")
 
 
 def _check_drives_hold(

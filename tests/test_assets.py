@@ -50,7 +50,7 @@ def test_robot_structure():
     assert all(model.eq_type[i] == mujoco.mjtEq.mjEQ_CONNECT for i in range(model.neq))
     assert model.nu == 7
     for arm in names.ARMS:
-        assert model.body_gravcomp[model.body(names.upper_arm_body(arm)).id] == 1
+        assert model.body_gravcomp[model.body(names.upper_arm_body(arm)).id] == 0  # the drives carry it
     assert model.site(names.TCP_SITE).id >= 0
     # Arm geoms never collide with each other.
     arm_geoms = [g for g in range(model.ngeom) if model.geom_conaffinity[g] or model.geom_contype[g]]

@@ -77,7 +77,10 @@ def test_a_gearmotor_holds_the_platform_with_the_torques_statics_predicts():
 
 @pytest.mark.parametrize(
     "drive",
-    [ShoulderDrive(), dataclasses.replace(GEARMOTOR, gravity_compensation=True, coulomb_friction=0.0)],
+    [
+        ShoulderDrive(model="ideal"),
+        dataclasses.replace(GEARMOTOR, gravity_compensation=True, coulomb_friction=0.0),
+    ],
     ids=["ideal", "gearmotor with gravity compensation"],
 )
 def test_gravity_compensation_leaves_the_weight_to_mujoco(drive):
@@ -146,7 +149,10 @@ def test_the_drive_envelope_clips_the_torque_at_every_step_at_the_speed_the_shou
             "robot.drive.motor_rated_torque (5.0) must not exceed motor_peak_torque",
         ),
         ("torque = 3", "unknown key 'robot.drive.torque'"),
-        ("gearbox_ratio = 10", "robot.drive.gearbox_ratio applies only with robot.drive.model = 'gearmotor'"),
+        (
+            'model = "ideal"\ngearbox_ratio = 10',
+            "robot.drive.gearbox_ratio applies only with robot.drive.model = 'gearmotor'",
+        ),
     ],
 )
 def test_a_bad_drive_is_one_line_naming_the_key(tmp_path, capsys, line, fragment):
@@ -166,6 +172,8 @@ def test_a_drive_far_too_small_lags_the_plan_and_says_so():
     from safpick.sim.trial import run_stop
 
     sc = scenario_mod.load("paper-25")
+    # The Cartesian timing asks what it asks whatever the drive (the drive timing would plan within it).
+    sc = dataclasses.replace(sc, motion=dataclasses.replace(sc.motion, timing="cartesian"))
     weak = dataclasses.replace(GEARMOTOR, motor_peak_torque=0.2, motor_rated_torque=0.1)
     strong = run_stop(dataclasses.replace(sc, drive=GEARMOTOR), 0, "lkh", seed=0).execution
     run = run_stop(dataclasses.replace(sc, drive=weak), 0, "lkh", seed=0, record=True)

@@ -111,7 +111,7 @@ def test_divergence_is_reported_with_the_time(tmp_path):
     _, cell = explicit_cell(
         tmp_path,
         extra="[sim]\ntimestep = 0.01\ncontrol_dt = 0.01\nintegrator = 'euler'\n"
-        "[robot.dynamics]\nkp = 1e9\nmax_torque = 1e12\n",
+        "[robot.dynamics]\nkp = 1e9\nmax_torque = 1e12\n[robot.drive]\nmodel = 'ideal'\n",
     )
     result = execute_sequence(cell, np.array(THREE_HEADS), np.array([0, 1, 2]), head_ids=np.arange(3))
     assert result.diverged is not None and "at t = " in result.diverged
@@ -158,7 +158,7 @@ def test_aco_plans_faster_sequences_on_the_time_objective_than_on_length():
     stop = make_stops(sc, field_)[2]
     by_time = stop_problem(sc, field_, stop, "time").instance
     by_length = stop_problem(sc, field_, stop, "euclidean", with_home=True).instance
-    duration = time_cost_matrix(by_time.points, sc.robot.home_tcp, sc.motion)
+    duration = time_cost_matrix(by_time.points, sc.robot.home_tcp, sc.motion, arm=sc.arm_timing)
 
     def predicted(instance) -> float:
         order = planner_pkg.get("aco").solve(instance, seed=0).tour.order
@@ -246,7 +246,10 @@ def test_stop_heads_out_of_reach_are_reported_by_the_run():
 
 def test_limits_the_shoulders_cannot_follow_are_refused(tmp_path):
     far = ((0.25, 0.1, -0.64), (-0.25, -0.1, -0.9), (0.0, 0.28, -0.64))
-    extra = "[motion]\ntcp_max_speed = 2.0\ntcp_max_acceleration = 30.0\ntcp_max_jerk = 1000.0\n"
+    extra = (
+        "[motion]\ntiming = 'cartesian'\ntcp_max_speed = 2.0\ntcp_max_acceleration = 30.0\n"
+        "tcp_max_jerk = 1000.0\n"
+    )
     _, cell = explicit_cell(tmp_path, far, extra=extra)
     with pytest.raises(ValueError, match=r"at a shoulder, above robot\.max_joint"):
         execute_sequence(cell, np.array(far), np.array([0, 1, 2]))

@@ -23,6 +23,9 @@ from safpick.sim.motion import (
 )
 from safpick.sim.robot import DeltaGeometry
 
+CARTESIAN = MotionConfig(timing="cartesian")
+"""The first stage's timing, which these tests are about (tests/test_topp.py has the drive timing)."""
+
 
 def ruckig_duration(distance: float, limits: Limits) -> float:
     otg, inp, trajectory = Ruckig(1), InputParameter(1), Trajectory(1)
@@ -47,7 +50,7 @@ def test_closed_form_duration_equals_ruckig(limits):
 
 @pytest.mark.parametrize("transfer", ["direct", "arch"])
 def test_time_matrix_cycle_equals_the_planned_duration(transfer):
-    motion = dataclasses.replace(MotionConfig(), transfer=transfer)
+    motion = dataclasses.replace(CARTESIAN, transfer=transfer)
     geometry = DeltaGeometry()
     rng = np.random.default_rng(1)
     heads = random_workspace_points(geometry, 12, rng)
@@ -62,7 +65,7 @@ def test_time_matrix_cycle_equals_the_planned_duration(transfer):
 
 @pytest.mark.parametrize("transfer", ["direct", "arch"])
 def test_transfers_are_symmetric_and_the_pick_is_charged_to_its_head(transfer):
-    motion = dataclasses.replace(MotionConfig(), transfer=transfer)
+    motion = dataclasses.replace(CARTESIAN, transfer=transfer)
     geometry = DeltaGeometry()
     heads = random_workspace_points(geometry, 20, np.random.default_rng(2))
     matrix = time_cost_matrix(heads, np.array([0.0, 0.0, geometry.workspace_top]), motion)
@@ -78,7 +81,7 @@ def test_transfers_are_symmetric_and_the_pick_is_charged_to_its_head(transfer):
 
 @pytest.mark.parametrize("transfer", ["direct", "arch"])
 def test_the_planning_matrix_ranks_every_tour_as_the_full_time_matrix_does(transfer):
-    motion = dataclasses.replace(MotionConfig(), transfer=transfer)
+    motion = dataclasses.replace(CARTESIAN, transfer=transfer)
     geometry = DeltaGeometry()
     rng = np.random.default_rng(4)
     heads = random_workspace_points(geometry, 15, rng)
@@ -100,7 +103,7 @@ def test_the_planning_matrix_ranks_every_tour_as_the_full_time_matrix_does(trans
 
 
 def test_segments_are_straight_and_approach_is_vertical():
-    motion = MotionConfig()
+    motion = CARTESIAN
     geometry = DeltaGeometry()
     heads = random_workspace_points(geometry, 5, np.random.default_rng(3))
     plan = plan_motion(heads, np.arange(5), np.array([0.0, 0.0, geometry.workspace_top]), motion)
@@ -125,7 +128,7 @@ def test_segments_are_straight_and_approach_is_vertical():
 
 @pytest.mark.parametrize("transfer", ["direct", "arch"])
 def test_default_limits_keep_the_shoulders_within_theirs(transfer):
-    motion = dataclasses.replace(MotionConfig(), transfer=transfer)
+    motion = dataclasses.replace(CARTESIAN, transfer=transfer)
     geometry = DeltaGeometry()
     rng = np.random.default_rng(4)
     # Heads at the top rim are the hard case: the arm is most stretched upwards there.
@@ -140,8 +143,8 @@ def test_default_limits_keep_the_shoulders_within_theirs(transfer):
 
 
 def test_transfer_limits_come_from_the_scenario():
-    motion = dataclasses.replace(MotionConfig(), tcp_max_speed=0.3)
+    motion = dataclasses.replace(CARTESIAN, tcp_max_speed=0.3)
     assert transfer_limits(motion).speed == 0.3
     slow = rest_to_rest_duration(0.3, transfer_limits(motion))
-    fast = rest_to_rest_duration(0.3, transfer_limits(MotionConfig()))
+    fast = rest_to_rest_duration(0.3, transfer_limits(CARTESIAN))
     assert slow > fast

@@ -104,7 +104,7 @@ def test_the_drive_timing_is_no_slower_than_the_cartesian_where_the_drives_allow
     transfer and approach is at least as fast under the drive timing, on the same control grid."""
     rng = np.random.default_rng(6)
     heads = random_workspace_points(GEOMETRY, 20, rng)
-    cartesian = MotionConfig()
+    cartesian = MotionConfig(timing="cartesian")
     for timing, arm in ((cartesian, None), (DRIVE, ARM)):
         matrix = time_cost_matrix(heads, GEOMETRY.home_tcp, timing, DT, arm=arm)
         if arm is None:
@@ -134,7 +134,7 @@ def test_a_fixed_length_transfer_takes_as_long_as_the_jacobian_says_where_it_hap
         allowed.append(ARM.max_speed / np.abs(rates).max())  # the TCP speed the shoulders allow there
     durations, allowed = np.array(durations), np.array(allowed)
     assert durations.max() / durations.min() > 1.2
-    cartesian = rest_to_rest_duration(0.1, transfer_limits(MotionConfig()))
+    cartesian = rest_to_rest_duration(0.1, transfer_limits(MotionConfig(timing="cartesian")))
     assert np.all(durations < cartesian)
     # Rank correlation between time and the allowed speed: strongly negative.
     rank = lambda v: np.argsort(np.argsort(v))  # noqa: E731
@@ -238,3 +238,26 @@ def test_the_lumped_model_predicts_the_torques_the_physics_takes():
     error = predicted[settled] - acted[settled]
     assert np.abs(acted[settled]).max() > 10.0  # the path asks something of the drives
     assert np.sqrt(np.mean(error**2)) <= 0.10 * np.sqrt(np.mean(acted[settled] ** 2))
+
+
+@pytest.mark.parametrize(
+    "text, fragment",
+    [
+        ('[motion]\ntiming = "fast"', "motion.timing must be one of drive, cartesian, got 'fast'"),
+        ("[motion]\ntcp_max_speed = 1.0", "motion.tcp_max_speed applies only with motion.timing = 'cartesian'"),
+        (
+            '[motion]\ntiming = "cartesian"\nblend_radius = 0.02',
+            "motion.blend_radius applies only with motion.timing = 'drive'",
+        ),
+        ("[motion]\nblend_radius = 0", "motion.blend_radius must be positive, got 0"),
+        ("[robot.drive]\nmotor_peak_torque = 0.05\nmotor_rated_torque = 0.01", "the shoulders need up to"),
+    ],
+)
+def test_bad_timing_input_is_one_line_naming_the_key(tmp_path, capsys, text, fragment):
+    from safpick.sim.cli import main
+
+    path = tmp_path / "bad.toml"
+    path.write_text(text + "\n")
+    assert main(["scene", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and fragment in err and "Traceback" not in err

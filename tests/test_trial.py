@@ -20,6 +20,7 @@ from safpick.sim import report, sweep, tables
 from safpick.sim.cli import main
 from safpick.sim.results import HeadStatus, PickOutcome, StopKey
 from safpick.sim.scenario import load
+from safpick.sim.shipped import SCENARIO_DIR
 from safpick.sim.trial import run_trial
 
 SHORT = 0.8  # m of row: two stops that overlap, so some heads are in reach twice
@@ -106,7 +107,11 @@ def _first_stage_csv(records) -> str:
     buffer = io.StringIO()
     columns = GOLDEN.read_text().splitlines()[0].split(",")  # the first stage's, no later ones
     rows = [
-        {**{k: getattr(r.key, k) for k in ("scenario", "planner", "objective", "seed")}, **stop.physics()}
+        {
+            **{k: getattr(r.key, k) for k in ("planner", "objective", "seed")},
+            "scenario": Path(r.key.scenario).stem,
+            **stop.physics(),
+        }
         for r in records
         for stop in r.stops
     ]
@@ -336,16 +341,20 @@ def test_the_physics_is_bit_for_bit_what_the_first_stage_wrote(tmp_path):
     """tests/data/trial_results_golden.csv was written by the code of commit 68c6093 (before the trial
     layer was typed) from this sweep: two 1 m rows, so real drives and a headland turn, both objectives.
     The physics and its float arithmetic must not drift: every stop's figures, unrounded, are compared
-    bit for bit in that file's form (results.csv itself now rounds them and names their units)."""
+    bit for bit in that file's form (results.csv itself now rounds them and names their units). The
+    first stage's drives were ideal servos and its moves Cartesian-timed: the scenario pins both."""
+    pinned = tmp_path / "field-yuhong1.toml"
+    shipped = (SCENARIO_DIR / "field-yuhong1.toml").read_text()
+    pinned.write_text(shipped + '\n[robot.drive]\nmodel = "ideal"\n\n[motion]\ntiming = "cartesian"\n')
     specs = sweep.expand(
-        ["field-yuhong1"],
+        [str(pinned)],
         [sweep.PlannerSpec("nearest-neighbour"), sweep.PlannerSpec("lkh")],
         ["euclidean", "time"],
         [0],
         row_length=1.0,
         rows=2,
     )
-    records = sweep.run_sweep(specs, tmp_path, workers=1)
+    records = sweep.run_sweep(specs, tmp_path / "sweep", workers=1)
     assert sum(len(r.stops) for r in records) == 16 and all(r.completed for r in records)
     assert _first_stage_csv(records) == GOLDEN.read_text()
 

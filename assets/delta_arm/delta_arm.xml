@@ -41,46 +41,46 @@
         <geom size="0.045 0.05" pos="0.2 -0.07 0" quat="0.707107 -0.707107 0 0" type="cylinder" contype="0" conaffinity="0" group="1" density="0" material="steel"/>
         <geom size="0.045 0.05" pos="-0.0393782 0.208205 0" quat="0.707107 0.353553 -0.612372 0" type="cylinder" contype="0" conaffinity="0" group="1" density="0" material="steel"/>
         <geom size="0.045 0.05" pos="-0.160622 -0.138205 0" quat="0.707107 0.353553 0.612372 0" type="cylinder" contype="0" conaffinity="0" group="1" density="0" material="steel"/>
-        <body name="upper_arm_0" pos="0.2 0 0" quat="0.99649 0 -0.0837172 0" gravcomp="1">
-          <joint name="shoulder_0" range="-1.13446 1.48353" ref="-0.167631" armature="0.03" damping="0.05" axis="0 1 0"/>
+        <body name="upper_arm_0" pos="0.2 0 0" quat="0.99649 0 -0.0837172 0">
+          <joint name="shoulder_0" range="-1.13446 1.48353" actuatorfrcrange="-84.74 84.74" ref="-0.167631" armature="0.03144" damping="0.13" frictionloss="2" axis="0 1 0"/>
           <geom size="0.018 0.175" pos="0.175 0 0" quat="0.707107 0 -0.707107 0" type="capsule" contype="0" conaffinity="2" mass="0.44" material="carbon"/>
           <geom size="0.012 0.04" pos="0.35 0 0" quat="0.707107 0.707107 0 0" type="capsule" contype="0" conaffinity="2" mass="0.11" material="aluminium"/>
-          <body name="rod_0_0" pos="0.35 -0.04 0" quat="0.405445 0 -0.91412 0" gravcomp="1">
+          <body name="rod_0_0" pos="0.35 -0.04 0" quat="0.405445 0 -0.91412 0">
             <joint name="rod_0_0_ball" type="ball" damping="0.0001"/>
             <geom size="0.007 0.4" pos="0 0 0.4" quat="0 1 0 0" type="capsule" contype="0" conaffinity="2" mass="0.06" material="carbon"/>
             <site name="rod_0_0_tip" pos="0 0 0.8"/>
           </body>
-          <body name="rod_0_1" pos="0.35 0.04 0" quat="0.405445 0 -0.91412 0" gravcomp="1">
+          <body name="rod_0_1" pos="0.35 0.04 0" quat="0.405445 0 -0.91412 0">
             <joint name="rod_0_1_ball" type="ball" damping="0.0001"/>
             <geom size="0.007 0.4" pos="0 0 0.4" quat="0 1 0 0" type="capsule" contype="0" conaffinity="2" mass="0.06" material="carbon"/>
             <site name="rod_0_1_tip" pos="0 0 0.8"/>
           </body>
         </body>
-        <body name="upper_arm_1" pos="-0.1 0.173205 0" quat="0.498245 0.0725012 -0.0418586 0.862985" gravcomp="1">
-          <joint name="shoulder_1" range="-1.13446 1.48353" ref="-0.167631" armature="0.03" damping="0.05" axis="0 1 0"/>
+        <body name="upper_arm_1" pos="-0.1 0.173205 0" quat="0.498245 0.0725012 -0.0418586 0.862985">
+          <joint name="shoulder_1" range="-1.13446 1.48353" actuatorfrcrange="-84.74 84.74" ref="-0.167631" armature="0.03144" damping="0.13" frictionloss="2" axis="0 1 0"/>
           <geom size="0.018 0.175" pos="0.175 0 0" quat="0.707107 0 -0.707107 0" type="capsule" contype="0" conaffinity="2" mass="0.44" material="carbon"/>
           <geom size="0.012 0.04" pos="0.35 0 0" quat="0.707107 0.707107 0 0" type="capsule" contype="0" conaffinity="2" mass="0.11" material="aluminium"/>
-          <body name="rod_1_0" pos="0.35 -0.04 0" quat="0.405445 0 -0.91412 0" gravcomp="1">
+          <body name="rod_1_0" pos="0.35 -0.04 0" quat="0.405445 0 -0.91412 0">
             <joint name="rod_1_0_ball" type="ball" damping="0.0001"/>
             <geom size="0.007 0.4" pos="0 0 0.4" quat="0 1 0 0" type="capsule" contype="0" conaffinity="2" mass="0.06" material="carbon"/>
             <site name="rod_1_0_tip" pos="0 0 0.8"/>
           </body>
-          <body name="rod_1_1" pos="0.35 0.04 0" quat="0.405445 0 -0.91412 0" gravcomp="1">
+          <body name="rod_1_1" pos="0.35 0.04 0" quat="0.405445 0 -0.91412 0">
             <joint name="rod_1_1_ball" type="ball" damping="0.0001"/>
             <geom size="0.007 0.4" pos="0 0 0.4" quat="0 1 0 0" type="capsule" contype="0" conaffinity="2" mass="0.06" material="carbon"/>
             <site name="rod_1_1_tip" pos="0 0 0.8"/>
           </body>
         </body>
-        <body name="upper_arm_2" pos="-0.1 -0.173205 0" quat="-0.498245 0.0725012 0.0418586 0.862985" gravcomp="1">
-          <joint name="shoulder_2" range="-1.13446 1.48353" ref="-0.167631" armature="0.03" damping="0.05" axis="0 1 0"/>
+        <body name="upper_arm_2" pos="-0.1 -0.173205 0" quat="-0.498245 0.0725012 0.0418586 0.862985">
+          <joint name="shoulder_2" range="-1.13446 1.48353" actuatorfrcrange="-84.74 84.74" ref="-0.167631" armature="0.03144" damping="0.13" frictionloss="2" axis="0 1 0"/>
           <geom size="0.018 0.175" pos="0.175 0 0" quat="0.707107 0 -0.707107 0" type="capsule" contype="0" conaffinity="2" mass="0.44" material="carbon"/>
           <geom size="0.012 0.04" pos="0.35 0 0" quat="0.707107 0.707107 0 0" type="capsule" contype="0" conaffinity="2" mass="0.11" material="aluminium"/>
-          <body name="rod_2_0" pos="0.35 -0.04 0" quat="0.405445 0 -0.91412 0" gravcomp="1">
+          <body name="rod_2_0" pos="0.35 -0.04 0" quat="0.405445 0 -0.91412 0">
             <joint name="rod_2_0_ball" type="ball" damping="0.0001"/>
             <geom size="0.007 0.4" pos="0 0 0.4" quat="0 1 0 0" type="capsule" contype="0" conaffinity="2" mass="0.06" material="carbon"/>
             <site name="rod_2_0_tip" pos="0 0 0.8"/>
           </body>
-          <body name="rod_2_1" pos="0.35 0.04 0" quat="0.405445 0 -0.91412 0" gravcomp="1">
+          <body name="rod_2_1" pos="0.35 0.04 0" quat="0.405445 0 -0.91412 0">
             <joint name="rod_2_1_ball" type="ball" damping="0.0001"/>
             <geom size="0.007 0.4" pos="0 0 0.4" quat="0 1 0 0" type="capsule" contype="0" conaffinity="2" mass="0.06" material="carbon"/>
             <site name="rod_2_1_tip" pos="0 0 0.8"/>
@@ -88,7 +88,7 @@
         </body>
       </body>
     </body>
-    <body name="platform" pos="0 0 0.78" gravcomp="1">
+    <body name="platform" pos="0 0 0.78">
       <joint name="platform_free" type="free"/>
       <geom quat="1 0 0 0" type="mesh" contype="0" conaffinity="2" mass="0.35" material="aluminium" mesh="platform_plate"/>
       <geom type="mesh" contype="0" conaffinity="2" mass="0.15" material="nozzle" mesh="nozzle"/>
@@ -112,12 +112,12 @@
   </equality>
 
   <actuator>
-    <general name="shoulder_0_position" joint="shoulder_0" ctrlrange="-1.13446 1.48353" forcerange="-150 150" input="pos" biastype="affine" gainprm="4000" biasprm="0 -4000"/>
-    <general name="shoulder_0_velocity" joint="shoulder_0" ctrlrange="-15 15" forcerange="-150 150" input="vel" biastype="affine" gainprm="80" biasprm="0 0 -80"/>
-    <general name="shoulder_1_position" joint="shoulder_1" ctrlrange="-1.13446 1.48353" forcerange="-150 150" input="pos" biastype="affine" gainprm="4000" biasprm="0 -4000"/>
-    <general name="shoulder_1_velocity" joint="shoulder_1" ctrlrange="-15 15" forcerange="-150 150" input="vel" biastype="affine" gainprm="80" biasprm="0 0 -80"/>
-    <general name="shoulder_2_position" joint="shoulder_2" ctrlrange="-1.13446 1.48353" forcerange="-150 150" input="pos" biastype="affine" gainprm="4000" biasprm="0 -4000"/>
-    <general name="shoulder_2_velocity" joint="shoulder_2" ctrlrange="-15 15" forcerange="-150 150" input="vel" biastype="affine" gainprm="80" biasprm="0 0 -80"/>
+    <general name="shoulder_0_position" joint="shoulder_0" ctrlrange="-1.43446 1.78353" forcerange="-84.74 84.74" input="pos" biastype="affine" gainprm="4000" biasprm="0 -4000 -77.3013"/>
+    <general name="shoulder_0_velocity" joint="shoulder_0" ctrlrange="-15 15" input="vel" biastype="affine" gainprm="2.69873" biasprm="0 0 -2.69873"/>
+    <general name="shoulder_1_position" joint="shoulder_1" ctrlrange="-1.43446 1.78353" forcerange="-84.74 84.74" input="pos" biastype="affine" gainprm="4000" biasprm="0 -4000 -77.3013"/>
+    <general name="shoulder_1_velocity" joint="shoulder_1" ctrlrange="-15 15" input="vel" biastype="affine" gainprm="2.69873" biasprm="0 0 -2.69873"/>
+    <general name="shoulder_2_position" joint="shoulder_2" ctrlrange="-1.43446 1.78353" forcerange="-84.74 84.74" input="pos" biastype="affine" gainprm="4000" biasprm="0 -4000 -77.3013"/>
+    <general name="shoulder_2_velocity" joint="shoulder_2" ctrlrange="-15 15" input="vel" biastype="affine" gainprm="2.69873" biasprm="0 0 -2.69873"/>
     <general name="chassis_drive" joint="chassis_x" ctrlrange="-1000 1000" forcerange="-4000 4000" input="pos" biastype="affine" gainprm="200000" biasprm="0 -200000 -40000"/>
   </actuator>
 
