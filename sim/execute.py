@@ -348,6 +348,8 @@ class Executor:
             arm_energy_j=stats.energy,
             collateral_contacts=stats.collateral,
             diverged=self.diverged,
+            peak_shoulder_torque_n_m=stats.torque_peak,
+            saturated_time_s=stats.saturated_steps * self.dt,
         )
 
     def _drive(self, target_x: float) -> bool:

@@ -108,6 +108,10 @@ class DriveResult:
     """Shoulder work holding home during the drive (J)."""
     collateral_contacts: int
     diverged: str | None = None
+    peak_shoulder_torque_n_m: float = 0.0
+    """Largest |shoulder torque| while the arm held home (N m)."""
+    saturated_time_s: float = 0.0
+    """How long some shoulder sat at its drive's limit during the drive (s)."""
 
     @property
     def problem(self) -> str:
@@ -281,9 +285,12 @@ class StopOutcome:
     """Of the picks (the drive's sway at home is far smaller)."""
     diverged: str = ""
     peak_shoulder_torque_n_m: float = 0.0
-    """Largest |shoulder torque| of the picks (N m); run files of earlier versions lack it (0)."""
+    """Largest |shoulder torque| of the drive and the picks (N m); run files of earlier versions lack
+    it (0)."""
     saturated_time_s: float = 0.0
-    """How long some shoulder sat at its drive's limit during the picks (s)."""
+    """How long some shoulder sat at its drive's limit during the drive and the picks (s)."""
+    rms_shoulder_torque_n_m: float = 0.0
+    """RMS shoulder torque of the picks (N m): what heats the motor, against its rated torque."""
 
     WALL_CLOCK: typing.ClassVar[tuple[str, ...]] = ("planning_time_s",)
     """Fields measured on the computer's clock; everything else is the same for the same seed."""

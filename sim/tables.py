@@ -20,7 +20,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from safpick.sim.objectives import COST_UNITS
-from safpick.sim.results import RunRecord
+from safpick.sim.results import RunRecord, StopOutcome
 
 
 @dataclass(frozen=True)
@@ -63,8 +63,9 @@ STOP_COLUMNS = {
     "drive_energy_j": Column(float, "chassis drive work during the drive to this stop (J)", 4),
     "max_tracking_error_mm": Column(float, "largest TCP tracking error of the picks (mm)", 4),
     "diverged": Column(bool, "the physics stopped at this stop (the reason is in results.json)"),
-    "peak_shoulder_torque_n_m": Column(float, "largest shoulder torque of the picks (N m)", 4),
-    "saturated_time_s": Column(float, "time some shoulder sat at its drive's limit in the picks (s)", 6),
+    "peak_shoulder_torque_n_m": Column(float, "largest shoulder torque of the drive and the picks (N m)", 4),
+    "saturated_time_s": Column(float, "time some shoulder sat at its drive's limit, drive and picks (s)", 6),
+    "rms_shoulder_torque_n_m": Column(float, "RMS shoulder torque of the picks, against the rated (N m)", 4),
 }
 """results.csv: one row per run and stop, physics only, so the same for the same seed."""
 
@@ -87,8 +88,9 @@ RUN_COLUMNS = {
     "collateral_contacts": Column(int, "onsets of arm contact with crop other than the head being picked"),
     "energy_j": Column(float, "shoulder plus chassis drive work (J)", 4),
     "completed": Column(bool, "the physics completed every stop"),
-    "peak_shoulder_torque_n_m": Column(float, "largest shoulder torque of any stop's picks (N m)", 4),
+    "peak_shoulder_torque_n_m": Column(float, "largest shoulder torque of any stop (N m)", 4),
     "saturated_time_s": Column(float, "time some shoulder sat at its drive's limit, all stops (s)", 6),
+    "rms_shoulder_torque_n_m": Column(float, "RMS shoulder torque over all stops' picks (N m)", 4),
     "planning_time_s": Column(float, "the computer's clock: planning over all stops (s)", 6),
     "wall_time_s": Column(float, "the computer's clock: the whole run (s)", 6),
 }
@@ -175,6 +177,7 @@ def run_rows(records: list[RunRecord]) -> list[dict[str, object]]:
                         (s.peak_shoulder_torque_n_m for s in record.stops), default=0.0
                     ),
                     "saturated_time_s": sum(s.saturated_time_s for s in record.stops),
+                    "rms_shoulder_torque_n_m": _rms_over_stops(record.stops),
                     "planning_time_s": record.planning_time_s,
                     "wall_time_s": record.wall_time_s,
                 },
@@ -206,3 +209,11 @@ TABLES = {
     "timings.csv": Table(TIMING_COLUMNS, timing_rows),
 }
 """Each table by the file it is written to (and its .parquet twin), with the rows it holds."""
+
+
+def _rms_over_stops(stops: tuple[StopOutcome, ...]) -> float:
+    """The RMS shoulder torque over all the picks: each stop's, weighted by its picking time."""
+    weight = sum(s.picking_time_s for s in stops)
+    if weight <= 0:
+        return 0.0
+    return (sum(s.rms_shoulder_torque_n_m**2 * s.picking_time_s for s in stops) / weight) ** 0.5

@@ -33,6 +33,7 @@ from safpick.planner.base import CyclePlanner
 from safpick.planner.types import closed_tour_length
 from safpick.sim.cell import Cell, build_cell, make_field, make_stops, stop_window
 from safpick.sim.detections import CsvField
+from safpick.sim.drives import ShoulderDrive
 from safpick.sim.execute import Executor
 from safpick.sim.field import Field, Stop, sample_field
 from safpick.sim.instance import StopProblem, stop_problem
@@ -78,6 +79,9 @@ class StopRun:
     def real_time_factor(self) -> float:
         return self.execution.executed_time_s / self.wall_time_s if self.wall_time_s else float("nan")
 
+    def _effort_lines(self) -> list[str]:
+        return _effort_line(self.execution, self.cell.scenario.drive)
+
     def lines(self, replay_time_s: float | None = None) -> list[str]:
         """The report ``safpick run`` prints; ``replay_time_s``: the replay's writing time, if one was."""
         ex, stop = self.execution, self.stop
@@ -101,12 +105,30 @@ class StopRun:
             "plant parts other than the head being picked",
             f"tracking  max {ex.max_tracking_error_mm:.2f} mm, RMS {ex.rms_tracking_error_mm:.2f} mm; "
             f"loop gap max {ex.max_loop_violation_mm:.3f} mm",
-            f"effort    RMS shoulder torque {ex.rms_shoulder_torque_n_m:.2f} N m, peak "
-            f"{ex.peak_shoulder_torque_n_m:.1f} N m, at the drive's limit {ex.saturated_time_s:.2f} s; "
-            f"energy {ex.energy_j:.1f} J",
+            *self._effort_lines(),
             speed,
             *([f"diverged  {ex.diverged}"] if ex.diverged else []),
         ]
+
+
+def _effort_line(ex: ExecutionResult, drive: ShoulderDrive) -> list[str]:
+    """The shoulders' effort; a gearmotor's against its rated (thermal) and peak torque."""
+    effort = (
+        f"effort    RMS shoulder torque {ex.rms_shoulder_torque_n_m:.2f} N m, peak "
+        f"{ex.peak_shoulder_torque_n_m:.1f} N m, at the drive's limit {ex.saturated_time_s:.2f} s; "
+        f"energy {ex.energy_j:.1f} J"
+    )
+    if not drive.is_gearmotor:
+        return [effort]
+    share = ex.rms_shoulder_torque_n_m / drive.rated_torque
+    lines = [
+        effort,
+        f"          drive: RMS {100 * share:.0f}% of its rated {drive.rated_torque:.1f} N m, peak "
+        f"{100 * ex.peak_shoulder_torque_n_m / drive.peak_torque:.0f}% of its {drive.peak_torque:.1f} N m",
+    ]
+    if share > 1:
+        lines.append("          warning: RMS above the rated torque: kept up, the motor would overheat")
+    return lines
 
 
 def _plan_and_execute(
@@ -377,6 +399,8 @@ def _stop_outcome(row: int, stop_index: int, drive: DriveResult, picks: _Picks |
         drive_energy_j=drive.energy_j,
         max_tracking_error_mm=0.0,
         diverged=drive.problem,
+        peak_shoulder_torque_n_m=drive.peak_shoulder_torque_n_m,
+        saturated_time_s=drive.saturated_time_s,
     )
     if picks is None:
         return driven
@@ -397,6 +421,7 @@ def _stop_outcome(row: int, stop_index: int, drive: DriveResult, picks: _Picks |
         energy_j=drive.arm_energy_j + execution.energy_j,
         max_tracking_error_mm=execution.max_tracking_error_mm,
         diverged=execution.diverged or "",
-        peak_shoulder_torque_n_m=execution.peak_shoulder_torque_n_m,
-        saturated_time_s=execution.saturated_time_s,
+        peak_shoulder_torque_n_m=max(drive.peak_shoulder_torque_n_m, execution.peak_shoulder_torque_n_m),
+        saturated_time_s=drive.saturated_time_s + execution.saturated_time_s,
+        rms_shoulder_torque_n_m=execution.rms_shoulder_torque_n_m,
     )
