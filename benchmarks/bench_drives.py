@@ -28,7 +28,6 @@ Prints the tables and writes ``benchmarks/results/bench_drives.json`` and
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import sys
 import tempfile
@@ -42,8 +41,8 @@ sys.path.insert(0, str(ROOT))
 from benchmarks.machine import describe  # noqa: E402
 from safpick import planner as planner_pkg  # noqa: E402
 from safpick.planner.types import cycle_cost  # noqa: E402
-from safpick.sim import summary, sweep  # noqa: E402
 from safpick.sim import scenario as scenario_mod  # noqa: E402
+from safpick.sim import summary, sweep  # noqa: E402
 from safpick.sim.cell import make_field, make_stops  # noqa: E402
 from safpick.sim.instance import stop_problem  # noqa: E402
 from safpick.sim.motion import pick_cycle_times, time_cost_matrix  # noqa: E402
@@ -71,7 +70,7 @@ def variant(folder: Path, scenario: str, label: str, drive: str, timing: str) ->
 def run(specs: list[sweep.RunSpec], out: Path, workers: int, label: str) -> list[RunRecord]:
     done = [0]
 
-    def progress(spec, record, resumed):  # noqa: ANN001
+    def progress(spec, record, resumed):
         done[0] += 1
         print(f"{label}: {done[0]}/{len(specs)} runs", flush=True)
 
@@ -238,7 +237,8 @@ def main() -> int:
                 folder,
                 scenario,
                 f"size {factor:g}",
-                f'model = "gearmotor"\nmotor_peak_torque = {PEAK * factor:.6g}\nmotor_rated_torque = {RATED * factor:.6g}',
+                f'model = "gearmotor"\nmotor_peak_torque = {PEAK * factor:.6g}\n'
+                f"motor_rated_torque = {RATED * factor:.6g}",
                 'timing = "drive"',
             )
             for scenario in FIELD_SCENARIOS
@@ -283,9 +283,10 @@ def report(args: argparse.Namespace, timing: dict, shares: dict, aware: dict, si
     for scenario, rows in timing.items():
         for label, row in rows.items():
             print(
-                f"| {scenario} | {label} | {row['picking_time_per_head_s']:.3f} s | {row['heads_per_hour']:.0f} | "
-                f"{row['prediction_error_mean_pct']:+.3f} %, {row['prediction_error_max_abs_pct']:.3f} % | "
-                f"{row['peak_torque_n_m']:.1f} N m | {row['rms_torque_max_n_m']:.1f} / {row['rated_torque_n_m']:.1f} N m | "
+                f"| {scenario} | {label} | {row['picking_time_per_head_s']:.3f} s | "
+                f"{row['heads_per_hour']:.0f} | {row['prediction_error_mean_pct']:+.3f} %, "
+                f"{row['prediction_error_max_abs_pct']:.3f} % | {row['peak_torque_n_m']:.1f} N m | "
+                f"{row['rms_torque_max_n_m']:.1f} / {row['rated_torque_n_m']:.1f} N m | "
                 f"{row['saturated_time_s']:.2f} s | {row['max_tracking_error_mm']:.2f} mm |"
             )
     print("\n2. What an order can change (motion model, LKH on time, every stop of row 0)")
