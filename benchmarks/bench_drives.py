@@ -59,11 +59,23 @@ SIZES = (0.1, 0.25, 0.5, 1.0, 2.0)
 RATED, PEAK = 1.27, 4.46  # the default motor's (sim.drives.ShoulderDrive)
 
 
-def variant(folder: Path, scenario: str, label: str, drive: str, timing: str) -> str:
+ARMS = {
+    "robot's joint limits": "",
+    "fast arm": (
+        "[robot]\nmax_joint_velocity = 15.0\nmax_joint_acceleration = 300.0\nmax_joint_jerk = 30000.0\n"
+    ),
+}
+"""Part 4's two arms: the robot's default joint limits (5 rad/s, 50 rad/s^2), and an arm allowed
+what the drives can do (15 rad/s, about the motor's rated 3000 rpm through i = 20; 300 rad/s^2):
+there the torque, and so the drive's size, is what binds."""
+
+
+def variant(folder: Path, scenario: str, label: str, drive: str, timing: str, robot: str = "") -> str:
     """A shipped field scenario with its drive and timing set, as a file the sweep reads."""
     text = (SCENARIO_DIR / f"{scenario}.toml").read_text()
-    path = folder / f"{scenario}--{label.replace(' ', '-').replace(',', '')}.toml"
-    path.write_text(f"{text}\n[robot.drive]\n{drive}\n\n[motion]\n{timing}\n")
+    slug = "".join(c for c in label.replace(" ", "-") if c.isalnum() or c in "-.")
+    path = folder / f"{scenario}--{slug}.toml"
+    path.write_text(f"{text}\n{robot}\n[robot.drive]\n{drive}\n\n[motion]\n{timing}\n")
     return str(path)
 
 
@@ -133,7 +145,7 @@ def time_aware(records: list[RunRecord]) -> dict:
     out = {}
     for aware in summary.summarise(records).time_aware:
         change = aware.change
-        out[aware.scenario] = {
+        out[Path(aware.scenario).stem.split("--")[0]] = {
             "seeds": change.n,
             "change_s": change.mean,
             "change_ci_s": change.half_width,
@@ -160,23 +172,17 @@ def plot(timing: dict, sizes: dict, png: Path) -> None:
     left.set_ylabel("executed picking time per head (s)")
     left.set_title("Timing and drives (LKH on length, 3 m rows)", fontsize=9)
     left.legend(fontsize=8)
-    for scenario, rows in sizes.items():
-        factors = sorted(float(f) for f in rows)
-        right.plot(
-            factors,
-            [rows[str(f)]["length"]["heads_per_hour"] for f in factors],
-            "o-",
-            label=f"{scenario}, length",
-        )
-        right.plot(
-            factors,
-            [rows[str(f)]["time"]["heads_per_hour"] for f in factors],
-            "s--",
-            label=f"{scenario}, time",
-        )
+    for arm, by_scenario in sizes.items():
+        factors = sorted(float(f) for f in next(iter(by_scenario.values())))
+        for objective, style in (("length", "o-"), ("time", "s--")):
+            mean = [
+                np.mean([rows[str(f)][objective]["heads_per_hour"] for rows in by_scenario.values()])
+                for f in factors
+            ]
+            right.plot(factors, mean, style, label=f"{arm}, LKH on {objective}")
     right.set_xscale("log")
     right.set_xlabel("motor torque, x the SGM7J-04A's")
-    right.set_ylabel("heads per hour (LKH)")
+    right.set_ylabel("heads per hour (mean of both field scenarios)")
     right.set_title("Drive size under the drive timing", fontsize=9)
     right.legend(fontsize=7)
     for ax in (left, right):
@@ -233,17 +239,19 @@ def main() -> int:
             for scenario in FIELD_SCENARIOS
         }
         size_files = {
-            (scenario, factor): variant(
+            (scenario, arm, factor): variant(
                 folder,
                 scenario,
-                f"size {factor:g}",
+                f"{arm} size {factor:g}",
                 f'model = "gearmotor"\nmotor_peak_torque = {PEAK * factor:.6g}\n'
                 f"motor_rated_torque = {RATED * factor:.6g}",
                 'timing = "drive"',
+                ARMS[arm],
             )
             for scenario in FIELD_SCENARIOS
+            for arm in ARMS
             for factor in SIZES
-            if factor != 1.0
+            if (arm, factor) != ("robot's joint limits", 1.0)
         }
         size_specs = [
             s
@@ -252,23 +260,26 @@ def main() -> int:
         ]
         size_records = run(size_specs, folder / "sizes", args.workers, "drive-size sweep")
         sizes: dict = {}
-        for scenario in FIELD_SCENARIOS:
-            sizes[scenario] = {}
-            for factor in SIZES:
-                if factor == 1.0:
-                    group = [
-                        r
-                        for r in by_file[files[scenario, "gearmotor, drive timing"]]
-                        if r.key.seed in size_seeds
-                    ]
-                else:
-                    group = [r for r in size_records if r.key.scenario == size_files[scenario, factor]]
-                rated = RATED * factor * 20 * 0.95
-                sizes[scenario][str(factor)] = {
-                    objective: per_stop([r for r in group if r.key.objective == objective], rated)
-                    for objective in ("euclidean", "time")
-                } | {"time_aware": next(iter(time_aware(group).values()), {})}
-                sizes[scenario][str(factor)]["length"] = sizes[scenario][str(factor)].pop("euclidean")
+        for arm in ARMS:
+            for scenario in FIELD_SCENARIOS:
+                rows = sizes.setdefault(arm, {}).setdefault(scenario, {})
+                for factor in SIZES:
+                    if (arm, factor) == ("robot's joint limits", 1.0):
+                        group = [
+                            r
+                            for r in by_file[files[scenario, "gearmotor, drive timing"]]
+                            if r.key.seed in size_seeds
+                        ]
+                    else:
+                        group = [
+                            r for r in size_records if r.key.scenario == size_files[scenario, arm, factor]
+                        ]
+                    rated = RATED * factor * 20 * 0.95
+                    rows[str(factor)] = {
+                        "length": per_stop([r for r in group if r.key.objective == "euclidean"], rated),
+                        "time": per_stop([r for r in group if r.key.objective == "time"], rated),
+                        "time_aware": next(iter(time_aware(group).values()), {}),
+                    }
     report(args, timing, shares, aware, sizes)
     return 0
 
@@ -303,29 +314,33 @@ def report(args: argparse.Namespace, timing: dict, shares: dict, aware: dict, si
     print("|---|---|---|---|")
     for scenario, row in aware.items():
         print(
-            f"| {Path(scenario).stem} | {row['change_s']:+.2f} ± {row['change_ci_s']:.2f} s "
+            f"| {scenario} | {row['change_s']:+.2f} ± {row['change_ci_s']:.2f} s "
             f"({-row['reduction_pct']:+.2f} %) | {row['t_p']:.2g} | {row['wilcoxon_p']:.2g} |"
         )
     print(f"\n4. Drive size (motor torque scaled; drive timing, LKH, {args.size_seeds} fields)")
     print(
-        "| scenario | torque | peak at shoulder | per head, length | heads/h, length | at the limit | "
+        "| arm | scenario | torque | peak at shoulder | per head, length | heads/h, length | at the limit | "
         "worst stop RMS / rated | time-aware change |"
     )
-    print("|---|---|---|---|---|---|---|---|")
-    for scenario, rows in sizes.items():
-        for factor, row in rows.items():
-            length, ta = row["length"], row["time_aware"]
-            change = (
-                f"{ta['change_s']:+.2f} s ({-ta['reduction_pct']:+.2f} %, p = {ta['wilcoxon_p']:.2g})"
-                if ta
-                else "-"
-            )
-            print(
-                f"| {scenario} | x{float(factor):g} | {PEAK * float(factor) * 19:.1f} N m | "
-                f"{length['picking_time_per_head_s']:.3f} s | {length['heads_per_hour']:.0f} | "
-                f"{length['saturated_time_s']:.2f} s | {length['rms_torque_max_n_m']:.1f} / "
-                f"{length['rated_torque_n_m']:.1f} N m | {change} |"
-            )
+    print("|---|---|---|---|---|---|---|---|---|")
+    for arm, scenario, factor, row in (
+        (arm, scenario, factor, row)
+        for arm, by_scenario in sizes.items()
+        for scenario, rows in by_scenario.items()
+        for factor, row in rows.items()
+    ):
+        length, ta = row["length"], row["time_aware"]
+        change = (
+            f"{ta['change_s']:+.2f} s ({-ta['reduction_pct']:+.2f} %, p = {ta['wilcoxon_p']:.2g})"
+            if ta
+            else "-"
+        )
+        print(
+            f"| {arm} | {scenario} | x{float(factor):g} | {PEAK * float(factor) * 19:.1f} N m | "
+            f"{length['picking_time_per_head_s']:.3f} s | {length['heads_per_hour']:.0f} | "
+            f"{length['saturated_time_s']:.2f} s | {length['rms_torque_max_n_m']:.1f} / "
+            f"{length['rated_torque_n_m']:.1f} N m | {change} |"
+        )
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     payload = {

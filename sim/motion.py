@@ -80,6 +80,9 @@ class MotionConfig:
     limits (sim.topp), arches blended; 'cartesian': the TCP limits above, rest to rest per line."""
     blend_radius: float = 0.03
     """Drive timing: an arch's corner blend starts and ends this far from the corner (m)."""
+    torque_share: float = 0.9
+    """Drive timing: the share of each drive's torque envelope the timing plans with; the rest is the
+    servo loop's, to correct tracking errors without saturating (assumed, a common design margin)."""
 
     def __post_init__(self) -> None:
         if self.transfer not in ("direct", "arch"):
@@ -103,6 +106,8 @@ class MotionConfig:
             value = getattr(self, key)
             if not (math.isfinite(value) and value >= 0):
                 raise ValueError(f"motion.{key} must be >= 0, got {value!r}")
+        if not (math.isfinite(self.torque_share) and 0 < self.torque_share <= 1):
+            raise ValueError(f"motion.torque_share must lie in (0, 1], got {self.torque_share!r}")
         if not (math.isfinite(self.pick_tolerance) and self.pick_tolerance > 0):
             raise ValueError(f"motion.pick_tolerance must be positive, got {self.pick_tolerance!r}")
 

@@ -82,7 +82,7 @@ class Scenario:
     @property
     def arm_timing(self) -> ArmTiming:
         """What the drive timing may ask of the shoulders (motion.timing = 'drive')."""
-        return ArmTiming.of(self.robot, self.dynamics, self.drive)
+        return ArmTiming.of(self.robot, self.dynamics, self.drive, self.motion.torque_share)
 
     def with_seed(self, seed: int) -> Scenario:
         return dataclasses.replace(self, seed=seed)
@@ -344,7 +344,7 @@ CARTESIAN_ONLY = (
     "approach_jerk",
 )
 """[motion] keys that only the Cartesian timing reads (the drive timing's limits are the robot's)."""
-DRIVE_ONLY = ("blend_radius",)
+DRIVE_ONLY = ("blend_radius", "torque_share")
 
 
 def _check_timing_keys(motion: MotionConfig, table: dict, source: str) -> None:
@@ -360,7 +360,7 @@ def _check_drives_hold(
 ) -> None:
     """Drive timing plans within what the drives give: they must at least hold the arm still
     everywhere picks move (the physics would sag, the timing has no feasible move)."""
-    timing = ArmTiming.of(robot, dynamics, drive)
+    timing = ArmTiming.of(robot, dynamics, drive, motion.torque_share)
     if not timing.carries_weight:
         return
     grid = workspace_grid(motion_envelope(robot, motion), spacing=0.03)
@@ -369,8 +369,9 @@ def _check_drives_hold(
     if need >= timing.torque_at_rest:
         raise ScenarioError(
             f"{source}: robot.drive: the shoulders need up to {need:.3g} N m to hold the arm, above the "
-            f"{timing.torque_at_rest:.3g} N m the drive gives at rest (peak torque less Coulomb friction); "
-            "motion.timing = 'drive' cannot plan a move (raise motor_peak_torque or gearbox_ratio)"
+            f"{timing.torque_at_rest:.3g} N m the timing may use at rest (motion.torque_share of the peak "
+            "torque, less Coulomb friction): motion.timing = 'drive' cannot plan a move (raise "
+            "motor_peak_torque or gearbox_ratio)"
         )
 
 

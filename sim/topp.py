@@ -8,13 +8,15 @@ points at most 4 mm apart (8 on each blend, whose ends are grid points):
 * each shoulder's speed limit (``robot.max_joint_velocity``) and, where the
   path asks for it, a TCP speed limit (the gentle approach to a flower);
 * each shoulder's acceleration limit (``robot.max_joint_acceleration``);
-* each drive's torque: ``|tau| <= T_peak - T_coulomb - (T_peak / w_0 + b) |qdot|``,
-  the drive's envelope at the speed the shoulder has, less its friction, with
-  ``tau`` from the lumped rigid-body model (sim.dynamics, weight included where
-  the actuators carry it). The envelope is linear in ``|qdot| = |q'| sqrt(x)``
-  (``x = sdot^2``); it enters as its tangent at the grid point's largest
-  allowed ``x``, which lies above ``sqrt`` everywhere, so the constraint is
-  linear in ``(sddot, x)`` and never looser than the true envelope.
+* each drive's torque: ``|tau| <= k T_peak (1 - |qdot| / w_0) - T_coulomb - b |qdot|``,
+  the share ``k`` (``motion.torque_share``, 0.9) of the drive's envelope at the
+  speed the shoulder has, the rest left to the servo loop's feedback, less the
+  gearbox friction, with ``tau`` from the lumped rigid-body model (sim.dynamics,
+  weight included where the actuators carry it). The envelope is linear in
+  ``|qdot| = |q'| sqrt(x)`` (``x = sdot^2``); it enters as its tangent at the
+  grid point's largest allowed ``x``, which lies above ``sqrt`` everywhere, so
+  the constraint is linear in ``(sddot, x)`` and never looser than the true
+  envelope.
 
 Those constraints are linear in ``(sddot, sdot^2)``: TOPP-RA (Pham & Pham
 2018, "A new approach to time-optimal path parameterization based on
@@ -76,7 +78,8 @@ class ArmTiming:
     max_acceleration: float
     """rad/s^2, each shoulder."""
     torque_at_rest: float
-    """N m available for motion and weight at standstill: the drive's peak less its Coulomb friction."""
+    """N m the timing may use for motion and weight at standstill: its share of the drive's peak, less
+    the Coulomb friction."""
     torque_per_speed: float
     """N m per rad/s the drive loses with speed: its envelope's slope plus its viscous friction."""
     carries_weight: bool
@@ -85,13 +88,19 @@ class ArmTiming:
     """The moving average that limits jerk (s)."""
 
     @classmethod
-    def of(cls, geometry: DeltaGeometry, dynamics: ArmDynamics, drive: ShoulderDrive) -> ArmTiming:
+    def of(
+        cls, geometry: DeltaGeometry, dynamics: ArmDynamics, drive: ShoulderDrive, torque_share: float = 1.0
+    ) -> ArmTiming:
+        """``torque_share`` of the drive's envelope is planned with (motion.torque_share); friction
+        is taken off what is left."""
         if drive.is_gearmotor:
-            at_rest = drive.peak_torque - drive.coulomb_friction
-            per_speed = drive.peak_torque / drive.no_load_speed + drive.viscous_friction
+            share = torque_share * drive.peak_torque
+            at_rest = share - drive.coulomb_friction
+            per_speed = share / drive.no_load_speed + drive.viscous_friction
             weight = not drive.gravity_compensation
         else:  # the first stage's servos: a clamp, no envelope, the weight held by MuJoCo
-            at_rest, per_speed, weight = dynamics.max_torque, dynamics.shoulder_damping, False
+            at_rest, per_speed = torque_share * dynamics.max_torque, dynamics.shoulder_damping
+            weight = False
         return cls(
             model=LumpedDynamics.of(geometry, dynamics, drive),
             max_speed=geometry.max_joint_velocity,
