@@ -50,6 +50,7 @@ tests/test_topp.py holds it to the full timing within the stated error.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 from dataclasses import dataclass
 
@@ -136,6 +137,10 @@ class _Rows:
     gamma_minus: NDArray[np.float64]
     x_max: NDArray[np.float64]
 
+    def __getitem__(self, paths: NDArray) -> _Rows:
+        """The rows of some paths of a batch (a mask or indices on the first axis)."""
+        return _Rows(*(getattr(self, f.name)[paths] for f in dataclasses.fields(self)))
+
     def canonical(self) -> tuple[NDArray, NDArray, NDArray]:
         """toppra's ``a u + b x + c <= 0`` (..., N, 2m)."""
         return (
@@ -174,10 +179,15 @@ class _Rows:
 
 
 def _constraint_rows(
-    arm: ArmTiming, path: PathSamples, path_speed: float | None, scale: NDArray[np.float64] | float = 1.0
+    arm: ArmTiming,
+    path: PathSamples,
+    path_speed: float | None,
+    scale: NDArray[np.float64] | float = 1.0,
+    tangent: NDArray[np.float64] | None = None,
 ) -> _Rows:
     """The rows along a path sampled at its grid points (..., N), with the speed, acceleration and
-    torque limits multiplied by ``scale`` (..., N, 3) (retiming where a filtered move overshot)."""
+    torque limits multiplied by ``scale`` (..., N, 3) (retiming where a filtered move overshot), and
+    the drive's envelope linearised at ``x = tangent`` (..., N) (default: the largest x allowed)."""
     q, dq, ddq = path.q, path.dq, path.ddq
     shape = q.shape
     scale = np.broadcast_to(np.asarray(scale, dtype=np.float64), shape)
@@ -199,8 +209,9 @@ def _constraint_rows(
         gravity=arm.carries_weight,
     )
     a_tau, b_tau, c_tau = (v.reshape(shape) for v in coefficients)
-    # The envelope's tangent at x_max: |qdot| <= |q'| (sqrt(x0) / 2 + x / (2 sqrt(x0))).
-    root = np.sqrt(x_max)[..., None]
+    # The envelope's tangent at x0: |qdot| <= |q'| (sqrt(x0) / 2 + x / (2 sqrt(x0))), any x0 > 0.
+    x0 = x_max if tangent is None else np.clip(tangent, 1e-8, x_max)
+    root = np.sqrt(x0)[..., None]
     loss = torque_scale * arm.torque_per_speed * np.abs(dq)
     available = torque_scale * arm.torque_at_rest - loss * root / 2
     slope = loss / (2 * root)
@@ -255,14 +266,22 @@ def _toppra():
     class DriveConstraint(toppra.constraint.LinearConstraint):
         """The rows of :func:`_constraint_rows` as one canonical linear constraint (collocated)."""
 
-        def __init__(self, arm: ArmTiming, path_speed: float | None, scale: NDArray[np.float64]) -> None:
+        def __init__(
+            self,
+            arm: ArmTiming,
+            path_speed: float | None,
+            scale: NDArray[np.float64],
+            tangent: NDArray | None,
+        ) -> None:
             super().__init__()
-            self.arm, self.path_speed, self.scale = arm, path_speed, scale
+            self.arm, self.path_speed, self.scale, self.tangent = arm, path_speed, scale, tangent
             self.dof = 3
             self.identical = True
 
         def compute_constraint_params(self, path, gridpoints, *args, **kwargs):
-            rows = _constraint_rows(self.arm, path.joints.samples(gridpoints), self.path_speed, self.scale)
+            rows = _constraint_rows(
+                self.arm, path.joints.samples(gridpoints), self.path_speed, self.scale, self.tangent
+            )
             a, b, c = rows.canonical()
             m = a.shape[-1]
             xbound = np.stack([np.zeros_like(rows.x_max), rows.x_max], axis=1)
@@ -402,6 +421,10 @@ class PathSamples:
     d_tcp: NDArray[np.float64]
     dd_tcp: NDArray[np.float64]
 
+    def __getitem__(self, paths: NDArray) -> PathSamples:
+        """The samples of some paths of a batch (a mask or indices on the first axis)."""
+        return PathSamples(*(getattr(self, f.name)[paths] for f in dataclasses.fields(self)))
+
 
 def joint_derivatives(
     geometry: DeltaGeometry, points: NDArray, d_points: NDArray, dd_points: NDArray
@@ -470,27 +493,89 @@ def initial_scale(path: TcpPath, grid: NDArray[np.float64]) -> NDArray[np.float6
 
 
 def toppra_speeds(
-    joints: JointPath, grid: NDArray[np.float64], arm: ArmTiming, path_speed: float | None, scale: NDArray
-) -> NDArray[np.float64]:
+    joints: JointPath,
+    grid: NDArray[np.float64],
+    arm: ArmTiming,
+    path_speed: float | None,
+    scale: NDArray,
+    tangent: NDArray | None = None,
+) -> NDArray[np.float64] | None:
     """toppra's time-optimal path speeds ``sdot`` at ``grid``, rest to rest, under the rows of
-    :func:`_constraint_rows` (interpolation scheme, seidel solver)."""
+    :func:`_constraint_rows` (interpolation scheme, seidel solver); None where it finds no timing."""
     toppra_path, drive_constraint, algorithm_class = _toppra()
     algorithm = algorithm_class(
-        [drive_constraint(arm, path_speed, scale)],
+        [drive_constraint(arm, path_speed, scale, tangent)],
         toppra_path(joints),
         gridpoints=grid,
         solver_wrapper="seidel",
     )
     algorithm.compute_parameterization(0.0, 0.0)
     sdot = algorithm.problem_data.sd_vec
-    if sdot is None or not np.all(np.isfinite(sdot)):
+    if sdot is None or _stuck(np.asarray(sdot) ** 2):
+        return None
+    return np.maximum(sdot, 0.0)
+
+
+def torque_use(arm: ArmTiming, samples: PathSamples, grid: NDArray, sdot: NDArray) -> NDArray[np.float64]:
+    """(..., N) the largest share of its drive's true envelope any shoulder uses at each grid point
+    under the path speeds ``sdot`` (constant ``sddot`` between points)."""
+    x = sdot**2
+    step = np.diff(grid, axis=-1)
+    u = np.concatenate([np.diff(x, axis=-1) / (2 * step), np.zeros_like(x[..., :1])], axis=-1)
+    shape = samples.q.shape
+    flat = lambda v: v.reshape(-1, 3)  # noqa: E731
+    a, b, c = (
+        v.reshape(shape)
+        for v in arm.model.path_coefficients(
+            flat(samples.q),
+            flat(samples.dq),
+            flat(samples.ddq),
+            samples.jac.reshape(-1, 3, 3),
+            flat(samples.d_tcp),
+            flat(samples.dd_tcp),
+            gravity=arm.carries_weight,
+        )
+    )
+    torque = a * u[..., None] + b * x[..., None] + c
+    limit = np.maximum(arm.torque_limit(samples.dq * sdot[..., None]), 1e-9)
+    return np.max(np.abs(torque) / limit, axis=-1)
+
+
+TANGENT_REFINE_USE = 0.9
+"""A timing that takes more than this share of a drive's envelope somewhere is timed again with
+the envelope linearised at the speeds it found (exact there)."""
+
+
+def _timed_speeds(
+    joints: JointPath, grid: NDArray, arm: ArmTiming, path_speed: float | None, scale: NDArray
+) -> tuple[NDArray[np.float64], NDArray | None]:
+    """The path speeds, and where the envelope was linearised (None: at the largest speed allowed).
+
+    The envelope's tangent at the largest speed is a bound everywhere but loose at low speed, which
+    a weak drive needs to hold the arm: where it finds no timing, the tangent at a fifth of that
+    speed is tried. Where the torque comes near the envelope, the path is timed once more with the
+    tangent at the speeds found: that timing is feasible there (each tangent is a bound), so the
+    new one is at least as fast, and exact where it runs at those speeds."""
+    samples = joints.samples(grid)
+    x_max = _constraint_rows(arm, samples, path_speed, scale).x_max
+    tangent = None
+    sdot = toppra_speeds(joints, grid, arm, path_speed, scale)
+    if sdot is None:
+        tangent = x_max / 25
+        sdot = toppra_speeds(joints, grid, arm, path_speed, scale, tangent)
+    if sdot is None:
         path = joints.path
         raise ValueError(
             f"the drives cannot move the arm along a {path.kind} from {path.start.round(4).tolist()} to "
             f"{path.end.round(4).tolist()} (time-optimal parameterisation found no feasible timing): "
             "the drives are too weak to hold the arm there"
         )
-    return np.maximum(sdot, 0.0)
+    if torque_use(arm, samples, grid, sdot).max() > TANGENT_REFINE_USE:
+        found = np.maximum(sdot**2, 1e-6 * x_max)
+        refined = toppra_speeds(joints, grid, arm, path_speed, scale, found)
+        if refined is not None:
+            return refined, found
+    return sdot, tangent
 
 
 def time_path(path: TcpPath, arm: ArmTiming, path_speed: float | None = None) -> TimedMove:
@@ -501,9 +586,9 @@ def time_path(path: TcpPath, arm: ArmTiming, path_speed: float | None = None) ->
     joints = JointPath(path, arm.geometry)
     grid = path_grid(path)
     scale = initial_scale(path, grid)
+    sdot, tangent = _timed_speeds(joints, grid, arm, path_speed, scale)
+    move = TimedMove(joints, grid, sdot, arm.filter_time, scale.copy())
     for _ in range(RETIME_ATTEMPTS):
-        sdot = toppra_speeds(joints, grid, arm, path_speed, scale)
-        move = TimedMove(joints, grid, sdot, arm.filter_time, scale.copy())
         s, sd, ratios = limit_ratios(move, arm, path_speed)
         if not np.any(ratios > 1.0 + 1e-9):
             return move
@@ -514,6 +599,10 @@ def time_path(path: TcpPath, arm: ArmTiming, path_speed: float | None = None) ->
             reach = np.abs(grid[None, :] - s[over, None]) <= window
             factor = np.where(reach, 1.0 / (ratios[over, kind, None] * 1.001), 1.0)
             scale[:, kind] *= factor.min(axis=0, initial=1.0)
+        retimed = toppra_speeds(joints, grid, arm, path_speed, scale, tangent)
+        if retimed is None:  # tighter limits than a feasible timing's: not expected, keep the last
+            return move
+        move = TimedMove(joints, grid, retimed, arm.filter_time, scale.copy())
     return move
 
 
@@ -671,7 +760,37 @@ def batch_durations(
         found = joint_derivatives(arm.geometry, points, d_points, dd_points)
         ds = np.diff(grid, axis=1)
         scale = np.stack([initial_scale(paths[k], grid[row]) for row, k in enumerate(members)])
-        root = np.sqrt(parameterise_batch(_constraint_rows(arm, found, path_speed, scale), ds))
+        root = np.sqrt(_batch_speeds_squared(arm, found, grid, path_speed, scale))
         with np.errstate(divide="ignore", invalid="ignore"):
             durations[members] = np.sum(2 * ds / (root[:, 1:] + root[:, :-1]), axis=1) + arm.filter_time
     return durations
+
+
+def _stuck(x: NDArray[np.float64]) -> NDArray[np.bool_]:
+    """(P,) paths with no timing: infeasible (NaN), or at rest somewhere inside (it never gets there)."""
+    return np.isnan(x).any(axis=-1) | np.any(x[..., 1:-1] <= 0.0, axis=-1)
+
+
+def _batch_speeds_squared(
+    arm: ArmTiming, found: PathSamples, grid: NDArray, path_speed: float | None, scale: NDArray
+) -> NDArray[np.float64]:
+    """``x = sdot^2`` (P, N) with the envelope linearised as :func:`_timed_speeds` does it, path by
+    path: at the largest speed, else a fifth of it, then at the speeds found where torque is near."""
+    ds = np.diff(grid, axis=1)
+    rows = _constraint_rows(arm, found, path_speed, scale)
+    x = parameterise_batch(rows, ds)
+    failed = _stuck(x)
+    tangent = np.where(failed[:, None], rows.x_max / 25, rows.x_max)
+    if failed.any():
+        x[failed] = parameterise_batch(
+            _constraint_rows(arm, found, path_speed, scale, tangent)[failed], ds[failed]
+        )
+    near = ~_stuck(x)
+    near[near] = torque_use(arm, found[near], grid[near], np.sqrt(x[near])).max(axis=1) > TANGENT_REFINE_USE
+    if near.any():
+        tangent = np.maximum(x, 1e-6 * rows.x_max)
+        refined = parameterise_batch(_constraint_rows(arm, found, path_speed, scale, tangent)[near], ds[near])
+        ok = ~_stuck(refined)
+        rows_near = np.flatnonzero(near)
+        x[rows_near[ok]] = refined[ok]
+    return x

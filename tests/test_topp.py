@@ -160,13 +160,24 @@ def test_the_batched_passes_equal_toppra_on_the_same_grid():
         assert batched == pytest.approx(float(np.sum(2 * np.diff(grid) / (sdot[1:] + sdot[:-1]))), rel=1e-6)
 
 
-def test_the_time_matrix_matches_the_full_timing_within_two_percent():
+FAST_ARM = DeltaGeometry(max_joint_velocity=15.0, max_joint_acceleration=300.0, max_joint_jerk=30000.0)
+SMALL_DRIVE = dataclasses.replace(GEARMOTOR, motor_peak_torque=0.446, motor_rated_torque=0.127)
+
+
+@pytest.mark.parametrize(
+    "geometry, drive",
+    [(GEOMETRY, GEARMOTOR), (FAST_ARM, SMALL_DRIVE)],
+    ids=["default", "fast arm, drive 0.1x: torque binds"],
+)
+def test_the_time_matrix_matches_the_full_timing_within_two_percent(geometry, drive):
     """Every entry of the drive-timed matrix (transfer and pick cycle, on the control grid) against
-    the plan's own toppra timing of the same moves: within 2 % per pair, 1 % on average."""
+    the plan's own toppra timing of the same moves: within 2 % per pair, 1 % on average; also where
+    a small drive's torque is what binds (its envelope linearised where the timing runs)."""
+    arm = ArmTiming.of(geometry, ArmDynamics(), drive, DRIVE.torque_share)
     rng = np.random.default_rng(9)
-    heads = random_workspace_points(GEOMETRY, 12, rng)
-    home = GEOMETRY.home_tcp
-    matrix = time_cost_matrix(heads, home, DRIVE, DT, arm=ARM)
+    heads = random_workspace_points(geometry, 10, rng)
+    home = geometry.home_tcp
+    matrix = time_cost_matrix(heads, home, DRIVE, DT, arm=arm)
     points = np.vstack([home, [approach_point(h, DRIVE) for h in heads]])
     errors = []
     for i in range(len(points)):
@@ -174,10 +185,10 @@ def test_the_time_matrix_matches_the_full_timing_within_two_percent():
             if i == j:
                 continue
             path = transfer_path(points[i], points[j], "arch", DRIVE.arch_clearance, DRIVE.blend_radius)
-            exact = float(on_control_grid(time_path(path, ARM).duration, DT))
+            exact = float(on_control_grid(time_path(path, arm).duration, DT))
             if j > 0:
                 above, head = points[j], heads[j - 1]
-                approach = time_path(line(above, head), ARM, path_speed=DRIVE.approach_speed).duration
+                approach = time_path(line(above, head), arm, path_speed=DRIVE.approach_speed).duration
                 exact += 2 * float(on_control_grid(approach, DT)) + DRIVE.dwell_time
             errors.append(matrix[i, j] / exact - 1)
     errors = np.array(errors)
@@ -244,7 +255,10 @@ def test_the_lumped_model_predicts_the_torques_the_physics_takes():
     "text, fragment",
     [
         ('[motion]\ntiming = "fast"', "motion.timing must be one of drive, cartesian, got 'fast'"),
-        ("[motion]\ntcp_max_speed = 1.0", "motion.tcp_max_speed applies only with motion.timing = 'cartesian'"),
+        (
+            "[motion]\ntcp_max_speed = 1.0",
+            "motion.tcp_max_speed applies only with motion.timing = 'cartesian'",
+        ),
         (
             '[motion]\ntiming = "cartesian"\nblend_radius = 0.02',
             "motion.blend_radius applies only with motion.timing = 'drive'",
