@@ -44,6 +44,7 @@ from safpick.planner.types import cycle_cost  # noqa: E402
 from safpick.sim import scenario as scenario_mod  # noqa: E402
 from safpick.sim import summary, sweep  # noqa: E402
 from safpick.sim.cell import make_field, make_stops  # noqa: E402
+from safpick.sim.drives import ShoulderDrive  # noqa: E402
 from safpick.sim.instance import stop_problem  # noqa: E402
 from safpick.sim.motion import pick_cycle_times, time_cost_matrix  # noqa: E402
 from safpick.sim.results import RunRecord  # noqa: E402
@@ -56,7 +57,7 @@ SETTINGS = {
     "gearmotor, drive timing": ('model = "gearmotor"', 'timing = "drive"'),
 }
 SIZES = (0.1, 0.25, 0.5, 1.0, 2.0)
-RATED, PEAK = 1.27, 4.46  # the default motor's (sim.drives.ShoulderDrive)
+RATED, PEAK = ShoulderDrive().motor_rated_torque, ShoulderDrive().motor_peak_torque  # the default motor's
 
 
 ARMS = {
@@ -224,7 +225,7 @@ def main() -> int:
             scenario: {
                 label: per_stop(
                     [r for r in by_file[files[scenario, label]] if r.key.objective == "euclidean"],
-                    RATED * 20 * 0.95,
+                    ShoulderDrive().rated_torque,
                 )
                 for label in SETTINGS
             }
@@ -274,7 +275,7 @@ def main() -> int:
                         group = [
                             r for r in size_records if r.key.scenario == size_files[scenario, arm, factor]
                         ]
-                    rated = RATED * factor * 20 * 0.95
+                    rated = ShoulderDrive().rated_torque * factor
                     rows[str(factor)] = {
                         "length": per_stop([r for r in group if r.key.objective == "euclidean"], rated),
                         "time": per_stop([r for r in group if r.key.objective == "time"], rated),
@@ -335,8 +336,9 @@ def report(args: argparse.Namespace, timing: dict, shares: dict, aware: dict, si
             if ta
             else "-"
         )
+        peak = ShoulderDrive().peak_torque * float(factor)
         print(
-            f"| {arm} | {scenario} | x{float(factor):g} | {PEAK * float(factor) * 19:.1f} N m | "
+            f"| {arm} | {scenario} | x{float(factor):g} | {peak:.1f} N m | "
             f"{length['picking_time_per_head_s']:.3f} s | {length['heads_per_hour']:.0f} | "
             f"{length['saturated_time_s']:.2f} s | {length['rms_torque_max_n_m']:.1f} / "
             f"{length['rated_torque_n_m']:.1f} N m | {change} |"

@@ -24,6 +24,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")  # one core, as the target is stat
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import argparse
+import dataclasses
 import json
 import sys
 import time
@@ -89,12 +90,15 @@ def entry_errors(heads: np.ndarray, sc: scenario_mod.Scenario) -> tuple[np.ndarr
     start = time.perf_counter()
     transfer = np.zeros((len(points), len(points)))
     for i in range(len(points)):
-        for j in range(i + 1, len(points)):
+        for j in range(len(points)):
+            if i == j:
+                continue
+            # Both directions: the matrix times each pair once, as the same run backwards.
             path = transfer_path(
                 points[i], points[j], motion.transfer, motion.arch_clearance, motion.blend_radius
             )
-            transfer[i, j] = transfer[j, i] = float(on_control_grid(time_path(path, arm).duration, dt))
-    pairs = len(points) * (len(points) - 1) // 2
+            transfer[i, j] = float(on_control_grid(time_path(path, arm).duration, dt))
+    pairs = len(points) * (len(points) - 1)
     transfer_ms = 1e3 * (time.perf_counter() - start) / pairs
     exact = transfer + np.concatenate([[0.0], cycle])[None, :]
     exact[:, 0] = transfer[:, 0]
@@ -116,15 +120,22 @@ def summary(errors: np.ndarray) -> dict:
 
 def accuracy() -> tuple[dict, dict, dict]:
     sc = scenario_mod.load("field-yuhong1")
-    cases = {"20 random workspace heads": random_workspace_points(sc.robot, 20, np.random.default_rng(0))}
+    random_heads = random_workspace_points(sc.robot, 20, np.random.default_rng(0))
+    marginal = dataclasses.replace(
+        sc, drive=dataclasses.replace(sc.drive, motor_peak_torque=0.35, motor_rated_torque=0.1)
+    )
+    cases = {
+        "20 random workspace heads": (random_heads, sc),
+        "the same, a drive that barely holds the arm (0.08x)": (random_heads, marginal),
+    }
     for name in FIELD_SCENARIOS:
         field_sc = scenario_mod.load(name)
         field_ = make_field(field_sc)
         stop = make_stops(field_sc, field_)[0]
-        cases[f"{name}, stop 0"] = stop_problem(field_sc, field_, stop, "time").instance.points
+        cases[f"{name}, stop 0"] = (stop_problem(field_sc, field_, stop, "time").instance.points, field_sc)
     out, errors_by_case, cost = {}, {}, {}
-    for label, heads in cases.items():
-        errors, cost[label] = entry_errors(heads, sc)
+    for label, (heads, case_sc) in cases.items():
+        errors, cost[label] = entry_errors(heads, case_sc)
         out[label] = summary(errors) | {"heads": len(heads)}
         errors_by_case[label] = errors
         print(f"accuracy {label}: worst {out[label]['max_abs_pct']:.2f} %", flush=True)

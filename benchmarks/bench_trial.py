@@ -90,7 +90,10 @@ def time_aware(seeds: int, workers: int) -> tuple[dict, list[RunRecord]]:
         length = [r for r in records if r.key.scenario == scenario and r.key.objective == "euclidean"]
         timed = [r for r in records if r.key.scenario == scenario and r.key.objective == "time"]
         sc = scenario_mod.load(scenario)
-        cycle = motion.pick_cycle_time(sc.motion, sc.sim.control_dt)  # the part of a pick no order changes
+        # The part of a pick no order changes: one figure under the Cartesian timing only (the drive
+        # timing's depends on where each head is, which a run record does not hold).
+        cartesian = sc.motion.timing == "cartesian"
+        cycle = motion.pick_cycle_time(sc.motion, sc.sim.control_dt) if cartesian else float("nan")
         length_transfer = np.array([transfer_time(r, cycle) for r in length])
         timed_transfer = np.array([transfer_time(r, cycle) for r in timed])
         out[scenario] = {

@@ -9,8 +9,8 @@ gearbox's Coulomb and viscous friction at the output (joint frictionloss and
 damping); and the arm's weight carried by the actuators (no gravity
 compensation). ``model = "ideal"`` keeps the first stage's servos: a clamp far
 above any torque the moves need, the weight held by MuJoCo outside the
-actuators, and the armature and damping of ``[robot.dynamics]``; it reproduces
-the first stage's results bit for bit.
+actuators, and the armature and damping of ``[robot.dynamics]``; with the
+Cartesian motion timing it reproduces the first stage's results bit for bit.
 
 The defaults are a Yaskawa Sigma-7 SGM7J-04A (400 W) through a WITTENSTEIN
 alpha NPT025 two-stage planetary gearbox at i = 20, the class of drive an

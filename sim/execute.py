@@ -70,6 +70,7 @@ class _PhaseStats:
     samples: int = 0
     loop_max: float = 0.0
     torque_sq: float = 0.0
+    torque_sq_per_shoulder: NDArray = field(default_factory=lambda: np.zeros(3))
     torque_peak: float = 0.0
     """Largest |shoulder torque| of any step (N m)."""
     saturated_steps: int = 0
@@ -119,6 +120,7 @@ class _Recorder:
         rate = sensors[:, h.shoulder_vel_sensor]
         torque, saturated, limit = self._torques(sensors, rate)
         stats.torque_sq += float(np.sum(torque**2))
+        stats.torque_sq_per_shoulder = stats.torque_sq_per_shoulder + np.sum(torque**2, axis=0)
         stats.torque_peak = max(stats.torque_peak, float(np.abs(torque).max()))
         stats.saturated_steps += int(np.sum(saturated))
         stats.energy += float(np.sum(np.abs(torque * rate)) * dt)
@@ -422,6 +424,7 @@ class Executor:
             rms_tracking_error_mm=1e3 * float(np.sqrt(stats.track_sq / samples)),
             max_loop_violation_mm=1e3 * stats.loop_max,
             rms_shoulder_torque_n_m=float(np.sqrt(stats.torque_sq / (3 * samples))),
+            worst_shoulder_rms_torque_n_m=float(np.sqrt(stats.torque_sq_per_shoulder.max() / samples)),
             peak_shoulder_torque_n_m=stats.torque_peak,
             saturated_time_s=stats.saturated_steps * self.dt,
             energy_j=stats.energy,

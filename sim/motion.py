@@ -7,28 +7,28 @@ between approach points) or an ``arch`` over the canopy: lift to the apex
 height, traverse, descend; the apex is ``arch_clearance`` above the higher of
 the two approach points.
 
-Why Cartesian straight lines, each planned by ruckig as a 1-DoF rest-to-rest
-motion along the line (time-optimal and jerk-limited in path length):
+Two timings (``motion.timing``):
 
-* approach and retreat must be straight along the nozzle axis, and straight
-  transfers keep the nozzle on a predictable path through the canopy;
-  joint-space moves bow the TCP path of a delta in ways that depend on where in
-  the workspace they happen;
-* bounding the TCP's speed, acceleration and jerk (the Euclidean norm, not per
-  axis) is what matters near plants; the defaults (0.55 m/s, 4.5 m/s^2,
-  120 m/s^3 for transfers; 0.25 m/s, 3 m/s^2, 60 m/s^3 for approach and
-  retreat) keep the shoulders below their 5 rad/s limit everywhere the TCP
-  goes: the Jacobian's smallest singular value over the workspace and the
-  0.07 m of headroom above it is 0.1195 m/rad, and 0.55 / 0.1195 = 4.6 rad/s
-  (tests/test_motion.py checks speed and acceleration on sampled paths);
-* a 1-DoF rest-to-rest profile has a closed-form duration, so the time-cost
-  matrix over all pairs of picks is one vectorised expression; a test checks it
-  against ruckig to 1e-9 s.
+* ``"drive"`` (default): each path (sim.paths: lines, and arches whose corners
+  are blended so the nozzle does not stop there) timed time-optimally under the
+  shoulders' speed, acceleration and drive-torque limits by sim.topp; the
+  time-cost matrix from its batched version, within 2 % of it per entry.
+* ``"cartesian"``: every segment a straight TCP line, planned by ruckig as a
+  1-DoF rest-to-rest motion within one isotropic TCP speed, acceleration and
+  jerk (the Euclidean norm, not per axis); the arch stops at its corners (ruckig's
+  waypoint mode needs its cloud service). The defaults (0.55 m/s, 4.5 m/s^2,
+  120 m/s^3 for transfers; 0.25 m/s, 3 m/s^2, 60 m/s^3 for approach and retreat)
+  keep the shoulders below their 5 rad/s limit everywhere the TCP goes: the
+  Jacobian's smallest singular value over the workspace and the 0.07 m of
+  headroom above it is 0.1195 m/rad, and 0.55 / 0.1195 = 4.6 rad/s
+  (tests/test_motion.py checks speed and acceleration on sampled paths). A
+  1-DoF rest-to-rest profile has a closed-form duration, so the time-cost
+  matrix is one vectorised expression, equal to the plan (a test checks it
+  against ruckig to 1e-9 s).
 
-ruckig's waypoint mode needs its cloud service, so segments are chained rest
-to rest: the arch stops briefly at its two corners. Joint references come from
-the sampled TCP path by vectorised closed-form IK, with shoulder rates from the
-Jacobian, for the split-PD servos' feedforward.
+Joint references come from the sampled TCP path by vectorised closed-form IK,
+with shoulder rates from the Jacobian (a drive-timed move gives them itself),
+for the shoulder servos' feedforward.
 """
 
 from __future__ import annotations
@@ -306,21 +306,31 @@ def _drive_timing(motion: MotionConfig, arm: ArmTiming | None) -> ArmTiming | No
 
 
 def _drive_transfer(start, end, motion: MotionConfig, arm: ArmTiming, kind: str, target: int) -> Segment:
+    start, end = np.asarray(start, float), np.asarray(end, float)
+    if np.linalg.norm(end - start) <= 1e-12:  # already there (a duplicate head, an empty sequence)
+        return Segment(kind, start, end, 0.0, None, target)
     move = timed_transfer(
         tuple(start), tuple(end), motion.transfer, motion.arch_clearance, motion.blend_radius, arm
     )
-    return Segment(kind, np.asarray(start, float), np.asarray(end, float), move.duration, None, target, move)
+    return Segment(kind, start, end, move.duration, None, target, move)
 
 
 def _drive_pick(
     head: NDArray[np.float64], motion: MotionConfig, arm: ArmTiming, target: int
 ) -> list[Segment]:
     above = approach_point(head, motion)
-    move = timed_approach(tuple(above), tuple(head), motion.approach_speed, arm)
     head = np.asarray(head, float)
+    dwell = Segment("dwell", head, head, motion.dwell_time, None, target)
+    if motion.approach_distance <= 0:  # no approach: the transfer ends at the head
+        return [
+            Segment("approach", above, head, 0.0, None, target),
+            dwell,
+            Segment("retreat", head, above, 0.0, None, target),
+        ]
+    move = timed_approach(tuple(above), tuple(head), motion.approach_speed, arm)
     return [
         Segment("approach", above, head, move.duration, None, target, move),
-        Segment("dwell", head, head, motion.dwell_time, None, target),
+        dwell,
         Segment("retreat", head, above, move.duration, None, target, move, reverse=True),
     ]
 
@@ -370,7 +380,7 @@ def transfer_path(start, end, transfer: str, arch_clearance: float, blend_radius
     return arch(start, end, max(start[2], end[2]) + arch_clearance, blend_radius)
 
 
-@functools.lru_cache(maxsize=20_000)
+@functools.lru_cache(maxsize=4096)
 def timed_transfer(
     start: tuple, end: tuple, transfer: str, arch_clearance: float, blend_radius: float, arm: ArmTiming
 ) -> TimedMove:
@@ -378,7 +388,7 @@ def timed_transfer(
     return time_path(transfer_path(start, end, transfer, arch_clearance, blend_radius), arm)
 
 
-@functools.lru_cache(maxsize=5_000)
+@functools.lru_cache(maxsize=1024)
 def timed_approach(above: tuple, head: tuple, approach_speed: float, arm: ArmTiming) -> TimedMove:
     """The approach down the nozzle axis, within the gentle TCP speed; its retreat runs it backwards
     (the inverse dynamics are the same reversed in time, so is its optimal timing)."""
@@ -389,6 +399,10 @@ def pick_cycle_time(motion: MotionConfig, control_dt: float | None = None) -> fl
     """One head's approach, dwell and retreat (s) under the Cartesian timing: the same for every
     head and every order. (Under the drive timing it depends on where the head is:
     :func:`pick_cycle_times`.)"""
+    if motion.timing != "cartesian":
+        raise ValueError(
+            "pick_cycle_time is the Cartesian timing's; use pick_cycle_times for motion.timing = 'drive'"
+        )
     approach = on_control_grid(
         rest_to_rest_duration(motion.approach_distance, approach_limits(motion)), control_dt
     )
@@ -406,6 +420,8 @@ def pick_cycle_times(
     drive = _drive_timing(motion, arm)
     if drive is None:
         return np.full(len(heads), pick_cycle_time(motion, control_dt))
+    if motion.approach_distance <= 0:
+        return np.full(len(heads), float(on_control_grid(motion.dwell_time, control_dt)))
     above = heads + np.array([0.0, 0.0, motion.approach_distance])
     approach = batch_durations(
         [line(a, h) for a, h in zip(above, heads, strict=True)], drive, path_speed=motion.approach_speed
@@ -418,11 +434,6 @@ def _transfer_times(
 ) -> NDArray[np.float64]:
     """(K, K) transfer times between points (approach points, home first), symmetric."""
     drive = _drive_timing(motion, arm)
-    tl = transfer_limits(motion)
-
-    def timed(distance: NDArray[np.float64]) -> NDArray[np.float64]:
-        return on_control_grid(rest_to_rest_duration(distance, tl), control_dt)
-
     if drive is not None:
         # The inverse dynamics are the same reversed in time: one timing per unordered pair.
         i, j = np.triu_indices(len(points), k=1)
@@ -433,6 +444,11 @@ def _transfer_times(
         matrix = np.zeros((len(points), len(points)))
         matrix[i, j] = matrix[j, i] = on_control_grid(batch_durations(paths, drive), control_dt)
         return matrix
+    tl = transfer_limits(motion)
+
+    def timed(distance: NDArray[np.float64]) -> NDArray[np.float64]:
+        return on_control_grid(rest_to_rest_duration(distance, tl), control_dt)
+
     if motion.transfer == "direct":
         return timed(np.linalg.norm(points[:, None] - points[None], axis=-1))
     z = points[:, 2]

@@ -155,6 +155,9 @@ class ExecutionResult:
     saturated_time_s: float
     """How long some shoulder's torque sat at its drive's limit during the picks (s): where the
     physics could not follow the plan and lagged it."""
+    worst_shoulder_rms_torque_n_m: float
+    """The RMS torque of the shoulder that worked hardest over the picks (N m): what heats its motor,
+    against the drive's rated torque."""
     chassis_energy_j: float
     """Chassis drive work while the picks ran (the servo holding the stop), J."""
     chassis_x: float
@@ -201,6 +204,7 @@ class ExecutionResult:
             "rms_shoulder_torque_n_m": self.rms_shoulder_torque_n_m,
             "peak_shoulder_torque_n_m": self.peak_shoulder_torque_n_m,
             "saturated_time_s": self.saturated_time_s,
+            "worst_shoulder_rms_torque_n_m": self.worst_shoulder_rms_torque_n_m,
             "energy_j": self.energy_j,
             # The keys a run's JSON has always had: without a drive, the chassis's work is its servo's.
             "drive_time_s": self.started_at_s,
@@ -290,7 +294,8 @@ class StopOutcome:
     saturated_time_s: float = 0.0
     """How long some shoulder sat at its drive's limit during the drive and the picks (s)."""
     rms_shoulder_torque_n_m: float = 0.0
-    """RMS shoulder torque of the picks (N m): what heats the motor, against its rated torque."""
+    """RMS torque of the shoulder that worked hardest in the picks (N m): what heats its motor,
+    against the drive's rated torque."""
 
     WALL_CLOCK: typing.ClassVar[tuple[str, ...]] = ("planning_time_s",)
     """Fields measured on the computer's clock; everything else is the same for the same seed."""

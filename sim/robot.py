@@ -78,9 +78,9 @@ class DeltaGeometry:
     max_joint_acceleration: float = 50.0
     """Shoulder acceleration limit (rad/s^2)."""
     max_joint_jerk: float = 5000.0
-    """Shoulder jerk limit (rad/s^3). The drive timing's moving average lasts
-    2 x max_joint_acceleration / max_joint_jerk (20 ms) so that a switch from full acceleration to
-    full braking stays within it (sim.topp); assumed, a fraction of what servo current loops allow."""
+    """Shoulder jerk (rad/s^3) that sets the drive timing's moving average, 2 x max_joint_acceleration
+    / max_joint_jerk (20 ms): the jerk along the path stays within it, the path's curvature adds up to
+    about 1.4x more (sim.topp). Assumed; not a constraint of the timing."""
     workspace_radius: float = 0.30
     """Radius of the workspace cylinder around the base z axis (m)."""
     workspace_height: float = 0.30

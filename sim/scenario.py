@@ -423,6 +423,10 @@ def _coerce(value: object, annotation: object, key: str, source: str) -> object:
         if not isinstance(value, str):
             raise ScenarioError(f"{source}: {key} = {value!r}: expected a string")
         return value
+    if annotation is bool:
+        if not isinstance(value, bool):
+            raise ScenarioError(f"{source}: {key} = {value!r}: expected true or false")
+        return value
     if origin is tuple:
         if not isinstance(value, list):
             raise ScenarioError(f"{source}: {key} = {value!r}: expected an array")

@@ -65,7 +65,9 @@ STOP_COLUMNS = {
     "diverged": Column(bool, "the physics stopped at this stop (the reason is in results.json)"),
     "peak_shoulder_torque_n_m": Column(float, "largest shoulder torque of the drive and the picks (N m)", 4),
     "saturated_time_s": Column(float, "time some shoulder sat at its drive's limit, drive and picks (s)", 6),
-    "rms_shoulder_torque_n_m": Column(float, "RMS shoulder torque of the picks, against the rated (N m)", 4),
+    "rms_shoulder_torque_n_m": Column(
+        float, "RMS torque of the hardest-working shoulder in the picks (N m)", 4
+    ),
 }
 """results.csv: one row per run and stop, physics only, so the same for the same seed."""
 
@@ -90,7 +92,9 @@ RUN_COLUMNS = {
     "completed": Column(bool, "the physics completed every stop"),
     "peak_shoulder_torque_n_m": Column(float, "largest shoulder torque of any stop (N m)", 4),
     "saturated_time_s": Column(float, "time some shoulder sat at its drive's limit, all stops (s)", 6),
-    "rms_shoulder_torque_n_m": Column(float, "RMS shoulder torque over all stops' picks (N m)", 4),
+    "rms_shoulder_torque_n_m": Column(
+        float, "stops' hardest-working shoulder RMS torque, over all picks (N m)", 4
+    ),
     "planning_time_s": Column(float, "the computer's clock: planning over all stops (s)", 6),
     "wall_time_s": Column(float, "the computer's clock: the whole run (s)", 6),
 }

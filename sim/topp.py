@@ -1,9 +1,10 @@
 """Time-optimal timing of a TCP path under what the shoulders can do (``motion.timing = "drive"``).
 
-A path (sim.paths) is mapped to joint space exactly: closed-form IK of its
-points and ``q' = J^-1 p'``, ``q'' = J^-1 (p'' - J' q')`` from its closed-form
-derivatives. Its timing law ``s(t)`` is the time-optimal one under, at grid
-points at most 4 mm apart (8 on each blend, whose ends are grid points):
+A path (sim.paths) is mapped to joint space by closed-form IK of its points and
+``q' = J^-1 p'``, ``q'' = J^-1 (p'' - J' q')`` from its closed-form derivatives
+(``J' q'`` by a forward difference). Its timing law ``s(t)`` is the time-optimal
+one under, at grid points at most 4 mm apart (8 at least on each piece, whose
+ends are grid points):
 
 * each shoulder's speed limit (``robot.max_joint_velocity``) and, where the
   path asks for it, a TCP speed limit (the gentle approach to a flower);
@@ -30,10 +31,14 @@ trajectory planning with time- and frequency-domain specifications", Control
 Eng. Practice 20(12)), ``s(t)`` is passed through a moving average of length
 ``T_f = 2 max_joint_acceleration / max_joint_jerk`` (20 ms by default): the
 path is unchanged, the move lasts exactly ``T_f`` longer, and ``s``'s jerk is
-the change of ``sddot`` over the window divided by ``T_f``, so a switch from
-full acceleration to full braking (a change of ``2 a``) stays within
-``max_joint_jerk`` along the path's direction (the joint jerk adds the path's
-own curvature terms). Averaging mixes the speeds of neighbouring points, so it
+the change of ``sddot`` over the window divided by ``T_f``. Jerk is not a
+constraint here: ``max_joint_jerk`` sets the window, so that the part of a
+joint's jerk along the path (``q'`` times the jerk of ``s``) stays within it even
+where a profile switches from full acceleration to full braking; the path's
+curvature adds to that, and the joint jerk of random arches peaks at 1.6x
+``max_joint_jerk`` (median over 40 arches) and 2.4x at most, for a few
+milliseconds a move, which the servo loop follows (tracking error under 2 mm,
+benchmarks/bench_drives.py). Averaging mixes the speeds of neighbouring points, so it
 can lift acceleration, speed or torque a little above a limit where the limit
 changes along the path, most on the blends: there the timing keeps 10 % of the
 acceleration limit back, and the filtered move is checked every millisecond
@@ -62,11 +67,15 @@ from safpick.sim.dynamics import ArmDynamics, LumpedDynamics
 from safpick.sim.paths import TcpPath, sample_alike
 from safpick.sim.robot import DeltaGeometry, fk, ik, jacobian
 
-MATRIX_LINE_SPACING = 0.02
-MATRIX_BLEND_STEPS = 10
+MATRIX_LINE_SPACING = 0.015
+MATRIX_BLEND_STEPS = 12
 """The batched timing of the time matrix: a line's grid steps at most this far apart (m), rounded up
 to a multiple of 4 (so that paths fall into few batches), and so many steps on each blend."""
-RETIME_ATTEMPTS = 6
+RETIME_ATTEMPTS = 8
+"""Retimings of a filtered move that overshot a limit, at most (each lowers that limit there)."""
+CHECK_SHARE = 0.99
+"""A filtered move, sampled every millisecond, must stay within this share of every limit, so that
+between the samples (up to 0.84 % more, measured at 0.25 ms) the limits themselves hold."""
 
 
 @dataclass(frozen=True)
@@ -90,7 +99,7 @@ class ArmTiming:
 
     @classmethod
     def of(
-        cls, geometry: DeltaGeometry, dynamics: ArmDynamics, drive: ShoulderDrive, torque_share: float = 1.0
+        cls, geometry: DeltaGeometry, dynamics: ArmDynamics, drive: ShoulderDrive, torque_share: float
     ) -> ArmTiming:
         """``torque_share`` of the drive's envelope is planned with (motion.torque_share); friction
         is taken off what is left."""
@@ -467,11 +476,6 @@ class JointPath:
         s = np.asarray(s, dtype=np.float64).ravel()
         return joint_derivatives(self.geometry, self.path.at(s), self.path.at(s, 1), self.path.at(s, 2))
 
-    def __call__(self, s: ArrayLike, order: int = 0) -> NDArray[np.float64]:
-        """``q`` (order 0), ``q'`` or ``q''`` (N, 3), as toppra reads a path."""
-        found = self.samples(s)
-        return (found.q, found.dq, found.ddq)[order]
-
 
 BLEND_ACCELERATION_SHARE = 0.9
 """Of the acceleration limit, what the timing may use on a blend: the filter averages the speed
@@ -516,34 +520,26 @@ def toppra_speeds(
     return np.maximum(sdot, 0.0)
 
 
-def torque_use(arm: ArmTiming, samples: PathSamples, grid: NDArray, sdot: NDArray) -> NDArray[np.float64]:
-    """(..., N) the largest share of its drive's true envelope any shoulder uses at each grid point
-    under the path speeds ``sdot`` (constant ``sddot`` between points)."""
-    x = sdot**2
-    step = np.diff(grid, axis=-1)
-    u = np.concatenate([np.diff(x, axis=-1) / (2 * step), np.zeros_like(x[..., :1])], axis=-1)
-    shape = samples.q.shape
-    flat = lambda v: v.reshape(-1, 3)  # noqa: E731
-    a, b, c = (
-        v.reshape(shape)
-        for v in arm.model.path_coefficients(
-            flat(samples.q),
-            flat(samples.dq),
-            flat(samples.ddq),
-            samples.jac.reshape(-1, 3, 3),
-            flat(samples.d_tcp),
-            flat(samples.dd_tcp),
-            gravity=arm.carries_weight,
+def torque_bound(rows: _Rows, x: NDArray[np.float64], ds: NDArray[np.float64]) -> NDArray[np.bool_]:
+    """(...,) whether the timing ``x = sdot^2`` (..., N) runs into the linearised torque rows anywhere:
+    each stage's rows at its start and, with the same ``sddot``, at its end (so a path and its
+    reverse are judged alike)."""
+    u = np.diff(x, axis=-1) / (2 * ds)
+    torque = slice(3, 6)  # the rows after the three acceleration rows
+
+    def worst(k: slice, xs: NDArray) -> NDArray:
+        alpha, plus, minus = (
+            rows.alpha[..., k, torque],
+            rows.gamma_plus[..., k, torque],
+            rows.gamma_minus[..., k, torque],
         )
-    )
-    torque = a * u[..., None] + b * x[..., None] + c
-    limit = np.maximum(arm.torque_limit(samples.dq * sdot[..., None]), 1e-9)
-    return np.max(np.abs(torque) / limit, axis=-1)
+        up = alpha * u[..., None] + rows.beta_plus[..., k, torque] * xs[..., None] + plus
+        down = -alpha * u[..., None] + rows.beta_minus[..., k, torque] * xs[..., None] + minus
+        # Relative to the torque the row allows at rest: active within 1 % of it.
+        return np.maximum(up / np.maximum(-plus, 1e-9), down / np.maximum(-minus, 1e-9)).max(axis=(-2, -1))
 
-
-TANGENT_REFINE_USE = 0.9
-"""A timing that takes more than this share of a drive's envelope somewhere is timed again with
-the envelope linearised at the speeds it found (exact there)."""
+    start, end = slice(0, -1), slice(1, None)
+    return np.maximum(worst(start, x[..., :-1]), worst(end, x[..., 1:])) > -0.01
 
 
 def _timed_speeds(
@@ -553,9 +549,9 @@ def _timed_speeds(
 
     The envelope's tangent at the largest speed is a bound everywhere but loose at low speed, which
     a weak drive needs to hold the arm: where it finds no timing, the tangent at a fifth of that
-    speed is tried. Where the torque comes near the envelope, the path is timed once more with the
-    tangent at the speeds found: that timing is feasible there (each tangent is a bound), so the
-    new one is at least as fast, and exact where it runs at those speeds."""
+    speed is tried. Where the timing runs into the linearised torque rows, the path is timed once
+    more with the tangent at the speeds found: that timing is feasible there (each tangent is a
+    bound), so the new one is at least as fast, and exact where it runs at those speeds."""
     samples = joints.samples(grid)
     x_max = _constraint_rows(arm, samples, path_speed, scale).x_max
     tangent = None
@@ -566,11 +562,11 @@ def _timed_speeds(
     if sdot is None:
         path = joints.path
         raise ValueError(
-            f"the drives cannot move the arm along a {path.kind} from {path.start.round(4).tolist()} to "
-            f"{path.end.round(4).tolist()} (time-optimal parameterisation found no feasible timing): "
-            "the drives are too weak to hold the arm there"
+            f"the drives cannot move the arm along the {path.kind} from {path.start.round(4).tolist()} to "
+            f"{path.end.round(4).tolist()}: no timing within their torque (raise "
+            "robot.drive.motor_peak_torque or gearbox_ratio, or motion.torque_share)"
         )
-    if torque_use(arm, samples, grid, sdot).max() > TANGENT_REFINE_USE:
+    if torque_bound(_constraint_rows(arm, samples, path_speed, scale, tangent), sdot**2, np.diff(grid)):
         found = np.maximum(sdot**2, 1e-6 * x_max)
         refined = toppra_speeds(joints, grid, arm, path_speed, scale, found)
         if refined is not None:
@@ -590,11 +586,12 @@ def time_path(path: TcpPath, arm: ArmTiming, path_speed: float | None = None) ->
     move = TimedMove(joints, grid, sdot, arm.filter_time, scale.copy())
     for _ in range(RETIME_ATTEMPTS):
         s, sd, ratios = limit_ratios(move, arm, path_speed)
-        if not np.any(ratios > 1.0 + 1e-9):
+        ratios = ratios / CHECK_SHARE
+        if not np.any(ratios > 1.0):
             return move
         # Tighten the limit that was overshot where the filter's window saw it, and retime.
         for kind in range(3):
-            over = ratios[:, kind] > 1.0 + 1e-9
+            over = ratios[:, kind] > 1.0
             window = sd[over, None] * arm.filter_time + np.diff(grid).max()
             reach = np.abs(grid[None, :] - s[over, None]) <= window
             factor = np.where(reach, 1.0 / (ratios[over, kind, None] * 1.001), 1.0)
@@ -623,11 +620,6 @@ def limit_ratios(
     accel = np.abs(qdd).max(axis=1) / arm.max_acceleration
     torque = np.max(np.abs(arm.torques(q, qd, qdd)) / np.maximum(arm.torque_limit(qd), 1e-9), axis=1)
     return s, sd, np.stack([speed, accel, torque], axis=1)
-
-
-def limit_excess(move: TimedMove, arm: ArmTiming, path_speed: float | None = None) -> float:
-    """The largest ratio of what ``move`` asks to what is allowed: <= 1 when every limit holds."""
-    return float(limit_ratios(move, arm, path_speed)[2].max())
 
 
 BIG = 1e30
@@ -786,7 +778,10 @@ def _batch_speeds_squared(
             _constraint_rows(arm, found, path_speed, scale, tangent)[failed], ds[failed]
         )
     near = ~_stuck(x)
-    near[near] = torque_use(arm, found[near], grid[near], np.sqrt(x[near])).max(axis=1) > TANGENT_REFINE_USE
+    used = _constraint_rows(
+        arm, found, path_speed, scale, np.where(failed[:, None], rows.x_max / 25, rows.x_max)
+    )
+    near[near] = torque_bound(used[near], x[near], ds[near])
     if near.any():
         tangent = np.maximum(x, 1e-6 * rows.x_max)
         refined = parameterise_batch(_constraint_rows(arm, found, path_speed, scale, tangent)[near], ds[near])

@@ -79,9 +79,6 @@ class StopRun:
     def real_time_factor(self) -> float:
         return self.execution.executed_time_s / self.wall_time_s if self.wall_time_s else float("nan")
 
-    def _effort_lines(self) -> list[str]:
-        return _effort_line(self.execution, self.cell.scenario.drive)
-
     def lines(self, replay_time_s: float | None = None) -> list[str]:
         """The report ``safpick run`` prints; ``replay_time_s``: the replay's writing time, if one was."""
         ex, stop = self.execution, self.stop
@@ -105,13 +102,13 @@ class StopRun:
             "plant parts other than the head being picked",
             f"tracking  max {ex.max_tracking_error_mm:.2f} mm, RMS {ex.rms_tracking_error_mm:.2f} mm; "
             f"loop gap max {ex.max_loop_violation_mm:.3f} mm",
-            *self._effort_lines(),
+            *_effort_lines(ex, self.cell.scenario.drive),
             speed,
             *([f"diverged  {ex.diverged}"] if ex.diverged else []),
         ]
 
 
-def _effort_line(ex: ExecutionResult, drive: ShoulderDrive) -> list[str]:
+def _effort_lines(ex: ExecutionResult, drive: ShoulderDrive) -> list[str]:
     """The shoulders' effort; a gearmotor's against its rated (thermal) and peak torque."""
     effort = (
         f"effort    RMS shoulder torque {ex.rms_shoulder_torque_n_m:.2f} N m, peak "
@@ -120,10 +117,11 @@ def _effort_line(ex: ExecutionResult, drive: ShoulderDrive) -> list[str]:
     )
     if not drive.is_gearmotor:
         return [effort]
-    share = ex.rms_shoulder_torque_n_m / drive.rated_torque
+    share = ex.worst_shoulder_rms_torque_n_m / drive.rated_torque
     lines = [
         effort,
-        f"          drive: RMS {100 * share:.0f}% of its rated {drive.rated_torque:.1f} N m, peak "
+        f"          drive: hardest-working shoulder's RMS {100 * share:.0f}% of the rated "
+        f"{drive.rated_torque:.1f} N m, peak "
         f"{100 * ex.peak_shoulder_torque_n_m / drive.peak_torque:.0f}% of its {drive.peak_torque:.1f} N m",
     ]
     if share > 1:
@@ -423,5 +421,5 @@ def _stop_outcome(row: int, stop_index: int, drive: DriveResult, picks: _Picks |
         diverged=execution.diverged or "",
         peak_shoulder_torque_n_m=max(drive.peak_shoulder_torque_n_m, execution.peak_shoulder_torque_n_m),
         saturated_time_s=drive.saturated_time_s + execution.saturated_time_s,
-        rms_shoulder_torque_n_m=execution.rms_shoulder_torque_n_m,
+        rms_shoulder_torque_n_m=execution.worst_shoulder_rms_torque_n_m,
     )

@@ -41,8 +41,8 @@ from safpick.sim.topp import (
 
 GEOMETRY = DeltaGeometry()
 GEARMOTOR = ShoulderDrive(model="gearmotor")
-ARM = ArmTiming.of(GEOMETRY, ArmDynamics(), GEARMOTOR)
 DRIVE = MotionConfig(timing="drive")
+ARM = ArmTiming.of(GEOMETRY, ArmDynamics(), GEARMOTOR, DRIVE.torque_share)
 DT = 0.002
 
 
@@ -68,7 +68,7 @@ def test_the_played_reference_keeps_every_joint_limit(drive):
     """Along a whole plan (arches, approaches, retreats), sampled at the control step: joint speed,
     acceleration and torque (the lumped inverse dynamics, weight included) stay within their
     limits. With the small drive (15 % of the torque) the torque is what binds, and still holds."""
-    arm = ArmTiming.of(GEOMETRY, ArmDynamics(), drive)
+    arm = ArmTiming.of(GEOMETRY, ArmDynamics(), drive, DRIVE.torque_share)
     rng = np.random.default_rng(4)
     heads = random_workspace_points(GEOMETRY, 10, rng)
     plan = plan_motion(heads, rng.permutation(10), GEOMETRY.home_tcp, DRIVE, DT, arm)
@@ -162,12 +162,14 @@ def test_the_batched_passes_equal_toppra_on_the_same_grid():
 
 FAST_ARM = DeltaGeometry(max_joint_velocity=15.0, max_joint_acceleration=300.0, max_joint_jerk=30000.0)
 SMALL_DRIVE = dataclasses.replace(GEARMOTOR, motor_peak_torque=0.446, motor_rated_torque=0.127)
+MARGINAL_DRIVE = dataclasses.replace(GEARMOTOR, motor_peak_torque=0.35, motor_rated_torque=0.1)
+"""Just strong enough to hold the arm everywhere (3.98 N m to plan with, 3.19 N m to hold)."""
 
 
 @pytest.mark.parametrize(
     "geometry, drive",
-    [(GEOMETRY, GEARMOTOR), (FAST_ARM, SMALL_DRIVE)],
-    ids=["default", "fast arm, drive 0.1x: torque binds"],
+    [(GEOMETRY, GEARMOTOR), (FAST_ARM, SMALL_DRIVE), (GEOMETRY, MARGINAL_DRIVE)],
+    ids=["default", "fast arm, drive 0.1x: torque binds", "a drive that barely holds the arm"],
 )
 def test_the_time_matrix_matches_the_full_timing_within_two_percent(geometry, drive):
     """Every entry of the drive-timed matrix (transfer and pick cycle, on the control grid) against
@@ -203,7 +205,55 @@ def test_the_time_matrix_of_fifty_heads_is_one_batch():
     matrix = time_cost_matrix(heads, GEOMETRY.home_tcp, DRIVE, DT, arm=ARM)
     off = ~np.eye(51, dtype=bool)
     assert np.all(np.isfinite(matrix)) and np.all(matrix[off] > 0)
-    np.testing.assert_allclose(matrix[1:, 1:] - np.diag(np.diag(matrix[1:, 1:])), matrix[1:, 1:], atol=0)
+    # Transfers are timed once per pair (the timing is the same reversed): symmetric without picks.
+    transfers = time_cost_matrix(heads, GEOMETRY.home_tcp, DRIVE, DT, include_pick=False, arm=ARM)
+    np.testing.assert_array_equal(transfers, transfers.T)
+
+
+@pytest.mark.parametrize("drive", [GEARMOTOR, MARGINAL_DRIVE], ids=["default", "barely holds the arm"])
+def test_a_path_takes_as_long_backwards(drive):
+    """The inverse dynamics are the same reversed in time, so is the optimal timing: the matrix times
+    each pair once and a retreat runs its approach backwards. The full timing agrees within 1 %
+    forwards and backwards, also where the torque binds (where the envelope is linearised where the
+    timing runs, in both directions alike)."""
+    arm = ArmTiming.of(GEOMETRY, ArmDynamics(), drive, DRIVE.torque_share)
+    points = random_workspace_points(GEOMETRY, 16, np.random.default_rng(11)) + np.array([0.0, 0.0, 0.03])
+    for a, b in points.reshape(8, 2, 3):
+        forwards = time_path(transfer_path(a, b, "arch", 0.04, 0.03), arm).duration
+        backwards = time_path(transfer_path(b, a, "arch", 0.04, 0.03), arm).duration
+        assert backwards == pytest.approx(forwards, rel=0.01)
+
+
+def test_duplicate_heads_an_empty_sequence_and_no_approach_are_holds():
+    """Moves of no length under the drive timing are holds of no time, as under the Cartesian one."""
+    head = random_workspace_points(GEOMETRY, 1, np.random.default_rng(12))[0]
+    twice = plan_motion(np.array([head, head]), np.array([0, 1]), GEOMETRY.home_tcp, DRIVE, DT, ARM)
+    once = plan_motion(np.array([head]), np.array([0]), GEOMETRY.home_tcp, DRIVE, DT, ARM)
+    # The second pick of the same head: no transfer, one more approach, dwell and retreat.
+    cycle = sum(
+        float(on_control_grid(s.duration, DT))
+        for s in once.segments
+        if s.kind in ("approach", "dwell", "retreat")
+    )
+    assert twice.duration == pytest.approx(once.duration + cycle, abs=1e-9)
+    assert [s.duration for s in twice.segments if s.kind == "transfer"][1] == 0.0
+    joint_reference(twice, GEOMETRY, DT)  # plays
+    empty = plan_motion(np.zeros((0, 3)), np.zeros(0, dtype=np.int64), GEOMETRY.home_tcp, DRIVE, DT, ARM)
+    assert empty.duration == 0.0 and joint_reference(empty, GEOMETRY, DT).q.shape[1] == 3
+    flat = dataclasses.replace(DRIVE, approach_distance=0.0)
+    plan = plan_motion(np.array([head]), np.array([0]), GEOMETRY.home_tcp, flat, DT, ARM)
+    matrix = time_cost_matrix(np.array([head]), GEOMETRY.home_tcp, flat, DT, arm=ARM)
+    assert matrix[0, 1] + matrix[1, 0] == pytest.approx(plan.duration, rel=0.02)
+
+
+def test_direct_transfers_under_the_drive_timing():
+    """transfer = 'direct' is one straight move per transfer, and faster than the arch."""
+    heads = random_workspace_points(GEOMETRY, 6, np.random.default_rng(13))
+    direct = dataclasses.replace(DRIVE, transfer="direct")
+    fast = plan_motion(heads, np.arange(6), GEOMETRY.home_tcp, direct, DT, ARM)
+    slow = plan_motion(heads, np.arange(6), GEOMETRY.home_tcp, DRIVE, DT, ARM)
+    assert all(s.move.joints.path.kind == "line" for s in fast.segments if s.move is not None)
+    assert fast.duration < slow.duration
 
 
 def test_the_lumped_model_predicts_the_torques_the_physics_takes():
@@ -264,6 +314,11 @@ def test_the_lumped_model_predicts_the_torques_the_physics_takes():
             "motion.blend_radius applies only with motion.timing = 'drive'",
         ),
         ("[motion]\nblend_radius = 0", "motion.blend_radius must be positive, got 0"),
+        ("[motion]\ntorque_share = 1.5", "motion.torque_share must lie in (0, 1], got 1.5"),
+        (
+            "[robot.drive]\ngravity_compensation = 1",
+            "robot.drive.gravity_compensation = 1: expected true or false",
+        ),
         ("[robot.drive]\nmotor_peak_torque = 0.05\nmotor_rated_torque = 0.01", "the shoulders need up to"),
     ],
 )
