@@ -42,9 +42,11 @@ import numpy as np
 from numpy.typing import NDArray
 from ruckig import InputParameter, Result, Ruckig, Trajectory
 
+from safpick.sim.drive_limits import ArmTiming
 from safpick.sim.paths import TcpPath, arch, line
 from safpick.sim.robot import DeltaGeometry, ik, jacobian
-from safpick.sim.topp import ArmTiming, TimedMove, batch_durations, time_path
+from safpick.sim.topp import TimedMove, time_path
+from safpick.sim.topp_batch import batch_durations
 
 TIMINGS = ("drive", "cartesian")
 

@@ -37,6 +37,7 @@ import numpy as np
 from safpick.sim.arm_model import ChassisGeometry, SimConfig
 from safpick.sim.atomic import read_user_text
 from safpick.sim.detections import CsvField, CsvFieldConfig, read_heads, read_text
+from safpick.sim.drive_limits import ArmTiming
 from safpick.sim.drives import ShoulderDrive
 from safpick.sim.dynamics import ArmDynamics, holding_torques
 from safpick.sim.field import ExplicitFieldConfig, SampledFieldConfig, UnitCubeMapping
@@ -44,7 +45,6 @@ from safpick.sim.motion import MotionConfig, motion_envelope
 from safpick.sim.robot import DeltaGeometry, Reach, check_reach, ik, workspace_grid
 from safpick.sim.rows import TrialConfig
 from safpick.sim.shipped import SCENARIO_DIR
-from safpick.sim.topp import ArmTiming
 
 DEFAULT_SCENARIO = "field-yuhong1"
 

@@ -46,193 +46,34 @@ against every limit (torque by the same inverse dynamics); where one is still
 exceeded, that limit is lowered by the excess around that place and the path
 retimed.
 
-:func:`transfer_durations` times many paths at once for the planners' time
-matrix: the same constraints on a coarser grid, and TOPP-RA's backward
-(controllable sets) and forward (greedy) passes written out in numpy across all
-paths, since a library call per pair would take seconds at n = 50.
-tests/test_topp.py holds it to the full timing within the stated error.
+The planners' time matrix uses the same constraints batched across all pairs
+(sim.topp_batch).
 """
 
 from __future__ import annotations
 
-import dataclasses
 import functools
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import NDArray
 
-from safpick.sim.drives import ShoulderDrive
-from safpick.sim.dynamics import ArmDynamics, LumpedDynamics
-from safpick.sim.paths import TcpPath, sample_alike
-from safpick.sim.robot import DeltaGeometry, fk, ik, jacobian
+from safpick.sim.drive_limits import (
+    ArmTiming,
+    constraint_rows,
+    initial_scale,
+    stuck,
+    torque_bound,
+)
+from safpick.sim.joint_path import JointPath
+from safpick.sim.paths import TcpPath
+from safpick.sim.robot import fk
 
-MATRIX_LINE_SPACING = 0.015
-MATRIX_BLEND_STEPS = 12
-"""The batched timing of the time matrix: a line's grid steps at most this far apart (m), rounded up
-to a multiple of 4 (so that paths fall into few batches), and so many steps on each blend."""
 RETIME_ATTEMPTS = 8
 """Retimings of a filtered move that overshot a limit, at most (each lowers that limit there)."""
 CHECK_SHARE = 0.99
 """A filtered move, sampled every millisecond, must stay within this share of every limit, so that
 between the samples (up to 0.84 % more, measured at 0.25 ms) the limits themselves hold."""
-
-
-@dataclass(frozen=True)
-class ArmTiming:
-    """What the timing may ask of the shoulders, and the model that says what it costs them."""
-
-    model: LumpedDynamics
-    max_speed: float
-    """rad/s, each shoulder."""
-    max_acceleration: float
-    """rad/s^2, each shoulder."""
-    torque_at_rest: float
-    """N m the timing may use for motion and weight at standstill: its share of the drive's peak, less
-    the Coulomb friction."""
-    torque_per_speed: float
-    """N m per rad/s the drive loses with speed: its envelope's slope plus its viscous friction."""
-    carries_weight: bool
-    """False when MuJoCo holds the weight outside the actuators (gravity compensation)."""
-    filter_time: float
-    """The moving average that limits jerk (s)."""
-
-    @classmethod
-    def of(
-        cls, geometry: DeltaGeometry, dynamics: ArmDynamics, drive: ShoulderDrive, torque_share: float
-    ) -> ArmTiming:
-        """``torque_share`` of the drive's envelope is planned with (motion.torque_share); friction
-        is taken off what is left."""
-        if drive.is_gearmotor:
-            share = torque_share * drive.peak_torque
-            at_rest = share - drive.coulomb_friction
-            per_speed = share / drive.no_load_speed + drive.viscous_friction
-            weight = not drive.gravity_compensation
-        else:  # the first stage's servos: a clamp, no envelope, the weight held by MuJoCo
-            at_rest, per_speed = torque_share * dynamics.max_torque, dynamics.shoulder_damping
-            weight = False
-        return cls(
-            model=LumpedDynamics.of(geometry, dynamics, drive),
-            max_speed=geometry.max_joint_velocity,
-            max_acceleration=geometry.max_joint_acceleration,
-            torque_at_rest=at_rest,
-            torque_per_speed=per_speed,
-            carries_weight=weight,
-            filter_time=2 * geometry.max_joint_acceleration / geometry.max_joint_jerk,
-        )
-
-    @property
-    def geometry(self) -> DeltaGeometry:
-        return self.model.geometry
-
-    def torque_limit(self, qdot: NDArray[np.float64]) -> NDArray[np.float64]:
-        """What each shoulder may use at rates ``qdot`` (N m)."""
-        return self.torque_at_rest - self.torque_per_speed * np.abs(qdot)
-
-    def torques(self, q: NDArray, qd: NDArray, qdd: NDArray) -> NDArray[np.float64]:
-        return self.model.torques(q, qd, qdd, gravity=self.carries_weight)
-
-
-@dataclass(frozen=True)
-class _Rows:
-    """Linear constraints at each grid point, in pairs: ``alpha u + beta_plus x + gamma_plus <= 0`` and
-    ``-alpha u + beta_minus x + gamma_minus <= 0`` for ``u = sddot``, ``x = sdot^2`` (each (..., N, m):
-    acceleration and torque of each shoulder), and ``x <= x_max`` (..., N) from the speed limits."""
-
-    alpha: NDArray[np.float64]
-    beta_plus: NDArray[np.float64]
-    gamma_plus: NDArray[np.float64]
-    beta_minus: NDArray[np.float64]
-    gamma_minus: NDArray[np.float64]
-    x_max: NDArray[np.float64]
-
-    def __getitem__(self, paths: NDArray) -> _Rows:
-        """The rows of some paths of a batch (a mask or indices on the first axis)."""
-        return _Rows(*(getattr(self, f.name)[paths] for f in dataclasses.fields(self)))
-
-    def canonical(self) -> tuple[NDArray, NDArray, NDArray]:
-        """toppra's ``a u + b x + c <= 0`` (..., N, 2m)."""
-        return (
-            np.concatenate([self.alpha, -self.alpha], axis=-1),
-            np.concatenate([self.beta_plus, self.beta_minus], axis=-1),
-            np.concatenate([self.gamma_plus, self.gamma_minus], axis=-1),
-        )
-
-    def stages(self, ds: NDArray[np.float64]) -> tuple[NDArray, NDArray, NDArray]:
-        """Rows ``a u + b x + c <= 0`` of each stage in TOPP-RA's interpolation scheme: point i's
-        rows, and point i+1's rows at ``x + 2 ds u`` (the last point repeats its own); ``ds`` is
-        (..., N-1), the result (..., N, 4m) with the plus rows first, so the two halves pair up."""
-
-        def after(v: NDArray[np.float64]) -> NDArray[np.float64]:
-            return np.concatenate([v[..., 1:, :], v[..., -1:, :]], axis=-2)
-
-        step = 2 * np.concatenate([ds, np.zeros_like(ds[..., -1:])], axis=-1)[..., None]
-        a_plus, a_minus = self.alpha, -self.alpha
-        return (
-            np.concatenate(
-                [
-                    a_plus,
-                    after(a_plus) + step * after(self.beta_plus),
-                    a_minus,
-                    after(a_minus) + step * after(self.beta_minus),
-                ],
-                axis=-1,
-            ),
-            np.concatenate(
-                [self.beta_plus, after(self.beta_plus), self.beta_minus, after(self.beta_minus)], axis=-1
-            ),
-            np.concatenate(
-                [self.gamma_plus, after(self.gamma_plus), self.gamma_minus, after(self.gamma_minus)], axis=-1
-            ),
-        )
-
-
-def _constraint_rows(
-    arm: ArmTiming,
-    path: PathSamples,
-    path_speed: float | None,
-    scale: NDArray[np.float64] | float = 1.0,
-    tangent: NDArray[np.float64] | None = None,
-) -> _Rows:
-    """The rows along a path sampled at its grid points (..., N), with the speed, acceleration and
-    torque limits multiplied by ``scale`` (..., N, 3) (retiming where a filtered move overshot), and
-    the drive's envelope linearised at ``x = tangent`` (..., N) (default: the largest x allowed)."""
-    q, dq, ddq = path.q, path.dq, path.ddq
-    shape = q.shape
-    scale = np.broadcast_to(np.asarray(scale, dtype=np.float64), shape)
-    speed_scale, accel_scale, torque_scale = (scale[..., k : k + 1] for k in range(3))
-    flat = lambda v: v.reshape(-1, 3)  # noqa: E731
-    with np.errstate(divide="ignore"):
-        x_max = np.min((speed_scale * arm.max_speed / np.abs(dq)) ** 2, axis=-1)
-        if path_speed is not None:
-            tcp_rate = np.linalg.norm(path.d_tcp, axis=-1)
-            x_max = np.minimum(x_max, (speed_scale[..., 0] * path_speed / tcp_rate) ** 2)
-    x_max = np.minimum(x_max, 1e6)
-    coefficients = arm.model.path_coefficients(
-        flat(q),
-        flat(dq),
-        flat(ddq),
-        path.jac.reshape(-1, 3, 3),
-        flat(path.d_tcp),
-        flat(path.dd_tcp),
-        gravity=arm.carries_weight,
-    )
-    a_tau, b_tau, c_tau = (v.reshape(shape) for v in coefficients)
-    # The envelope's tangent at x0: |qdot| <= |q'| (sqrt(x0) / 2 + x / (2 sqrt(x0))), any x0 > 0.
-    x0 = x_max if tangent is None else np.clip(tangent, 1e-8, x_max)
-    root = np.sqrt(x0)[..., None]
-    loss = torque_scale * arm.torque_per_speed * np.abs(dq)
-    available = torque_scale * arm.torque_at_rest - loss * root / 2
-    slope = loss / (2 * root)
-    limit = accel_scale * arm.max_acceleration + 0 * dq
-    return _Rows(
-        alpha=np.concatenate([dq, a_tau], axis=-1),
-        beta_plus=np.concatenate([ddq, b_tau + slope], axis=-1),
-        gamma_plus=np.concatenate([-limit, c_tau - available], axis=-1),
-        beta_minus=np.concatenate([-ddq, -b_tau + slope], axis=-1),
-        gamma_minus=np.concatenate([-limit, -c_tau - available], axis=-1),
-        x_max=x_max,
-    )
 
 
 @functools.cache
@@ -288,7 +129,7 @@ def _toppra():
             self.identical = True
 
         def compute_constraint_params(self, path, gridpoints, *args, **kwargs):
-            rows = _constraint_rows(
+            rows = constraint_rows(
                 self.arm, path.joints.samples(gridpoints), self.path_speed, self.scale, self.tangent
             )
             a, b, c = rows.canonical()
@@ -418,84 +259,6 @@ def path_grid(
     return grid
 
 
-@dataclass(frozen=True)
-class PathSamples:
-    """A path at sample points: shoulder angles and their path derivatives ``q``, ``q'``, ``q''``
-    (..., 3), the Jacobians (..., 3, 3), and the TCP's path derivatives ``p'``, ``p''`` (..., 3)."""
-
-    q: NDArray[np.float64]
-    dq: NDArray[np.float64]
-    ddq: NDArray[np.float64]
-    jac: NDArray[np.float64]
-    d_tcp: NDArray[np.float64]
-    dd_tcp: NDArray[np.float64]
-
-    def __getitem__(self, paths: NDArray) -> PathSamples:
-        """The samples of some paths of a batch (a mask or indices on the first axis)."""
-        return PathSamples(*(getattr(self, f.name)[paths] for f in dataclasses.fields(self)))
-
-
-def joint_derivatives(
-    geometry: DeltaGeometry, points: NDArray, d_points: NDArray, dd_points: NDArray
-) -> PathSamples:
-    """The path in joint space at TCP points and their path derivatives (..., 3): ``q = ik(p)``,
-    ``q' = J^-1 p'``, ``q'' = J^-1 (p'' - J' q')``."""
-    shape = points.shape
-    points, d_points, dd_points = (v.reshape(-1, 3) for v in (points, d_points, dd_points))
-    q, ok = ik(geometry, points)
-    if not np.all(ok):
-        bad = points[int(np.flatnonzero(~ok)[0])]
-        raise ValueError(f"the motion passes an unreachable point {bad.round(4).tolist()}")
-    jac = jacobian(geometry, q, points)  # the TCP is known: no forward kinematics
-    dq = np.linalg.solve(jac, d_points[..., None])[..., 0]
-    # J' q' by a forward difference along q' (the path moves the TCP by p' h there).
-    step = 1e-6
-    ahead = jacobian(geometry, q + step * dq, points + step * d_points)
-    jdot_dq = ((ahead - jac) @ dq[..., None])[..., 0] / step
-    ddq = np.linalg.solve(jac, (dd_points - jdot_dq)[..., None])[..., 0]
-    return PathSamples(
-        q.reshape(shape),
-        dq.reshape(shape),
-        ddq.reshape(shape),
-        jac.reshape(*shape, 3),
-        d_points.reshape(shape),
-        dd_points.reshape(shape),
-    )
-
-
-@dataclass(frozen=True)
-class JointPath:
-    """A TCP path in joint space, exactly: closed-form IK of its points, and the path derivatives
-    ``q' = J^-1 p'`` and ``q'' = J^-1 (p'' - J' q')``."""
-
-    path: TcpPath
-    geometry: DeltaGeometry
-
-    def samples(self, s: ArrayLike) -> PathSamples:
-        """The path at path parameters ``s`` (N,)."""
-        s = np.asarray(s, dtype=np.float64).ravel()
-        return joint_derivatives(self.geometry, self.path.at(s), self.path.at(s, 1), self.path.at(s, 2))
-
-
-BLEND_ACCELERATION_SHARE = 0.9
-"""Of the acceleration limit, what the timing may use on a blend: the filter averages the speed
-into a blend, where the path's curvature asks most of the acceleration; with 10 % held back the
-filtered move meets the limit without retiming on all but a few paths (tests/test_topp.py)."""
-
-
-def initial_scale(path: TcpPath, grid: NDArray[np.float64]) -> NDArray[np.float64]:
-    """(N, 3) limits' scale at each grid point before any retiming: the blends keep a share of the
-    acceleration limit back for the filter, which averages the speed into them."""
-    scale = np.ones((len(grid), 3))
-    offset = 0.0
-    for piece in path.pieces:
-        if len(piece.control) > 2:
-            inside = (grid >= offset - 1e-12) & (grid <= offset + piece.span + 1e-12)
-            scale[inside, 1] = BLEND_ACCELERATION_SHARE
-        offset += piece.span
-    return scale
-
-
 def toppra_speeds(
     joints: JointPath,
     grid: NDArray[np.float64],
@@ -515,31 +278,9 @@ def toppra_speeds(
     )
     algorithm.compute_parameterization(0.0, 0.0)
     sdot = algorithm.problem_data.sd_vec
-    if sdot is None or _stuck(np.asarray(sdot) ** 2):
+    if sdot is None or stuck(np.asarray(sdot) ** 2):
         return None
     return np.maximum(sdot, 0.0)
-
-
-def torque_bound(rows: _Rows, x: NDArray[np.float64], ds: NDArray[np.float64]) -> NDArray[np.bool_]:
-    """(...,) whether the timing ``x = sdot^2`` (..., N) runs into the linearised torque rows anywhere:
-    each stage's rows at its start and, with the same ``sddot``, at its end (so a path and its
-    reverse are judged alike)."""
-    u = np.diff(x, axis=-1) / (2 * ds)
-    torque = slice(3, 6)  # the rows after the three acceleration rows
-
-    def worst(k: slice, xs: NDArray) -> NDArray:
-        alpha, plus, minus = (
-            rows.alpha[..., k, torque],
-            rows.gamma_plus[..., k, torque],
-            rows.gamma_minus[..., k, torque],
-        )
-        up = alpha * u[..., None] + rows.beta_plus[..., k, torque] * xs[..., None] + plus
-        down = -alpha * u[..., None] + rows.beta_minus[..., k, torque] * xs[..., None] + minus
-        # Relative to the torque the row allows at rest: active within 1 % of it.
-        return np.maximum(up / np.maximum(-plus, 1e-9), down / np.maximum(-minus, 1e-9)).max(axis=(-2, -1))
-
-    start, end = slice(0, -1), slice(1, None)
-    return np.maximum(worst(start, x[..., :-1]), worst(end, x[..., 1:])) > -0.01
 
 
 def _timed_speeds(
@@ -553,7 +294,7 @@ def _timed_speeds(
     more with the tangent at the speeds found: that timing is feasible there (each tangent is a
     bound), so the new one is at least as fast, and exact where it runs at those speeds."""
     samples = joints.samples(grid)
-    x_max = _constraint_rows(arm, samples, path_speed, scale).x_max
+    x_max = constraint_rows(arm, samples, path_speed, scale).x_max
     tangent = None
     sdot = toppra_speeds(joints, grid, arm, path_speed, scale)
     if sdot is None:
@@ -566,7 +307,7 @@ def _timed_speeds(
             f"{path.end.round(4).tolist()}: no timing within their torque (raise "
             "robot.drive.motor_peak_torque or gearbox_ratio, or motion.torque_share)"
         )
-    if torque_bound(_constraint_rows(arm, samples, path_speed, scale, tangent), sdot**2, np.diff(grid)):
+    if torque_bound(constraint_rows(arm, samples, path_speed, scale, tangent), sdot**2, np.diff(grid)):
         found = np.maximum(sdot**2, 1e-6 * x_max)
         refined = toppra_speeds(joints, grid, arm, path_speed, scale, found)
         if refined is not None:
@@ -620,172 +361,3 @@ def limit_ratios(
     accel = np.abs(qdd).max(axis=1) / arm.max_acceleration
     torque = np.max(np.abs(arm.torques(q, qd, qdd)) / np.maximum(arm.torque_limit(qd), 1e-9), axis=1)
     return s, sd, np.stack([speed, accel, torque], axis=1)
-
-
-BIG = 1e30
-"""Stands for an unbounded ``u`` or ``x`` in the batched passes (finite, so no inf - inf)."""
-
-
-def _x_interval(a: NDArray, b: NDArray, c: NDArray) -> tuple[NDArray, NDArray]:
-    """For rows ``a u + b x + c <= 0`` (..., R): the interval ``[low, high]`` of ``x`` for which some
-    ``u`` meets every row (Fourier-Motzkin: each lower bound on ``u`` below each upper bound);
-    ``low > high`` where none does."""
-    eps = 1e-12
-    upper, lower = a > eps, a < -eps
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        inverse = np.where(upper | lower, 1 / a, 0)
-        slope, offset = -b * inverse, -c * inverse  # the bound on u is slope x + offset
-    high, low, never = _pair_bounds(slope, offset, slope, offset, lower[..., :, None] & upper[..., None, :])
-    level = ~(upper | lower)  # rows without u: b x + c <= 0
-    with np.errstate(divide="ignore", invalid="ignore"):
-        high = np.minimum(high, np.min(np.where(level & (b > eps), -c / b, BIG), axis=-1))
-        low = np.maximum(low, np.max(np.where(level & (b < -eps), -c / b, -BIG), axis=-1))
-    never |= np.any(level & (np.abs(b) <= eps) & (c > 1e-9), axis=-1)
-    return np.where(never, -BIG, low), np.where(never, -BIG, high)
-
-
-def _pair_bounds(
-    slope_low: NDArray, offset_low: NDArray, slope_up: NDArray, offset_up: NDArray, pair: NDArray | None
-) -> tuple[NDArray, NDArray, NDArray]:
-    """Bounds on ``x`` from each lower bound ``slope_low x + offset_low`` on ``u`` (..., L) lying below
-    each upper one (..., U): ``(high, low, never)`` over the pairs ``pair`` (..., L, U), all if None."""
-    eps = 1e-12
-    k = slope_low[..., :, None] - slope_up[..., None, :]
-    m = offset_low[..., :, None] - offset_up[..., None, :]
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        bound = -m / k
-    positive, negative = k > eps, k < -eps
-    if pair is not None:
-        positive, negative = positive & pair, negative & pair
-    high = np.min(np.where(positive, bound, BIG), axis=(-2, -1))
-    low = np.max(np.where(negative, bound, -BIG), axis=(-2, -1))
-    flat = ~(positive | negative) if pair is None else pair & ~(positive | negative)
-    never = np.any(flat & (m > 1e-9), axis=(-2, -1))
-    return high, low, never
-
-
-def _x_interval_paired(a: NDArray, b: NDArray, c: NDArray) -> tuple[NDArray, NDArray]:
-    """:func:`_x_interval` for rows that come in pairs, the second half of the rows' last axis
-    pairing with the first (a limit from above and from below), plus a last pair of rows:
-    where each pair has one row bounding ``u`` from above and one from below, only those pairs'
-    crossings are formed (a quarter of all); anywhere else falls back to all pairs."""
-    half = a.shape[-1] // 2
-    first, second = slice(0, half), slice(half, None)
-    swap = a[..., second] > a[..., first]  # make the first of each pair the upper one
-    a_up = np.where(swap, a[..., second], a[..., first])
-    a_low = np.where(swap, a[..., first], a[..., second])
-    regular = np.all(a_up > 1e-12, axis=-1) & np.all(a_low < -1e-12, axis=-1)
-    low, high = np.empty(a.shape[:-1]), np.empty(a.shape[:-1])
-    if (~regular).any():
-        low[~regular], high[~regular] = _x_interval(a[~regular], b[~regular], c[~regular])
-    if regular.any():
-        pick = lambda v, upper: np.where(swap == upper, v[..., second], v[..., first])[regular]  # noqa: E731
-        a_up, a_low = a_up[regular], a_low[regular]
-        high_r, low_r, never = _pair_bounds(
-            -pick(b, False) / a_low,
-            -pick(c, False) / a_low,
-            -pick(b, True) / a_up,
-            -pick(c, True) / a_up,
-            None,
-        )
-        low[regular] = np.where(never, -BIG, low_r)
-        high[regular] = np.where(never, -BIG, high_r)
-    return low, high
-
-
-def _with_pair(rows: NDArray, up: NDArray, down: NDArray) -> NDArray:
-    """Rows (P, 2R) in two paired halves with one more pair appended: ``up`` to the first, ``down``
-    to the second."""
-    half = rows.shape[-1] // 2
-    return np.concatenate([rows[:, :half], up, rows[:, half:], down], axis=1)
-
-
-def parameterise_batch(rows: _Rows, ds: NDArray[np.float64]) -> NDArray[np.float64]:
-    """TOPP-RA's two passes (interpolation scheme, as toppra is run here) across a batch of paths
-    on their grids: ``x = sdot^2`` (P, N), rest to rest; NaN rows where a path has no feasible
-    timing. ``ds`` (P, N-1) are the grid steps."""
-    a, b, c = rows.stages(ds)
-    paths, points = rows.x_max.shape
-    ones, zeros = np.ones(paths), np.zeros(paths)
-    high = np.zeros((paths, points))  # controllable sets [0, high]; rest at the end
-    for i in range(points - 2, -1, -1):
-        # Also: the next x = x + 2 ds u lies in the next set (a pair of rows, one per half); and
-        # 0 <= x <= x_max.
-        two_ds = 2 * ds[:, i, None]
-        low_i, high_i = _x_interval_paired(
-            _with_pair(a[:, i], two_ds, -two_ds),
-            _with_pair(b[:, i], ones[:, None], -ones[:, None]),
-            _with_pair(c[:, i], -high[:, i + 1, None], zeros[:, None]),
-        )
-        high_i = np.minimum(high_i, rows.x_max[:, i])
-        high[:, i] = np.where(
-            np.maximum(low_i, 0.0) <= high_i * (1 + 1e-5) + 1e-9, np.maximum(high_i, 0.0), np.nan
-        )
-    x = np.zeros((paths, points))
-    for i in range(points - 1):  # greedy forward: the largest next x the stage allows
-        upper = a[:, i] > 1e-12
-        with np.errstate(divide="ignore", invalid="ignore"):
-            u_bounds = np.where(upper, -(b[:, i] * x[:, i, None] + c[:, i]) / a[:, i], BIG)
-        x[:, i + 1] = np.clip(x[:, i] + 2 * ds[:, i] * np.min(u_bounds, axis=1), 0.0, high[:, i + 1])
-    return np.where(np.isnan(high).any(axis=1)[:, None], np.nan, x)
-
-
-def batch_durations(
-    paths: list[TcpPath], arm: ArmTiming, path_speed: float | None = None
-) -> NDArray[np.float64]:
-    """Time-optimal, filtered rest-to-rest durations (s) of many paths at once (module docstring):
-    TOPP-RA on a coarser grid (``MATRIX_LINE_SPACING``, ``MATRIX_BLEND_STEPS``), plus the filter's
-    ``arm.filter_time``. Paths whose pieces get the same steps are timed together."""
-    durations = np.zeros(len(paths))
-    groups: dict[tuple[int, ...], list[int]] = {}
-    for k, path in enumerate(paths):
-        if path.span > 0:
-            steps = tuple(
-                4 * max(2, int(np.ceil(p.span / MATRIX_LINE_SPACING / 4)))
-                if len(p.control) == 2
-                else MATRIX_BLEND_STEPS
-                for p in path.pieces
-            )
-            groups.setdefault(steps, []).append(k)
-    for steps, members in groups.items():
-        grid, points, d_points, dd_points = sample_alike([paths[k] for k in members], steps)
-        found = joint_derivatives(arm.geometry, points, d_points, dd_points)
-        ds = np.diff(grid, axis=1)
-        scale = np.stack([initial_scale(paths[k], grid[row]) for row, k in enumerate(members)])
-        root = np.sqrt(_batch_speeds_squared(arm, found, grid, path_speed, scale))
-        with np.errstate(divide="ignore", invalid="ignore"):
-            durations[members] = np.sum(2 * ds / (root[:, 1:] + root[:, :-1]), axis=1) + arm.filter_time
-    return durations
-
-
-def _stuck(x: NDArray[np.float64]) -> NDArray[np.bool_]:
-    """(P,) paths with no timing: infeasible (NaN), or at rest somewhere inside (it never gets there)."""
-    return np.isnan(x).any(axis=-1) | np.any(x[..., 1:-1] <= 0.0, axis=-1)
-
-
-def _batch_speeds_squared(
-    arm: ArmTiming, found: PathSamples, grid: NDArray, path_speed: float | None, scale: NDArray
-) -> NDArray[np.float64]:
-    """``x = sdot^2`` (P, N) with the envelope linearised as :func:`_timed_speeds` does it, path by
-    path: at the largest speed, else a fifth of it, then at the speeds found where torque is near."""
-    ds = np.diff(grid, axis=1)
-    rows = _constraint_rows(arm, found, path_speed, scale)
-    x = parameterise_batch(rows, ds)
-    failed = _stuck(x)
-    tangent = np.where(failed[:, None], rows.x_max / 25, rows.x_max)
-    if failed.any():
-        x[failed] = parameterise_batch(
-            _constraint_rows(arm, found, path_speed, scale, tangent)[failed], ds[failed]
-        )
-    near = ~_stuck(x)
-    used = _constraint_rows(
-        arm, found, path_speed, scale, np.where(failed[:, None], rows.x_max / 25, rows.x_max)
-    )
-    near[near] = torque_bound(used[near], x[near], ds[near])
-    if near.any():
-        tangent = np.maximum(x, 1e-6 * rows.x_max)
-        refined = parameterise_batch(_constraint_rows(arm, found, path_speed, scale, tangent)[near], ds[near])
-        ok = ~_stuck(refined)
-        rows_near = np.flatnonzero(near)
-        x[rows_near[ok]] = refined[ok]
-    return x

@@ -12,9 +12,11 @@ import pytest
 
 from safpick.sim import names
 from safpick.sim.arm_model import build_arm_spec
+from safpick.sim.drive_limits import ArmTiming, constraint_rows, initial_scale
 from safpick.sim.drives import ShoulderDrive
 from safpick.sim.dynamics import ArmDynamics, LumpedDynamics
 from safpick.sim.excite import random_workspace_points
+from safpick.sim.joint_path import JointPath
 from safpick.sim.motion import (
     MotionConfig,
     approach_point,
@@ -28,16 +30,8 @@ from safpick.sim.motion import (
 )
 from safpick.sim.paths import arch, line
 from safpick.sim.robot import DeltaGeometry, fk, ik, jacobian
-from safpick.sim.topp import (
-    ArmTiming,
-    JointPath,
-    _constraint_rows,
-    initial_scale,
-    parameterise_batch,
-    path_grid,
-    time_path,
-    toppra_speeds,
-)
+from safpick.sim.topp import path_grid, time_path, toppra_speeds
+from safpick.sim.topp_batch import parameterise_batch
 
 GEOMETRY = DeltaGeometry()
 GEARMOTOR = ShoulderDrive(model="gearmotor")
@@ -150,7 +144,7 @@ def test_the_batched_passes_equal_toppra_on_the_same_grid():
         unfiltered = dataclasses.replace(ARM, filter_time=0.0)
         grid = path_grid(path)
         samples = JointPath(path, GEOMETRY).samples(grid)
-        rows = _constraint_rows(unfiltered, samples, None, initial_scale(path, grid))
+        rows = constraint_rows(unfiltered, samples, None, initial_scale(path, grid))
         with_axis = dataclasses.replace(
             rows, **{f.name: getattr(rows, f.name)[None] for f in dataclasses.fields(rows)}
         )
