@@ -56,7 +56,9 @@ SETTINGS = {
     "gearmotor, Cartesian": ('model = "gearmotor"', 'timing = "cartesian"'),
     "gearmotor, drive timing": ('model = "gearmotor"', 'timing = "drive"'),
 }
-SIZES = (0.1, 0.25, 0.5, 1.0, 2.0)
+SIZES = {"robot's joint limits": (0.1, 0.25, 1.0), "fast arm": (0.1, 0.25, 0.5, 1.0, 2.0)}
+"""Motor torque factors per arm: at the robot's joint limits the torque binds only below about 0.25x
+(a 1-seed run gave 0.5x and 2x the very same times as 1x), so those two are left out there."""
 RATED, PEAK = ShoulderDrive().motor_rated_torque, ShoulderDrive().motor_peak_torque  # the default motor's
 
 
@@ -199,11 +201,15 @@ def main() -> int:
     parser.add_argument("--size-seeds", type=int, default=5, help="fields per scenario and drive size")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "bench_drives.json"))
+    parser.add_argument(
+        "--work", help="folder for the sweeps' run files (kept, so a rerun resumes); default a temporary one"
+    )
     args = parser.parse_args()
     lkh = [sweep.PlannerSpec("lkh")]
     seeds, size_seeds = range(args.n_seeds), range(args.size_seeds)
     with tempfile.TemporaryDirectory() as tmp:
-        folder = Path(tmp)
+        folder = Path(args.work or tmp)
+        folder.mkdir(parents=True, exist_ok=True)
         files = {
             (scenario, label): variant(folder, scenario, label, *lines)
             for scenario in FIELD_SCENARIOS
@@ -251,7 +257,7 @@ def main() -> int:
             )
             for scenario in FIELD_SCENARIOS
             for arm in ARMS
-            for factor in SIZES
+            for factor in SIZES[arm]
             if (arm, factor) != ("robot's joint limits", 1.0)
         }
         size_specs = [
@@ -264,7 +270,7 @@ def main() -> int:
         for arm in ARMS:
             for scenario in FIELD_SCENARIOS:
                 rows = sizes.setdefault(arm, {}).setdefault(scenario, {})
-                for factor in SIZES:
+                for factor in SIZES[arm]:
                     if (arm, factor) == ("robot's joint limits", 1.0):
                         group = [
                             r
