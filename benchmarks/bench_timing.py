@@ -79,7 +79,10 @@ def matrix_time(repeats: int) -> list[dict]:
 def entry_errors(heads: np.ndarray, sc: scenario_mod.Scenario) -> tuple[np.ndarray, dict]:
     """Every off-diagonal entry of the drive-timed matrix against the full timing of its moves."""
     motion, arm, dt, home = sc.motion, sc.arm_timing, sc.sim.control_dt, sc.robot.home_tcp
+    time_cost_matrix(heads[:3], home, motion, dt, arm=arm)  # warm-up
+    start = time.perf_counter()
     matrix = time_cost_matrix(heads, home, motion, dt, arm=arm)
+    matrix_s = time.perf_counter() - start
     points = np.vstack([home, [approach_point(h, motion) for h in heads]])
     start = time.perf_counter()
     cycle = []
@@ -103,7 +106,11 @@ def entry_errors(heads: np.ndarray, sc: scenario_mod.Scenario) -> tuple[np.ndarr
     exact = transfer + np.concatenate([[0.0], cycle])[None, :]
     exact[:, 0] = transfer[:, 0]
     off = ~np.eye(len(points), dtype=bool)
-    return matrix[off] / exact[off] - 1, {"transfer_ms": transfer_ms, "approach_ms": approach_ms}
+    return matrix[off] / exact[off] - 1, {
+        "transfer_ms": transfer_ms,
+        "approach_ms": approach_ms,
+        "matrix_s": matrix_s,
+    }
 
 
 def summary(errors: np.ndarray) -> dict:
@@ -194,10 +201,13 @@ def main() -> int:
             f"{row['p95_abs_pct']:.2f} % | {row['max_abs_pct']:.2f} % | {100 * row['within_2pct']:.1f} % |"
         )
     print("\n3. The full timing per path (toppra, filter and checks)")
-    print("| heads | per transfer | per approach |")
-    print("|---|---|---|")
+    print("| heads | per transfer | per approach | the batched matrix, once |")
+    print("|---|---|---|---|")
     for label, row in cost.items():
-        print(f"| {label} | {row['transfer_ms']:.1f} ms | {row['approach_ms']:.1f} ms |")
+        print(
+            f"| {label} | {row['transfer_ms']:.1f} ms | {row['approach_ms']:.1f} ms | "
+            f"{row['matrix_s']:.3f} s |"
+        )
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     payload = {"machine": describe(), "matrix_time": times, "accuracy": errors, "full_timing_cost": cost}

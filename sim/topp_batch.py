@@ -184,9 +184,7 @@ def _batch_speeds_squared(
             constraint_rows(arm, found, path_speed, scale, tangent)[failed], ds[failed]
         )
     near = ~stuck(x)
-    used = constraint_rows(
-        arm, found, path_speed, scale, np.where(failed[:, None], rows.x_max / 25, rows.x_max)
-    )
+    used = constraint_rows(arm, found, path_speed, scale, tangent) if failed.any() else rows
     near[near] = torque_bound(used[near], x[near], ds[near])
     if near.any():
         tangent = np.maximum(x, 1e-6 * rows.x_max)
