@@ -30,7 +30,7 @@ from safpick.sim.paths import TcpPath, sample_alike
 MATRIX_LINE_SPACING = 0.015
 MATRIX_BLEND_STEPS = 12
 """The batched timing of the time matrix: a line's grid steps at most this far apart (m), rounded up
-to a multiple of 4 (so that paths fall into few batches), and so many steps on each blend."""
+to a multiple of 8 (so that paths fall into few batches), and so many steps on each blend."""
 
 
 BIG = 1e30
@@ -152,7 +152,7 @@ def batch_durations(
     for k, path in enumerate(paths):
         if path.span > 0:
             steps = tuple(
-                4 * max(2, int(np.ceil(p.span / MATRIX_LINE_SPACING / 4)))
+                8 * max(1, int(np.ceil(p.span / MATRIX_LINE_SPACING / 8)))
                 if len(p.control) == 2
                 else MATRIX_BLEND_STEPS
                 for p in path.pieces
