@@ -42,16 +42,23 @@ class _Piece:
 
     def at(self, s: NDArray[np.float64], order: int) -> NDArray[np.float64]:
         """Position (order 0) or its first or second derivative in ``s`` (N, 3)."""
-        degree = len(self.control) - 1
-        points = self.control
-        for _ in range(order):  # the derivative of a Bezier curve is one of degree one less
-            points = degree * np.diff(points, axis=0)
-            degree -= 1
-        if degree < 0:
-            return np.zeros((len(s), 3))
-        u = np.clip(s / self.span, 0.0, 1.0)[:, None]
-        terms = [comb(degree, i) * u**i * (1 - u) ** (degree - i) for i in range(degree + 1)]
-        return (np.hstack(terms) @ points) / self.span**order
+        points = _hodograph(self.control, order)
+        u = np.clip(s / self.span, 0.0, 1.0)
+        return (_bernstein(points.shape[-2] - 1, u) @ points) / self.span**order
+
+
+def _hodograph(control: NDArray[np.float64], order: int) -> NDArray[np.float64]:
+    """Control points (..., k + 1, 3) of a Bezier curve's ``order``-th derivative in its parameter:
+    each derivative is a curve of one degree less; a constant's is zero."""
+    for _ in range(order):
+        degree = control.shape[-2] - 1
+        control = degree * np.diff(control, axis=-2) if degree > 0 else np.zeros_like(control[..., :1, :])
+    return control
+
+
+def _bernstein(degree: int, u: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The Bernstein basis of ``degree`` at parameters ``u`` (N,): (N, degree + 1)."""
+    return np.stack([comb(degree, i) * u**i * (1 - u) ** (degree - i) for i in range(degree + 1)], axis=-1)
 
 
 @dataclass(frozen=True)
@@ -161,14 +168,9 @@ def sample_alike(
         span = np.array([path.pieces[k].span for path in paths])
         u = np.linspace(0.0, 1.0, count + 1)[(0 if k == 0 else 1) :]
         s_parts.append(offset[:, None] + span[:, None] * u[None])
-        values = [control]
-        for _ in range(2):
-            degree = values[-1].shape[1] - 1
-            values.append(degree * np.diff(values[-1], axis=1) if degree > 0 else np.zeros_like(values[-1]))
         for order, out in enumerate((p_parts, d1_parts, d2_parts)):
-            points = values[order]
-            degree = points.shape[1] - 1
-            basis = np.stack([comb(degree, i) * u**i * (1 - u) ** (degree - i) for i in range(degree + 1)], 1)
+            points = _hodograph(control, order)
+            basis = _bernstein(points.shape[1] - 1, u)
             out.append(np.einsum("nd,pdc->pnc", basis, points) / span[:, None, None] ** order)
         offset = offset + span
     return tuple(np.concatenate(parts, axis=1) for parts in (s_parts, p_parts, d1_parts, d2_parts))

@@ -191,8 +191,8 @@ def test_the_time_matrix_matches_the_full_timing_within_two_percent(geometry, dr
     assert np.abs(errors).max() <= 0.02 and np.abs(errors).mean() <= 0.01
 
 
-def test_the_time_matrix_of_fifty_heads_is_one_batch():
-    """n = 50: 1275 transfers timed together, every one finite and positive (the timing itself is
+def test_the_time_matrix_of_fifty_heads_is_finite_positive_and_symmetric():
+    """n = 50: 1275 transfers timed in batches, every one finite and positive (the timing itself is
     benchmarks/bench_timing.py's to measure)."""
     rng = np.random.default_rng(10)
     heads = random_workspace_points(GEOMETRY, 50, rng)
