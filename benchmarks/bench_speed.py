@@ -58,14 +58,18 @@ SETTINGS = {
 
 
 class _Capture:
-    """Stands in for ``mujoco.rollout`` inside the executor: rolls out as it would and keeps the calls."""
+    """Stands in for the executor's rollout (``execute.Roll``): rolls out as it would and keeps the calls."""
 
     def __init__(self) -> None:
         self.calls: list[tuple[mujoco.MjModel, np.ndarray, np.ndarray]] = []
+        capture = self
 
-    def rollout(self, model, data, state, control, **kwargs):
-        self.calls.append((model, np.array(state, copy=True), np.array(control[0], copy=True)))
-        return rollout.rollout(model, data, state, control, **kwargs)
+        class Roll(execute.Roll):
+            def __call__(self, model, data, state, control):
+                capture.calls.append((model, np.array(state, copy=True), np.array(control, copy=True)))
+                return super().__call__(model, data, state, control)
+
+        self.roll = Roll
 
 
 def _scenario(crop: str, perception: str) -> scenario_mod.Scenario:
@@ -82,11 +86,11 @@ def real_time(label: str, repeats: int) -> dict:
         run = run_stop(sc, STOP, "lkh", seed=0)
         walls.append(time.perf_counter() - start)
     capture = _Capture()
-    execute.rollout, saved = capture, execute.rollout
+    execute.Roll, saved = capture.roll, execute.Roll
     try:
         run_stop(sc, STOP, "lkh", seed=0)
     finally:
-        execute.rollout = saved
+        execute.Roll = saved
     wall = statistics.median(walls)
     simulated = run.execution.executed_time_s
     return {

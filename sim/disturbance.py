@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from safpick.sim.batched import add_per_rollout
 from safpick.sim.cell import Cell
 from safpick.sim.results import PLANT_PARTS, CropDisturbance, PartContacts
 
@@ -56,8 +57,9 @@ class CropWatch:
         """The moving head in sensor slot ``slot`` was picked: its displacement no longer counts."""
         self.unpicked[slot] = False
 
-    def add(self, states: NDArray, sensors: NDArray, onsets: NDArray, dt: float) -> None:
-        """One rollout: states and sensors per step, and the touch onsets the executor counted."""
+    def add(self, states: NDArray, sensors: NDArray, onsets: NDArray, dt: float, bounds: NDArray) -> None:
+        """Consecutive rollouts joined (``bounds``: sim.batched): states and sensors per step, and the
+        touch onsets the executor counted."""
         h = self.cell.handles
         if len(h.touch_geoms):
             force = np.linalg.norm(sensors[:, h.touch_force_sensor], axis=-1)  # (T, K)
@@ -66,7 +68,7 @@ class CropWatch:
                     continue
                 self.onsets[part] += int(onsets[:, columns].sum())
                 self.peak_force[part] = max(self.peak_force[part], float(force[:, columns].max()))
-                self.impulse[part] += float(force[:, columns].sum() * dt)
+                self.impulse[part] = add_per_rollout(self.impulse[part], force[:, columns], bounds, dt)
         if len(h.moving_heads):
             heads = sensors[:, h.head_pos_sensor]  # (T, M, 3) world frame
             moved = np.linalg.norm(heads - self.rest, axis=-1).max(axis=0)

@@ -2,7 +2,9 @@
 
 The motion model (:mod:`sim.motion`) turns the sequence into straight TCP
 segments; their joint reference drives the split-PD shoulder servos through
-``mujoco.rollout`` one segment at a time, so no Python runs per physics step.
+``mujoco.rollout`` one segment at a time, so no Python runs per physics step, and
+the statistics of many rollouts are taken together (sim.batched), to the bit what
+taking them one by one gives.
 The executor reacts where a real controller would:
 
 * after each approach it holds the reference until the TCP (measured) is
@@ -47,6 +49,7 @@ from mujoco import rollout
 from numpy.typing import NDArray
 
 from safpick.sim.arm_model import CROP_BIT, ShoulderJoint
+from safpick.sim.batched import add_per_rollout, add_rows_per_rollout
 from safpick.sim.cell import Cell
 from safpick.sim.disturbance import CropWatch
 from safpick.sim.field import UnreachableHead
@@ -114,6 +117,49 @@ class Lookout(Protocol):
 SETTLE_CHUNK_S = 0.01
 """Waits are simulated in chunks of this length while the TCP (or a swinging head) is checked."""
 
+PENDING_STEPS = 2048
+"""Rollouts whose statistics wait to be taken together, at most this many steps (about 20 MB of
+sensors on a stop cell): numpy's per-call cost is paid once for many 10 ms waits, not once each."""
+
+
+class Roll:
+    """``mujoco.rollout`` of one trajectory on the calling thread, with its checks and its thread pool
+    set up once: the executor calls it thousands of times a stop (every 10 ms wait), where the
+    general wrapper's per-call shape checks cost about a tenth of a 5-step rollout."""
+
+    def __init__(self) -> None:
+        self._rollout = rollout.Rollout(nthread=0)
+
+    def __call__(
+        self, model: mujoco.MjModel, data: mujoco.MjData, state: NDArray, control: NDArray
+    ) -> tuple[NDArray, NDArray]:
+        """States (T, nstate) after each step and sensors (T, nsensordata) at its start, for
+        ``control`` (T, nu) from ``state`` (FULLPHYSICS); ``data`` is the scratch it steps in."""
+        n = len(control)
+        states = np.empty((1, n, len(state)))
+        sensors = np.empty((1, n, model.nsensordata))
+        self._rollout.rollout(
+            [model],
+            [data],
+            state[None],
+            np.ascontiguousarray(control)[None],
+            skip_checks=True,
+            nstep=n,
+            state=states,
+            sensordata=sensors,
+        )
+        return states[0], sensors[0]
+
+
+class _Rollout(NamedTuple):
+    """One rollout's output, kept until its statistics are taken (:meth:`Executor._take_stats`)."""
+
+    t0: float
+    states: NDArray
+    sensors: NDArray
+    ref_tcp: NDArray
+    control: NDArray
+
 
 @dataclass
 class _PhaseStats:
@@ -154,37 +200,45 @@ class _Recorder:
     def add(
         self,
         stats: _PhaseStats,
-        t0: float,
+        times: NDArray,
+        bounds: NDArray,
         dt: float,
         states: NDArray,
         sensors: NDArray,
         ref_tcp: NDArray,
     ) -> None:
-        """Sensors of step k read the state at its start, t0 + k dt; states[k] is after it."""
+        """Consecutive rollouts, joined (``bounds``: each one's first step, then the number of steps;
+        sim.batched): step k starts at ``times[k]``, its sensors read the state then, and states[k] is
+        after it."""
         h = self.cell.handles
         tcp = sensors[:, h.tcp_sensor]
         path_points = tcp if self.last_tcp is None else np.vstack([self.last_tcp, tcp])
-        stats.path += float(np.sum(np.linalg.norm(np.diff(path_points, axis=0), axis=1)))
+        # Each step's stretch of path ends at its TCP; the very first step of all has none.
+        stretch = np.linalg.norm(np.diff(path_points, axis=0), axis=1)
+        stretch_bounds = bounds if self.last_tcp is not None else np.maximum(bounds - 1, 0)
+        stats.path = add_per_rollout(stats.path, stretch, stretch_bounds)
         self.last_tcp = tcp[-1]
         error = np.linalg.norm(tcp - ref_tcp, axis=1)
-        stats.track_sq += float(np.sum(error**2))
+        stats.track_sq = add_per_rollout(stats.track_sq, error**2, bounds)
         stats.track_max = max(stats.track_max, float(error.max()))
         stats.samples += len(error)
         gaps = np.linalg.norm(sensors[:, h.loop_gap_sensor], axis=-1).max(axis=1)
         stats.loop_max = max(stats.loop_max, float(gaps.max()))
         rate = sensors[:, h.shoulder_vel_sensor]
         torque, saturated, limit = self._torques(sensors, rate)
-        stats.torque_sq += float(np.sum(torque**2))
-        stats.torque_sq_per_shoulder = stats.torque_sq_per_shoulder + np.sum(torque**2, axis=0)
+        stats.torque_sq = add_per_rollout(stats.torque_sq, torque**2, bounds)
+        stats.torque_sq_per_shoulder = add_rows_per_rollout(stats.torque_sq_per_shoulder, torque**2, bounds)
         stats.torque_peak = max(stats.torque_peak, float(np.abs(torque).max()))
         stats.saturated_steps += int(np.sum(saturated))
-        stats.energy += float(np.sum(np.abs(torque * rate)) * dt)
+        stats.energy = add_per_rollout(stats.energy, np.abs(torque * rate), bounds, dt)
         if self.keep_every is None:
             return
-        keep = slice(None, None, self.keep_every)
+        # Every keep_every-th step of each rollout, counted from its first (as the trace always had it).
+        in_rollout = np.arange(len(states)) - np.repeat(bounds[:-1], np.diff(bounds))
+        keep = np.flatnonzero(in_rollout % self.keep_every == 0)
         qpos_slice = slice(1, 1 + self.cell.model.nq)  # FULLPHYSICS state: time, qpos, qvel, ...
         kept = {
-            "time": (t0 + dt * np.arange(len(states)))[keep],
+            "time": times[keep],
             "qpos_time": states[keep, 0],
             "qpos": states[keep, qpos_slice],
             "tcp": tcp[keep],
@@ -282,13 +336,15 @@ class Executor:
         self.recorder = _Recorder(cell, keep, self.joint)
         self.state_spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
         self.state = np.empty(mujoco.mj_stateSize(self.model, self.state_spec))
+        self.roll = Roll()
         self.diverged: str | None = None
         self.steps = 0
         """Physics steps run; times are counted in steps so they do not drift with float sums."""
         self.touch_geoms = h.touch_geoms
         self.touch_prev = np.zeros(len(h.touch_geoms), dtype=bool)
-        self.target_geom = -1
-        """The capitulum being picked: touching it is not collateral."""
+        self._target_geom = -1
+        self._pending: list[_Rollout] = []
+        self._pending_steps = 0
         self.stats = _PhaseStats()
         self.picking = cell.scenario.picking
         self.compliant = cell.scenario.crop.compliant
@@ -314,33 +370,65 @@ class Executor:
         if self.diverged:
             return None
         h = self.cell.handles
-        control = np.repeat(np.tile(self.data.ctrl, (len(q), 1)), self.n_sub, axis=0)
         position, velocity = self.joint.controls(q, qdot)
-        control[:, h.position_actuators] = np.repeat(position, self.n_sub, axis=0)
-        control[:, h.velocity_actuators] = np.repeat(velocity, self.n_sub, axis=0)
+        if self.n_sub > 1:
+            position, velocity = np.repeat(position, self.n_sub, 0), np.repeat(velocity, self.n_sub, 0)
+            # Sample k is the reference at the start of its control step, when that step's
+            # sensors read the state: compare them directly.
+            ref_tcp = np.repeat(ref_tcp, self.n_sub, axis=0)
+            chassis = None if chassis is None else np.repeat(chassis, self.n_sub)
+        control = np.empty((len(position), self.model.nu))
+        control[:] = self.data.ctrl
+        control[:, h.position_actuators] = position
+        control[:, h.velocity_actuators] = velocity
         if chassis is not None:
-            control[:, h.chassis_actuator] = np.repeat(chassis, self.n_sub)
-        # Sample k is the reference at the start of its control step, when that step's
-        # sensors read the state: compare them directly.
-        ref_steps = np.repeat(ref_tcp, self.n_sub, axis=0)
+            control[:, h.chassis_actuator] = chassis
+        ref_steps = ref_tcp
         mujoco.mj_getState(self.model, self.data, self.state, self.state_spec)
         t0 = float(self.data.time)
-        states, sensors = rollout.rollout(self.model, self.data, self.state, control[None])
-        states, sensors = states[0], sensors[0]
+        states, sensors = self.roll(self.model, self.data, self.state, control)
         counts = self.data.warning.number  # one array read, not a Python loop over the warnings
         warned = [mujoco.mjtWarning(i).name for i in np.flatnonzero(counts)] if counts.any() else []
         if not np.all(np.isfinite(states)) or warned:
             self.diverged = self._divergence(states, t0, warned)
             return None
         mujoco.mj_setState(self.model, self.data, states[-1], self.state_spec)
-        self._chassis_work(states, control)
         self.steps += len(control)
         self.data.ctrl[:] = control[-1]
-        self.recorder.add(self.stats, t0, self.dt, states, sensors, ref_steps)
-        onsets = self._count_touches(sensors)
-        self.watch.add(states, sensors, onsets, self.dt)
+        self._pending.append(_Rollout(t0, states, sensors, ref_steps, control))
+        self._pending_steps += len(control)
+        if self._pending_steps >= PENDING_STEPS:
+            self._take_stats()
         self.last_sensors = sensors
         return sensors[:, h.tcp_sensor]
+
+    def _take_stats(self) -> None:
+        """The statistics of the rollouts run since the last call, taken together: every sum, peak
+        and onset count is the same as taking them rollout by rollout (sums regrouped only), so the
+        executor calls this before anything they depend on changes (the phase, the head being picked,
+        a head picked) and before reading them."""
+        if not self._pending:
+            return
+        pending, self._pending, self._pending_steps = self._pending, [], 0
+        bounds = np.cumsum([0] + [len(r.states) for r in pending])
+        times = np.concatenate([r.t0 + self.dt * np.arange(len(r.states)) for r in pending])
+        joined = [np.concatenate(parts) for parts in zip(*(r[1:] for r in pending), strict=True)]
+        states, sensors, ref_tcp, control = joined
+        self._chassis_work(states, control, bounds)
+        self.recorder.add(self.stats, times, bounds, self.dt, states, sensors, ref_tcp)
+        onsets = self._count_touches(sensors)
+        self.watch.add(states, sensors, onsets, self.dt, bounds)
+
+    @property
+    def target_geom(self) -> int:
+        """The capitulum being picked (-1: none): touching it is not collateral."""
+        return self._target_geom
+
+    @target_geom.setter
+    def target_geom(self, geom: int) -> None:
+        if geom != self._target_geom:
+            self._take_stats()  # the rollouts so far count contacts against the head they ran for
+        self._target_geom = geom
 
     def _divergence(self, states: NDArray, t0: float, warned: list[str]) -> str:
         """Why and when a rollout failed: MuJoCo resets the data when it detects divergence, so the
@@ -353,7 +441,7 @@ class Executor:
         why = ", ".join(warned) if warned else "non-finite state"
         return f"{why} at t = {t0 + bad * self.dt:.3f} s"
 
-    def _chassis_work(self, states: NDArray, control: NDArray) -> None:
+    def _chassis_work(self, states: NDArray, control: NDArray, bounds: NDArray) -> None:
         """Drive work, sum of |F v| dt, with F the position servo's force recomputed from the state."""
         h = self.cell.handles
         x = states[:, 1 + h.chassis_qpos]
@@ -362,7 +450,9 @@ class Executor:
         kp, kv = self.model.actuator_gainprm[act, 0], -self.model.actuator_biasprm[act, 2]
         low, high = self.model.actuator_forcerange[act]
         force = np.clip(kp * (control[:, act] - x) - kv * v, low, high)
-        self.stats.chassis_energy += float(np.sum(np.abs(force * v)) * self.dt)
+        self.stats.chassis_energy = add_per_rollout(
+            self.stats.chassis_energy, np.abs(force * v), bounds, self.dt
+        )
 
     def _count_touches(self, sensors: NDArray) -> NDArray:
         """Contact onsets per step and touch geom (T, K), the head being picked excluded."""
@@ -400,6 +490,7 @@ class Executor:
 
     def _next_phase(self) -> _PhaseStats:
         """The statistics of the phase that ends; the next starts from zero (the trace runs on)."""
+        self._take_stats()
         finished, self.stats = self.stats, _PhaseStats()
         return finished
 
@@ -421,6 +512,7 @@ class Executor:
 
     def trace(self) -> Trace | None:
         """Everything recorded so far (None when the executor keeps no trace)."""
+        self._take_stats()
         return self.recorder.trace()
 
     # -- the drive between stops ------------------------------------------------------------
@@ -495,6 +587,7 @@ class Executor:
     def _mark_picked(self, head: int) -> None:
         self._grey_out(int(self.cell.handles.head_geoms[head]))
         if head in self.slot:
+            self._take_stats()  # its displacement counted up to now
             self.watch.picked(self.slot[head])
 
     # -- the picks --------------------------------------------------------------------------
@@ -521,6 +614,7 @@ class Executor:
             points, keep, self.geometry.home_tcp, self.motion, self.control_dt, self.cell.scenario.arm_timing
         )
         start_steps = self.steps
+        self._take_stats()
         self.watch = CropWatch(self.cell, self.picking.capture_radius, self.watch.unpicked)
         closed_loop = self.compliant or lookout is not None
         records = self._play_closed_loop(plan, head_ids) if closed_loop else self._play(plan, head_ids)

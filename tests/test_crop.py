@@ -12,6 +12,7 @@ import pytest
 from scipy import integrate
 
 from safpick.sim import names
+from safpick.sim.camera import PerceptionConfig
 from safpick.sim.cell import build_cell
 from safpick.sim.crop import CropConfig
 from safpick.sim.execute import Executor
@@ -252,6 +253,39 @@ def test_the_physics_decides_and_says_what_it_did_to_the_crop(field_stop):
 def test_same_seed_same_picks_retries_and_damage(field_stop):
     _, a, b = field_stop
     assert a.execution.summary() == b.execution.summary()
+
+
+@pytest.mark.parametrize("crop", ["compliant", "rigid"])
+def test_statistics_taken_together_equal_those_taken_after_every_rollout(field_stop, monkeypatch, crop):
+    """The executor takes its rollouts' statistics together (hundreds of 10 ms waits at once); the
+    contact onsets, touched parts, peak forces, sums and replay samples are those of taking them after
+    each rollout, to the bit. The rigid crop with the ground truth plays the plan open-loop, where
+    touching the head being picked is not collateral."""
+    from safpick.sim import execute
+
+    sc, _, _ = field_stop
+    if crop == "rigid":
+        sc = dataclasses.replace(
+            sc, crop=CropConfig(kind="rigid"), perception=PerceptionConfig(kind="ground_truth")
+        )
+    together = run_stop(sc, 0, "nearest-neighbour", seed=0, record=True).execution
+    monkeypatch.setattr(execute, "PENDING_STEPS", 1)
+    each = run_stop(sc, 0, "nearest-neighbour", seed=0, record=True).execution
+    assert each.collateral_contacts == together.collateral_contacts > 0
+    assert each.collateral_geoms == together.collateral_geoms
+    for part, contacts in each.disturbance.contacts.items():
+        assert contacts.onsets == together.disturbance.contacts[part].onsets
+        assert contacts.peak_force_n == together.disturbance.contacts[part].peak_force_n
+        assert contacts.impulse_n_s == pytest.approx(
+            together.disturbance.contacts[part].impulse_n_s, rel=1e-12
+        )
+    assert each.disturbance.max_head_displacement_mm == together.disturbance.max_head_displacement_mm
+    assert each.summary() == together.summary()  # path, tracking, torques, energy: every figure
+    assert [(p.head, p.outcome, p.done_time_s) for p in each.picks] == [
+        (p.head, p.outcome, p.done_time_s) for p in together.picks
+    ]
+    for column in ("time", "contact_time", "contact_geom", "contact_force", "qpos", "tcp"):
+        assert np.array_equal(getattr(each.trace, column), getattr(together.trace, column)), column
 
 
 def test_a_compliant_row_of_two_stops_carries_the_robot_and_counts_each_head_once():
