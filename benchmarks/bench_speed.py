@@ -8,7 +8,8 @@
    Three settings: the rigid crop with the ground truth (the first stage), the
    compliant crop with the ground truth, and the default (compliant crop and the
    stereo camera).
-2. The ceiling: every control step that run sent to MuJoCo, captured as the
+2. The run's own stepping: the time inside its rollout calls (one more run, captured).
+   The ceiling: every control step that run sent to MuJoCo, captured as the
    executor rolled it out, replayed in one ``mujoco.rollout`` call from the run's
    first state, with the sensors (as the run reads them) and without. Achieved /
    ceiling is the share of the physics' own rate the run keeps; what is lost is
@@ -58,18 +59,23 @@ SETTINGS = {
 
 
 class _Capture:
-    """Stands in for the executor's rollout (``execute.Roll``): rolls out as it would and keeps the calls."""
+    """Stands in for the executor's ``execute.RolloutRunner``: rolls out as it would, keeps the calls
+    and times the stepping inside them."""
 
     def __init__(self) -> None:
         self.calls: list[tuple[mujoco.MjModel, np.ndarray, np.ndarray]] = []
+        self.stepping_s = 0.0
         capture = self
 
-        class Roll(execute.Roll):
+        class Runner(execute.RolloutRunner):
             def __call__(self, model, data, state, control):
                 capture.calls.append((model, np.array(state, copy=True), np.array(control, copy=True)))
-                return super().__call__(model, data, state, control)
+                start = time.perf_counter()
+                out = super().__call__(model, data, state, control)
+                capture.stepping_s += time.perf_counter() - start
+                return out
 
-        self.roll = Roll
+        self.runner = Runner
 
 
 def _scenario(crop: str, perception: str) -> scenario_mod.Scenario:
@@ -86,11 +92,11 @@ def real_time(label: str, repeats: int) -> dict:
         run = run_stop(sc, STOP, "lkh", seed=0)
         walls.append(time.perf_counter() - start)
     capture = _Capture()
-    execute.Roll, saved = capture.roll, execute.Roll
+    execute.RolloutRunner, saved = capture.runner, execute.RolloutRunner
     try:
         run_stop(sc, STOP, "lkh", seed=0)
     finally:
-        execute.Roll = saved
+        execute.RolloutRunner = saved
     wall = statistics.median(walls)
     simulated = run.execution.executed_time_s
     return {
@@ -98,6 +104,10 @@ def real_time(label: str, repeats: int) -> dict:
         "executed_time_s": simulated,
         "wall_s": wall,
         "rtf": simulated / wall,
+        # The run's own stepping (the time inside its rollout calls, in the captured run): what the
+        # run spends in MuJoCo, so wall minus it is what it spends in Python.
+        "run_stepping_s": capture.stepping_s,
+        "run_stepping_rtf": simulated / capture.stepping_s,
         **ceiling(capture),
     }
 
@@ -116,6 +126,8 @@ def ceiling(capture: _Capture) -> dict:
             start = time.perf_counter()
             rollout.rollout(m, data, state, controls[None])
             times.append(time.perf_counter() - start)
+            if data.warning.number.any():  # a replay that diverged would time a reset model
+                raise RuntimeError(f"{label}: the replay raised MuJoCo warnings {data.warning.number}")
         rate = steps / statistics.median(times)
         out[f"{label}_steps_per_s"] = rate
         out[f"{label}_rtf"] = rate * model.opt.timestep
@@ -158,14 +170,15 @@ def main() -> None:
         print(f"{label} ...", flush=True)
         runs.append(real_time(label, args.repeats))
     print(
-        "\n| setting | executed | wall | real-time factor | control steps (rollouts) | ceiling | "
-        "achieved / ceiling | ceiling without sensors |"
+        "\n| setting | executed | wall | real-time factor | control steps (rollouts) | the run's stepping | "
+        "ceiling | achieved / ceiling | ceiling without sensors |"
     )
-    print("|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|")
     for r in runs:
         print(
             f"| {r['setting']} | {r['executed_time_s']:.1f} s | {r['wall_s']:.2f} s | {r['rtf']:.1f}x | "
-            f"{r['control_steps']} ({r['rollout_calls']}) | {r['ceiling_rtf']:.1f}x "
+            f"{r['control_steps']} ({r['rollout_calls']}) | {r['run_stepping_s']:.2f} s "
+            f"({r['run_stepping_rtf']:.1f}x) | {r['ceiling_rtf']:.1f}x "
             f"({r['ceiling_steps_per_s'] / 1000:.1f} k steps/s) | {r['rtf'] / r['ceiling_rtf']:.2f} | "
             f"{r['ceiling_no_sensors_rtf']:.1f}x |"
         )

@@ -36,7 +36,9 @@ from safpick.planner.types import PickInstance, ProgressCallback, cycle_cost
 @dataclass(frozen=True)
 class ExactParams:
     time_limit: float | None = None
-    """Wall-clock seconds for the whole search; None proves optimality however long it takes."""
+    """Wall-clock seconds for the whole search, the start tour (LKH's) included; None proves
+    optimality however long it takes. A lower bound is returned either way (the degree LP's at least,
+    solved after the limit if it struck before any cut round)."""
     max_rounds: int = 500
     """Cut rounds before giving up (each is one MILP solve)."""
 
@@ -99,7 +101,14 @@ def solve_exact(
     # costs are normalised to a mean of 1 before solving and the bound scaled back.
     positive = matrix[matrix > 0]
     unit = float(positive.mean()) if positive.size else 1.0
-    answer = _solve_normalised(matrix / unit, symmetric, time_limit, max_rounds, callback, unit, seed)
+    start = time.perf_counter()
+    # The best tour known, to return if a limit strikes before the proof, found on the matrix as given
+    # so that LKH's is the tour the lkh planner gives for the same seed.
+    incumbent, incumbent_cost = _start_tour(matrix, symmetric, seed)
+    remaining = None if time_limit is None else max(0.0, time_limit - (time.perf_counter() - start))
+    answer = _solve_normalised(matrix / unit, symmetric, remaining, max_rounds, callback, incumbent_cost)
+    if not answer.optimal:
+        answer.cycle = incumbent
     if answer.lower_bound is not None:
         answer.lower_bound *= unit
         cost = cycle_cost(matrix, answer.cycle)
@@ -115,9 +124,11 @@ def _solve_normalised(
     time_limit: float | None,
     max_rounds: int,
     callback: ProgressCallback | None,
-    unit: float,
-    seed: int,
+    known_cost: float,
 ) -> CycleAnswer:
+    """The search on costs of mean 1 (``known_cost``: the caller's best tour's, in its own units, for
+    progress); a tour only when it proves the optimum (else the caller keeps its best known), and a
+    lower bound whenever one exists: the degree relaxation's when no cut round finished."""
     from scipy import sparse
     from scipy.optimize import Bounds, LinearConstraint, milp
 
@@ -151,24 +162,24 @@ def _solve_normalised(
             constraints.append(LinearConstraint(two, -np.inf, 1))
     integrality = np.ones(n_var)
     bounds = Bounds(0, 1)
-    # The best tour known, to return if the time limit strikes before the proof: LKH's, or a
-    # nearest-neighbour tour polished by local search where that is better.
-    incumbent, incumbent_cost = _start_tour(matrix, symmetric, seed)
     lower = None
     rounds = 0
     cut_count = 0
+    stopped = "max_rounds"
     while rounds < max_rounds:
         options = {"mip_rel_gap": 0.0, "disp": False}
         if time_limit is not None:
             remaining = time_limit - (time.perf_counter() - start)
             if remaining <= 0:
+                stopped = "time_limit"
                 break
             options["time_limit"] = remaining
         result = milp(cost, constraints=constraints, integrality=integrality, bounds=bounds, options=options)
         rounds += 1
         if result.status != 0 or result.x is None:
-            # Out of time (or rounds) inside the solve: its dual bound still bounds this relaxation,
-            # so the TSP, from below.
+            # Out of time inside the solve (or HiGHS failed): its dual bound, if it has one, still
+            # bounds this relaxation, so the TSP, from below.
+            stopped = "time_limit" if result.status == 1 else f"solver status {result.status}"
             bound = getattr(result, "mip_dual_bound", None)
             if bound is not None and np.isfinite(bound):
                 lower = float(bound) if lower is None else max(lower, float(bound))
@@ -177,7 +188,7 @@ def _solve_normalised(
         chosen = np.flatnonzero(result.x > 0.5)
         parts = _components(m, ei[chosen], ej[chosen])
         if callback is not None:
-            callback.on_progress(rounds, rounds, incumbent_cost * unit)
+            callback.on_progress(rounds, rounds, known_cost)
         if len(parts) == 1:
             cycle = _cycle_from_edges(m, ei[chosen], ej[chosen], directed=not symmetric)
             return CycleAnswer(
@@ -201,13 +212,18 @@ def _solve_normalised(
         ).tocsr()
         constraints.append(LinearConstraint(cut, -np.inf, np.array(upper, dtype=float)))
         cut_count += len(parts)
+    if lower is None:
+        # Stopped before any bound: the degree relaxation as a linear programme (no time limit; an
+        # LP of the same size solves in seconds at 700 nodes) still bounds every tour from below.
+        relaxed = milp(cost, constraints=constraints[:2] if not symmetric else constraints[:1], bounds=bounds)
+        lower = float(relaxed.fun) if relaxed.status == 0 else None
     return CycleAnswer(
-        cycle=incumbent,
+        cycle=np.arange(m, dtype=np.int64),  # replaced by the caller's best known tour
         iterations=rounds,
         evaluations=rounds,
         lower_bound=lower,
         optimal=False,
-        extra={"cuts": cut_count, "stopped": "time_limit" if time_limit else "max_rounds"},
+        extra={"cuts": cut_count, "stopped": stopped},
     )
 
 

@@ -27,9 +27,10 @@ from safpick.planner.types import PickInstance, ProgressCallback
 
 TRIAL_BUDGET = 100
 """Trials per run when ``max_trials`` is not given: LKH's own default is one per node, which on a
-whole 10 m row (683 clustered heads) took 79.8 s here for the tour that 50 trials found in 11.0 s.
-A count, not a time limit, so a seed still fixes the tour; the shipped fields' stops hold at most
-57 heads, so stops keep LKH's default."""
+whole 10 m row (683 clustered heads) took 79.8 s here for the tour that 50 trials found in 11.0 s
+(benchmarks/bench_rows.py --lkh-budget); 100 keeps twice that margin, as only one row and one seed
+were timed. A count, not a time limit, so a seed still fixes the tour; the shipped fields' stops
+hold at most 57 heads, so stops keep LKH's default. The count used is in the answer's extra."""
 
 INTEGER_RANGE = 1e7
 """Largest scaled cost; keeps sums of up to ~200 edges below LKH's 2^31."""
@@ -122,4 +123,8 @@ class LKHPlanner(CyclePlanner):
         cycle = solve_lkh(
             instance.cycle_matrix, instance.is_symmetric, seed, p.runs, p.max_trials, p.max_candidates
         )
-        return CycleAnswer(cycle=cycle, iterations=self.params.runs, evaluations=self.params.runs)
+        # The trials LKH was given, as a count: a budgeted run says so, though max_trials reads None.
+        trials = trials_per_run(len(instance.cycle_matrix), p.max_trials) or len(instance.cycle_matrix)
+        return CycleAnswer(
+            cycle=cycle, iterations=p.runs, evaluations=p.runs, extra={"trials_per_run": trials}
+        )

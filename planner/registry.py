@@ -165,9 +165,11 @@ def _lazy_about(name: str) -> tuple[str, type] | None:
         return None
     from safpick.planner.ptrnet import params
 
-    if name == "ptrnet":
-        return params.PTRNET_ABOUT, params.PtrNetParams
-    return params.AC_RL_PTRNET_ABOUT, params.ACRLPtrNetParams
+    about = {
+        "ptrnet": (params.PTRNET_ABOUT, params.PtrNetParams),
+        "ac-rl-ptrnet": (params.AC_RL_PTRNET_ABOUT, params.ACRLPtrNetParams),
+    }
+    return about[name]  # a lazy planner without an entry here is a KeyError, not another's text
 
 
 def describe(name: str) -> str:

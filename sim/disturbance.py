@@ -4,8 +4,8 @@ Per plant part kind (stem, branch, head): contact onsets, the peak net contact
 force on one part, and the contact impulse (force summed over time). Per moving
 head: its largest displacement from rest while it is unpicked. Per crop hinge:
 its largest angle, against the damage angle sim.crop derives from the tissue's
-bending strength. No Python runs per physics step: each rollout's arrays are
-reduced at once.
+bending strength. No Python runs per physics step: the arrays of many rollouts,
+joined, are reduced at once (sums rollout by rollout, sim.batched).
 """
 
 from __future__ import annotations

@@ -118,14 +118,16 @@ SETTLE_CHUNK_S = 0.01
 """Waits are simulated in chunks of this length while the TCP (or a swinging head) is checked."""
 
 PENDING_STEPS = 2048
-"""Rollouts whose statistics wait to be taken together, at most this many steps (about 20 MB of
-sensors on a stop cell): numpy's per-call cost is paid once for many 10 ms waits, not once each."""
+"""Rollouts' statistics are taken together once this many steps (about 20 MB of states and sensors
+on a stop cell) wait, or sooner (Executor._take_stats): numpy's per-call cost is paid once for many
+10 ms waits, not once each. One long rollout (a drive) is taken as soon as it ends."""
 
 
-class Roll:
-    """``mujoco.rollout`` of one trajectory on the calling thread, with its checks and its thread pool
-    set up once: the executor calls it thousands of times a stop (every 10 ms wait), where the
-    general wrapper's per-call shape checks cost about a tenth of a 5-step rollout."""
+class RolloutRunner:
+    """``mujoco.rollout`` of one trajectory on the calling thread, without the general wrapper's
+    per-call shape checks (``skip_checks``) and with its outputs allocated here: the executor calls it
+    thousands of times a stop (every 10 ms of a wait), where those checks cost about a tenth of a
+    5-step rollout."""
 
     def __init__(self) -> None:
         self._rollout = rollout.Rollout(nthread=0)
@@ -151,7 +153,7 @@ class Roll:
         return states[0], sensors[0]
 
 
-class _Rollout(NamedTuple):
+class _PendingRollout(NamedTuple):
     """One rollout's output, kept until its statistics are taken (:meth:`Executor._take_stats`)."""
 
     t0: float
@@ -336,14 +338,14 @@ class Executor:
         self.recorder = _Recorder(cell, keep, self.joint)
         self.state_spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
         self.state = np.empty(mujoco.mj_stateSize(self.model, self.state_spec))
-        self.roll = Roll()
+        self.roll = RolloutRunner()
         self.diverged: str | None = None
         self.steps = 0
         """Physics steps run; times are counted in steps so they do not drift with float sums."""
         self.touch_geoms = h.touch_geoms
         self.touch_prev = np.zeros(len(h.touch_geoms), dtype=bool)
         self._target_geom = -1
-        self._pending: list[_Rollout] = []
+        self._pending: list[_PendingRollout] = []
         self._pending_steps = 0
         self.stats = _PhaseStats()
         self.picking = cell.scenario.picking
@@ -383,7 +385,6 @@ class Executor:
         control[:, h.velocity_actuators] = velocity
         if chassis is not None:
             control[:, h.chassis_actuator] = chassis
-        ref_steps = ref_tcp
         mujoco.mj_getState(self.model, self.data, self.state, self.state_spec)
         t0 = float(self.data.time)
         states, sensors = self.roll(self.model, self.data, self.state, control)
@@ -395,7 +396,7 @@ class Executor:
         mujoco.mj_setState(self.model, self.data, states[-1], self.state_spec)
         self.steps += len(control)
         self.data.ctrl[:] = control[-1]
-        self._pending.append(_Rollout(t0, states, sensors, ref_steps, control))
+        self._pending.append(_PendingRollout(t0, states, sensors, ref_tcp, control))
         self._pending_steps += len(control)
         if self._pending_steps >= PENDING_STEPS:
             self._take_stats()
@@ -404,16 +405,18 @@ class Executor:
 
     def _take_stats(self) -> None:
         """The statistics of the rollouts run since the last call, taken together: every sum, peak
-        and onset count is the same as taking them rollout by rollout (sums regrouped only), so the
-        executor calls this before anything they depend on changes (the phase, the head being picked,
-        a head picked) and before reading them."""
+        and onset count is to the bit the same as taking them rollout by rollout (sim.batched), so
+        the executor calls this before anything they depend on changes (the phase, the head being
+        picked, a head picked) and before reading them."""
         if not self._pending:
             return
         pending, self._pending, self._pending_steps = self._pending, [], 0
         bounds = np.cumsum([0] + [len(r.states) for r in pending])
         times = np.concatenate([r.t0 + self.dt * np.arange(len(r.states)) for r in pending])
-        joined = [np.concatenate(parts) for parts in zip(*(r[1:] for r in pending), strict=True)]
-        states, sensors, ref_tcp, control = joined
+        states = np.concatenate([r.states for r in pending])
+        sensors = np.concatenate([r.sensors for r in pending])
+        ref_tcp = np.concatenate([r.ref_tcp for r in pending])
+        control = np.concatenate([r.control for r in pending])
         self._chassis_work(states, control, bounds)
         self.recorder.add(self.stats, times, bounds, self.dt, states, sensors, ref_tcp)
         onsets = self._count_touches(sensors)
@@ -587,7 +590,7 @@ class Executor:
     def _mark_picked(self, head: int) -> None:
         self._grey_out(int(self.cell.handles.head_geoms[head]))
         if head in self.slot:
-            self._take_stats()  # its displacement counted up to now
+            self._take_stats()  # its displacement counted up to now (defensive: _attempt took them)
             self.watch.picked(self.slot[head])
 
     # -- the picks --------------------------------------------------------------------------

@@ -288,6 +288,35 @@ def test_statistics_taken_together_equal_those_taken_after_every_rollout(field_s
         assert np.array_equal(getattr(each.trace, column), getattr(together.trace, column)), column
 
 
+def test_a_row_of_two_stops_measures_the_same_with_statistics_taken_together(monkeypatch):
+    """The drive between the stops, its phase boundary and the robot carried over: every stop's
+    figures to the bit, with statistics taken after each rollout or many at once (far fewer times)."""
+    from safpick.sim import execute
+    from safpick.sim.trial import run_trial
+
+    sc = load("field-yuhong1")
+    sc = dataclasses.replace(sc, field=dataclasses.replace(sc.field, row_length=0.8))
+    counts = {"rollouts": 0, "takes": 0}
+    run_rollout, take = execute.RolloutRunner.__call__, execute.Executor._take_stats
+
+    def counted_rollout(self, *args):
+        counts["rollouts"] += 1
+        return run_rollout(self, *args)
+
+    def counted_take(self):
+        counts["takes"] += bool(self._pending)
+        return take(self)
+
+    monkeypatch.setattr(execute.RolloutRunner, "__call__", counted_rollout)
+    monkeypatch.setattr(execute.Executor, "_take_stats", counted_take)
+    together = run_trial(sc, "nearest-neighbour", seed=0)
+    assert 0 < 4 * counts["takes"] < counts["rollouts"]
+    monkeypatch.setattr(execute, "PENDING_STEPS", 1)
+    each = run_trial(sc, "nearest-neighbour", seed=0)
+    assert len(together.stops) == 2 and together.stops[1].driving_time_s > 0
+    assert [repr(s.physics()) for s in each.stops] == [repr(s.physics()) for s in together.stops]
+
+
 def test_a_compliant_row_of_two_stops_carries_the_robot_and_counts_each_head_once():
     """The robot's state carries over between the stops' cells (their crops differ); heads picked at
     the first stop are not sequenced at the second; a head in both windows is knocked out once."""

@@ -290,8 +290,11 @@ def test_exact_stopped_early_returns_no_worse_than_lkh_and_a_valid_bound(asymmet
     assert stopped.lower_bound is not None
     assert stopped.lower_bound <= optimum.cost * (1 + 1e-9)
     assert stopped.lower_bound <= stopped.cost
+    # A limit that strikes before any cut round: LKH's tour, and the degree relaxation's bound.
     timed_out = planner.get("exact", time_limit=1e-6).solve(instance, seed=5)
-    assert not timed_out.optimal and timed_out.cost <= lkh.cost + 1e-12
+    assert not timed_out.optimal and timed_out.extra["stopped"] == "time_limit"
+    assert timed_out.cost <= lkh.cost + 1e-12
+    assert timed_out.lower_bound is not None and 0 < timed_out.lower_bound <= stopped.lower_bound + 1e-9
 
 
 def test_lkh_budget_caps_trials_on_large_instances_only_and_stays_deterministic():
