@@ -19,13 +19,19 @@ The result is the length-best member of the final non-dominated front; the
 whole front (cost, longest move, tour) is returned in ``extra["front"]``.
 
 Budget: ``evaluations`` tours (pymoo's ``n_eval`` termination, checked after
-each generation, so it can run over by up to one generation of offspring).
+each generation, so it can run over by up to one generation of offspring). Where
+the budget covers every tour (at most 7 nodes after the depot at the default
+budget), every tour is evaluated instead and the front is exact: a genetic search
+there only wastes its budget on duplicates, and pymoo, asked for 100 distinct
+members out of 120 (6 nodes in all), retried for minutes.
 ``polish`` applies 2-opt to the chosen tour (off by default). pymoo's
 ``minimize(seed=...)`` seeds its own generator, so a seed gives one result.
 """
 
 from __future__ import annotations
 
+import itertools
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -78,6 +84,9 @@ class NSGAPlanner(CyclePlanner):
         p = self.params
         matrix = instance.cycle_matrix
         n_var = len(matrix) - 1
+        if math.factorial(n_var) <= p.evaluations:
+            orders = np.array(list(itertools.permutations(range(n_var))), dtype=np.int64).reshape(-1, n_var)
+            return self._answer(instance, orders, _objectives(matrix, orders), len(orders), 1)
 
         class Sequencing(Problem):
             def __init__(self) -> None:
@@ -110,11 +119,25 @@ class NSGAPlanner(CyclePlanner):
         )
         front_x = np.atleast_2d(np.asarray(result.X, dtype=np.int64))
         front_f = np.atleast_2d(result.F)
-        order = np.lexsort((front_f[:, 1], front_f[:, 0]))
+        n_eval, n_gen = int(result.algorithm.evaluator.n_eval), int(result.algorithm.n_gen)
+        return self._answer(instance, front_x, front_f, n_eval, n_gen)
+
+    def _answer(
+        self, instance: PickInstance, xs: NDArray[np.int64], fs: NDArray[np.float64], n_eval: int, n_gen: int
+    ) -> CycleAnswer:
+        """The length-best of the non-dominated members of ``xs`` (orders after the depot) and the
+        front itself, length first."""
+        matrix = instance.cycle_matrix
+        by_cost = np.lexsort((fs[:, 1], fs[:, 0]))
+        # Sorted by cost, a member is non-dominated when its longest move beats every cheaper one's.
+        longest_before = np.minimum.accumulate(np.concatenate([[np.inf], fs[by_cost, 1]]))[:-1]
+        keep = by_cost[fs[by_cost, 1] < longest_before]
+        front_x, front_f = xs[keep], fs[keep]
+        order = np.arange(len(keep))
         best = front_x[order[0]]
         cycle = np.concatenate([[0], best + 1]).astype(np.int64)
         unpolished = cycle_cost(matrix, cycle)
-        if p.polish:
+        if self.params.polish:
             cycle, _ = two_opt(matrix, cycle)
         front = [
             {
@@ -126,7 +149,7 @@ class NSGAPlanner(CyclePlanner):
         ]
         return CycleAnswer(
             cycle=cycle,
-            evaluations=int(result.algorithm.evaluator.n_eval),
-            iterations=int(result.algorithm.n_gen),
+            evaluations=n_eval,
+            iterations=n_gen,
             extra={"front": front, "unpolished_cost": unpolished},
         )

@@ -746,6 +746,11 @@ def build_parser() -> argparse.ArgumentParser:
         ),
     )
     parser.add_argument("--version", action="version", version=f"safpick {__version__}")
+    parser.add_argument(
+        "--debug",
+        action="store_true",
+        help="show the full traceback of an internal error (by default one line and a report file)",
+    )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     commands = (
         _add_scene,
@@ -1047,6 +1052,36 @@ def main(argv: list[str] | None = None) -> int:
     except BrokenPipeError:  # the reader went away (safpick planners | head): stop quietly
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 141
+    except MemoryError:
+        print(
+            f"safpick: error: {args.command}: the work does not fit in this machine's memory", file=sys.stderr
+        )
+        return 2
+    except OSError as exc:  # a full disk, a folder made read-only under a running command, ...
+        where = f" ({exc.filename})" if exc.filename else ""
+        print(f"safpick: error: {args.command}: {exc.strerror or exc}{where}", file=sys.stderr)
+        return 2
+    except Exception as exc:
+        if args.debug:
+            raise
+        print(f"safpick: internal error: {_internal_error(args, exc)}", file=sys.stderr)
+        return 1
+
+
+def _internal_error(args: argparse.Namespace, exc: Exception) -> str:
+    """One line for a bug (not the user's mistake): what failed, and where the full report went."""
+    import tempfile
+    import traceback
+
+    report = "".join(traceback.format_exception(exc))
+    what = f"{type(exc).__name__}: {exc}".splitlines()[0][:300]
+    try:
+        fd, path = tempfile.mkstemp(prefix="safpick-error-", suffix=".txt")
+        with os.fdopen(fd, "w") as out:
+            out.write(f"safpick {__version__}: {shlex.join(['safpick', *args.argv])}\n\n{report}")
+    except OSError:
+        return f"{what} (rerun with --debug for the traceback)"
+    return f"{what}; full report in {path} (or rerun with --debug)"
 
 
 if __name__ == "__main__":

@@ -304,3 +304,45 @@ def test_a_renamed_flag_says_what_it_is_called_now(args, new, capsys):
     assert exit_.value.code == 2
     err = capsys.readouterr().err.strip()
     assert "was renamed" in err and new in err and "\n" not in err
+
+
+def test_an_internal_error_is_one_line_with_a_report_and_debug_shows_the_traceback(
+    monkeypatch, capsys, tmp_path
+):
+    from safpick.sim import cli
+
+    def broken(args):
+        raise RuntimeError("a bug deep inside\nsecond line")
+
+    monkeypatch.setattr(cli, "cmd_scene", broken)
+    monkeypatch.setattr("tempfile.tempdir", str(tmp_path))
+    assert main(["scene"]) == 1
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "Traceback" not in err
+    assert err.startswith("safpick: internal error: RuntimeError: a bug deep inside; full report in ")
+    report = next(tmp_path.glob("safpick-error-*.txt")).read_text()
+    assert "safpick scene" in report and "Traceback" in report and "second line" in report
+    with pytest.raises(RuntimeError, match="a bug deep inside"):
+        main(["--debug", "scene"])
+
+
+@pytest.mark.parametrize(
+    ("error", "fragment"),
+    [
+        (MemoryError(), "scene: the work does not fit in this machine's memory"),
+        (
+            OSError(28, "No space left on device", "/full/disk/results.csv"),
+            "No space left on device (/full/disk",
+        ),
+    ],
+)
+def test_running_out_of_memory_or_disk_is_one_line_exit_2(monkeypatch, capsys, error, fragment):
+    from safpick.sim import cli
+
+    def short_of_resources(args):
+        raise error
+
+    monkeypatch.setattr(cli, "cmd_scene", short_of_resources)
+    assert main(["scene"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and fragment in err

@@ -311,3 +311,31 @@ def test_lkh_budget_caps_trials_on_large_instances_only_and_stays_deterministic(
     # The budget is a count, not a clock: the same as asking for it explicitly, trial for trial.
     explicit = planner.get("lkh", max_trials=TRIAL_BUDGET).solve(instance, seed=3)
     np.testing.assert_array_equal(first.tour.order, explicit.tour.order)
+
+
+@pytest.mark.parametrize("nodes", [4, 5, 6, 7, 8])
+def test_nsga2_enumerates_a_space_its_budget_covers_and_its_front_is_exact(nodes):
+    """Up to 8 cycle nodes (7! = 5040 tours <= the default 20 000 evaluations) every tour is tried:
+    the best is the proven optimum and the front holds exactly the non-dominated tours. On 6 nodes
+    pymoo's search once retried for minutes to fill 100 distinct members out of 120."""
+    import itertools
+    import math
+
+    instance = random_instance(nodes, seed=nodes)
+    result = planner.get("nsga2").solve(instance, seed=0)
+    assert result.evaluations == math.factorial(len(instance.cycle_matrix) - 1)
+    assert result.cost == pytest.approx(planner.get("exact").solve(instance).cost, rel=1e-12)
+    matrix = instance.cycle_matrix
+    every = []
+    for rest in itertools.permutations(range(1, len(matrix))):
+        cycle = (0, *rest)
+        edges = [matrix[a, b] for a, b in zip(cycle, cycle[1:] + (0,), strict=True)]
+        every.append((sum(edges), max(edges)))
+    front = [(f["cost"], f["longest_move"]) for f in result.extra["front"]]
+    tol = 1e-12  # the test sums each tour in another order than the planner
+    for cost, longest in front:  # nothing beats a front member in one objective and ties the other
+        assert not any(
+            (c < cost - tol and m <= longest + tol) or (c <= cost + tol and m < longest - tol)
+            for c, m in every
+        )
+    assert all(any(cost <= c + tol and longest <= m + tol for cost, longest in front) for c, m in every)
