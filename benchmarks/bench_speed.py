@@ -113,7 +113,8 @@ def real_time(label: str, repeats: int) -> dict:
 
 
 def ceiling(capture: _Capture) -> dict:
-    """Every captured control step in one rollout, with and without sensors (median of 3)."""
+    """Every captured control step in one rollout, with and without sensors (median of 3). The one
+    call carries the solver's warm start through, where the run's calls each start it afresh."""
     model, state, _ = capture.calls[0]
     controls = np.concatenate([c for _, _, c in capture.calls])
     steps = len(controls)
@@ -121,10 +122,14 @@ def ceiling(capture: _Capture) -> dict:
     for label, with_sensors in (("ceiling", True), ("ceiling_no_sensors", False)):
         m = model if with_sensors else _without_sensors(model)
         data = mujoco.MjData(m)
+        # Outputs allocated and touched before the clock starts (hundreds of MB: first-touch page
+        # faults are not stepping), reused by every repeat.
+        states = np.zeros((1, steps, len(state)))
+        sensors = np.zeros((1, steps, m.nsensordata))
         times = []
         for _ in range(3):
             start = time.perf_counter()
-            rollout.rollout(m, data, state, controls[None])
+            rollout.rollout(m, data, state, controls[None], state=states, sensordata=sensors)
             times.append(time.perf_counter() - start)
             if data.warning.number.any():  # a replay that diverged would time a reset model
                 raise RuntimeError(f"{label}: the replay raised MuJoCo warnings {data.warning.number}")

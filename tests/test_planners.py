@@ -329,7 +329,7 @@ def test_nsga2_enumerates_a_space_its_budget_covers_and_its_front_is_exact(nodes
     every = []
     for rest in itertools.permutations(range(1, len(matrix))):
         cycle = (0, *rest)
-        edges = [matrix[a, b] for a, b in zip(cycle, cycle[1:] + (0,), strict=True)]
+        edges = [matrix[a, b] for a, b in zip(cycle, (*cycle[1:], 0), strict=True)]
         every.append((sum(edges), max(edges)))
     front = [(f["cost"], f["longest_move"]) for f in result.extra["front"]]
     tol = 1e-12  # the test sums each tour in another order than the planner
