@@ -185,10 +185,15 @@ class SimConfig:
     ls_iterations: int = 20
 
     def __post_init__(self) -> None:
-        if not (math.isfinite(self.timestep) and 0 < self.timestep <= 0.01):
-            raise ValueError(f"sim.timestep must lie in (0, 0.01] s, got {self.timestep!r}")
-        if not (math.isfinite(self.control_dt) and self.control_dt > 0):
-            raise ValueError(f"sim.control_dt must be positive, got {self.control_dt!r}")
+        # Ranges: below 10 us a stop's minutes of simulated time would take hours of stepping; above
+        # 10 ms the loops open (scene --step); a servo loop slower than 100 Hz is no delta's.
+        if not (math.isfinite(self.timestep) and 1e-5 <= self.timestep <= 0.01):
+            raise ValueError(f"sim.timestep must lie in [1e-05, 0.01] s, got {self.timestep!r}")
+        if not (math.isfinite(self.control_dt) and self.timestep <= self.control_dt <= 0.01):
+            raise ValueError(
+                f"sim.control_dt must lie in [sim.timestep, 0.01] s (a servo loop of 100 Hz or faster), "
+                f"got {self.control_dt!r}"
+            )
         ratio = self.control_dt / self.timestep
         if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
             raise ValueError(
@@ -200,8 +205,8 @@ class SimConfig:
         if self.solver not in _SOLVERS:
             raise ValueError(f"sim.solver must be one of {tuple(_SOLVERS)}, got {self.solver!r}")
         for key in ("iterations", "ls_iterations"):
-            if getattr(self, key) < 1:
-                raise ValueError(f"sim.{key} must be >= 1, got {getattr(self, key)!r}")
+            if not 1 <= getattr(self, key) <= 1000:
+                raise ValueError(f"sim.{key} must lie in [1, 1000], got {getattr(self, key)!r}")
 
     @property
     def n_substeps(self) -> int:

@@ -278,6 +278,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
 
 def cmd_run(args: argparse.Namespace) -> int:
     from safpick import planner
+    from safpick.sim import scene
     from safpick.sim.cell import make_stops
     from safpick.sim.trial import run_stop
 
@@ -290,6 +291,10 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.camera_images and not args.replay:
         raise UserError("--camera-images: the images go into the replay; give --replay OUT.rrd too")
     sc = _load_scenario(args.scenario, args.seed, args.frame)
+    try:
+        scene.check_physics(sc)  # coarse [sim] settings fail here, not as picks of a broken physics
+    except ValueError as exc:
+        raise UserError(f"{args.scenario}: {exc}") from None
     if args.camera_images and not sc.perception.enabled:
         raise UserError(
             f"--camera-images: scenario '{sc.name}' has no camera ([perception] kind = 'ground_truth')"

@@ -495,6 +495,9 @@ class StopOutcome:
     max_tracking_error_mm: float
     """Of the picks (the drive's sway at home is far smaller)."""
     diverged: str = ""
+    max_loop_gap_mm: float = 0.0
+    """Largest loop-closure gap of the picks (mm): how well the physics kept the delta's closed
+    loops, against the 1 mm ``scene --step`` allows; run files of earlier versions lack it (0)."""
     peak_shoulder_torque_n_m: float = 0.0
     """Largest |shoulder torque| of the drive and the picks (N m); run files of earlier versions lack
     it (0)."""

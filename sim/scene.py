@@ -14,11 +14,13 @@ from pathlib import Path
 
 import numpy as np
 
+from safpick.sim.arm_model import SimConfig
 from safpick.sim.camera import PerceptionConfig, StereoRig
-from safpick.sim.cell import Cell
+from safpick.sim.cell import Cell, build_cell, make_field, make_stops, stop_window
 from safpick.sim.excite import StepReport, play_reference, random_smooth_reference
 from safpick.sim.field import Stop
 from safpick.sim.robot import Reach
+from safpick.sim.scenario import Scenario
 
 MAX_LOOP_GAP = 1.0e-3
 """A step check fails above this loop-closure gap (m): the physics is then too coarse to trust."""
@@ -182,6 +184,31 @@ class SceneSummary:
             mean = np.mean([s.in_workspace for s in self.stops])
             lines.append(f"          mean heads in workspace per stop: {mean:.1f}")
         return lines
+
+
+PHYSICS_CHECK_S = 2.0
+"""Seconds of the step check a run or a trial applies to a scenario that changes ``[sim]``."""
+
+
+def check_physics(scenario: Scenario) -> None:
+    """Refuse ``[sim]`` settings under which the step check fails (the test ``safpick scene --step``
+    applies: the simulation finite and silent, loop gaps within 1 mm, tilt within 1 deg), before a
+    run or a trial does any work; a ValueError naming the keys. The shipped settings pass it (tested),
+    so only a scenario that changes them pays the 2 s of simulation."""
+    if scenario.sim == SimConfig():
+        return
+    field_ = make_field(scenario)
+    stop = make_stops(scenario, field_)[0]
+    window = None if scenario.is_explicit else stop_window(scenario, stop)
+    cell = build_cell(scenario, field_, crop_window=window, context=False)
+    check = _step_check(step_check(cell, 0, PHYSICS_CHECK_S), 0)
+    if problems := check.problems():
+        sim = scenario.sim
+        raise ValueError(
+            f"[sim] timestep = {sim.timestep:g}, control_dt = {sim.control_dt:g}: the physics cannot be "
+            f"trusted ({'; '.join(problems)} in {PHYSICS_CHECK_S:g} s of random moves; "
+            "`safpick scene --step 2` shows the check); try a smaller timestep"
+        )
 
 
 def step_check(cell: Cell, stop_index: int, seconds: float) -> StepReport:

@@ -158,6 +158,7 @@ def load_scenario_for(spec: RunSpec):
 def check(specs: list[RunSpec]) -> None:
     """Fail before any work: scenarios load, planners exist with valid parameters, objectives known."""
     from safpick import planner as planner_pkg
+    from safpick.sim import scene
     from safpick.sim.objectives import check_objective
 
     if not specs:
@@ -170,6 +171,7 @@ def check(specs: list[RunSpec]) -> None:
                 f"scenario '{sc}' is a fixed head list for one stop; a trial needs rows "
                 "(a sampled field, or a CSV in the world frame)"
             )
+        scene.check_physics(loaded)  # coarse [sim] settings fail here, not as picks of a broken physics
         available = loaded.rows_available
         if available is not None and loaded.trial.rows > available:
             raise ValueError(

@@ -63,6 +63,7 @@ STOP_COLUMNS = {
     "drive_energy_j": Column(float, "chassis drive work during the drive to this stop (J)", 4),
     "max_tracking_error_mm": Column(float, "largest TCP tracking error of the picks (mm)", 4),
     "diverged": Column(bool, "the physics stopped at this stop (the reason is in results.json)"),
+    "max_loop_gap_mm": Column(float, "largest loop-closure gap of the picks (mm; scene --step allows 1)", 4),
     "peak_shoulder_torque_n_m": Column(float, "largest shoulder torque of the drive and the picks (N m)", 4),
     "saturated_time_s": Column(float, "time some shoulder sat at its drive's limit, drive and picks (s)", 6),
     "rms_shoulder_torque_n_m": Column(

@@ -652,6 +652,7 @@ def _stop_outcome(
         energy_j=drive.arm_energy_j + execution.energy_j,
         max_tracking_error_mm=execution.max_tracking_error_mm,
         diverged=execution.diverged or "",
+        max_loop_gap_mm=execution.max_loop_violation_mm,
         peak_shoulder_torque_n_m=max(drive.peak_shoulder_torque_n_m, execution.peak_shoulder_torque_n_m),
         saturated_time_s=drive.saturated_time_s + execution.saturated_time_s,
         retries=execution.retries,

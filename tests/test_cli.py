@@ -346,3 +346,55 @@ def test_running_out_of_memory_or_disk_is_one_line_exit_2(monkeypatch, capsys, e
     assert main(["scene"]) == 2
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0 and fragment in err
+
+
+COARSE = "\n[sim]\ntimestep = 0.01\ncontrol_dt = 0.01\n"
+
+
+def test_run_and_trial_refuse_physics_the_step_check_fails_before_any_work(tmp_path, capsys):
+    """At the largest timestep the delta's loops open by tens of mm: once its picks were counted."""
+    from safpick.sim.shipped import SCENARIO_DIR
+
+    explicit = tmp_path / "coarse.toml"
+    explicit.write_text("[field]\nkind = 'explicit'\npoints = [[0.05, 0.02, -0.70]]\n" + COARSE)
+    out = tmp_path / "stop.json"
+    assert main(["run", str(explicit), "--planner", "lkh", "--json", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "[sim] timestep = 0.01, control_dt = 0.01" in err
+    assert "loop-closure gap" in err and not out.exists()
+    field = tmp_path / "coarse-field.toml"
+    field.write_text((SCENARIO_DIR / "field-yuhong1.toml").read_text() + COARSE)
+    assert (
+        main(["trial", str(field), "--planners", "lkh", "--n-seeds", "1", "--out", str(tmp_path / "t")]) == 2
+    )
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "the physics cannot be trusted" in err
+    assert not list((tmp_path / "t").rglob("*.json"))
+
+
+def test_changed_physics_that_passes_the_step_check_runs():
+    import dataclasses
+
+    from safpick.sim.arm_model import SimConfig
+    from safpick.sim.scenario import load
+    from safpick.sim.scene import check_physics
+
+    sc = load("paper-25")
+    check_physics(dataclasses.replace(sc, sim=SimConfig(timestep=0.001, control_dt=0.002)))
+
+
+@pytest.mark.parametrize(
+    ("sim", "fragment"),
+    [
+        ("timestep = 5e-324\ncontrol_dt = 1e300", "sim.timestep must lie in [1e-05, 0.01] s, got 5e-324"),
+        ("control_dt = 0.2", "sim.control_dt must lie in [sim.timestep, 0.01] s"),
+        ("control_dt = 0.001", "sim.control_dt must lie in [sim.timestep, 0.01] s"),
+        ("iterations = 100000000", "sim.iterations must lie in [1, 1000]"),
+    ],
+)
+def test_physics_settings_out_of_range_are_one_line(tmp_path, capsys, sim, fragment):
+    path = tmp_path / "bad.toml"
+    path.write_text(f"[field]\nkind = 'explicit'\npoints = [[0.05, 0.02, -0.70]]\n[sim]\n{sim}\n")
+    assert main(["scene", str(path)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and fragment in err
