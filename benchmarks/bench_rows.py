@@ -1,6 +1,8 @@
 """Whole-row planning: every planner on a whole row's heads, tour length against the best bound, time.
 
     python benchmarks/bench_rows.py [--lengths 3,10] [--seed 0] [--timeout 300] [--bound-time 300]
+    python benchmarks/bench_rows.py --lkh-budget     # LKH's trial counts on the 10 m yuhong1 row
+    python benchmarks/bench_rows.py --fast-tsp       # fast-tsp (pip install fast-tsp) against LKH
 
 One instance per shipped field scenario and row length: every head of the worked
 row that some stop can pick, in the world frame, as one closed tour (the way a
@@ -101,6 +103,43 @@ def lkh_budget(seed: int) -> list[dict]:
     return rows
 
 
+def fast_tsp_check(seed: int, lengths: list[float]) -> list[dict]:
+    """fast-tsp (``pip install fast-tsp``; not a dependency) on every row instance, twice at each of
+    two time budgets: its length against LKH's, and whether the same call twice gives the same tour
+    (its budget is wall-clock seconds and it takes no seed)."""
+    import fast_tsp
+
+    from safpick.planner.types import cycle_cost
+
+    rows = []
+    for scenario in FIELD_SCENARIOS:
+        for length in lengths:
+            instance = row_instance(scenario, length, seed)
+            matrix = instance.cycle_matrix
+            lkh = planner.get("lkh").solve(instance, seed=seed)
+            micrometres = np.rint(matrix * 1e6).astype(np.int64).tolist()  # integer costs; tours < 2^31
+            for budget in (1.0, 5.0):
+                tours = [fast_tsp.find_tour(micrometres, duration_seconds=budget) for _ in range(2)]
+                costs = [cycle_cost(matrix, np.array(t)) for t in tours]
+                row = {
+                    "scenario": scenario,
+                    "row_length_m": length,
+                    "heads": len(instance.points),
+                    "budget_s": budget,
+                    "lengths_m": costs,
+                    "same_tour_twice": tours[0] == tours[1],
+                    "lkh_m": lkh.cost,
+                    "vs_lkh_pct": [100 * (c / lkh.cost - 1) for c in costs],
+                }
+                rows.append(row)
+                print(
+                    f"{scenario} {length:g} m, {budget:g} s: {costs[0]:.5f} / {costs[1]:.5f} m "
+                    f"(LKH {lkh.cost:.5f} m), same tour twice: {row['same_tour_twice']}",
+                    flush=True,
+                )
+    return rows
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--lengths", default="3,10", help="row lengths (m), comma-separated")
@@ -109,7 +148,14 @@ def main() -> None:
     parser.add_argument("--bound-time", type=float, default=300.0, help="exact solver's time for the bound")
     parser.add_argument("--planners", default=",".join(planner.available()))
     parser.add_argument("--lkh-budget", action="store_true", help="only LKH's trial counts on a 10 m row")
+    parser.add_argument("--fast-tsp", action="store_true", help="only fast-tsp (installed apart) against LKH")
     args = parser.parse_args()
+    if args.fast_tsp:
+        OUT.mkdir(parents=True, exist_ok=True)
+        lengths = [float(x) for x in args.lengths.split(",")]
+        payload = {"machine": describe(), "rows": fast_tsp_check(args.seed, lengths)}
+        (OUT / "bench_rows_fast_tsp.json").write_text(json.dumps(payload, indent=2))
+        return
     if args.lkh_budget:
         OUT.mkdir(parents=True, exist_ok=True)
         payload = {"machine": describe(), "rows": lkh_budget(args.seed)}

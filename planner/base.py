@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 import itertools
+import math
 import time
 import types
 import typing
@@ -74,7 +75,26 @@ def check_params(params_type: type, values: dict[str, Any], planner: str) -> Any
             hint = hints[key]
             expected = hint.__name__ if isinstance(hint, type) else str(hint).replace("typing.", "")
             raise ValueError(f"planner '{planner}': parameter {key} must be {expected}, got {value!r}")
+        _check_magnitude(planner, key, value)
     return params_type(**values)
+
+
+MAX_COUNT = 10**7
+"""The largest count any planner parameter may take (runs, trials, evaluations, moves, rounds...):
+beyond it the work would not finish on this machine (ACO's 20 000 evaluations take 5 s on a 241-head
+row), and libraries below (LKH's C ints) overflow."""
+
+
+def _check_magnitude(planner: str, key: str, value: Any) -> None:
+    """Numbers every planner refuses, whatever its own rules: non-finite, or counts beyond MAX_COUNT."""
+    if isinstance(value, bool) or not isinstance(value, int | float | np.number):
+        return
+    if isinstance(value, float | np.floating) and not math.isfinite(value):
+        raise ValueError(f"planner '{planner}': parameter {key} must be finite, got {value!r}")
+    if isinstance(value, int | np.integer) and abs(int(value)) > MAX_COUNT:
+        raise ValueError(
+            f"planner '{planner}': parameter {key} must lie within +-{MAX_COUNT:.0e}, got {value!r}"
+        )
 
 
 def enumerate_cycles(matrix: NDArray[np.float64]) -> tuple[NDArray[np.int64], float]:

@@ -48,8 +48,8 @@ class LKHParams:
     above the optimum and 8 closed them, for about 1.5x the time."""
 
     def __post_init__(self) -> None:
-        if self.max_candidates < 2:
-            raise ValueError(f"lkh: max_candidates must be >= 2, got {self.max_candidates!r}")
+        if not 2 <= self.max_candidates <= 50:  # LKH's default is 5; more than 50 only slows it
+            raise ValueError(f"lkh: max_candidates must lie in [2, 50], got {self.max_candidates!r}")
         if self.runs < 1:
             raise ValueError(f"lkh: runs must be >= 1, got {self.runs!r}")
         if self.max_trials is not None and self.max_trials < 1:

@@ -569,6 +569,13 @@ def _trial_specs(
                 f"--objectives: unknown objective '{unknown[0]}' (known: {', '.join(OBJECTIVES)})"
             )
         seeds = range(args.first_seed, args.first_seed + args.n_seeds)
+        runs = len(scenarios) * len(planner_specs) * len(objectives) * len(seeds)
+        if runs > MAX_SWEEP_RUNS:
+            raise ValueError(
+                f"--n-seeds {args.n_seeds}: the sweep would be {runs:,} runs, more than the "
+                f"{MAX_SWEEP_RUNS:,} safpick plans at once (each run takes minutes); split it"
+                " with --first-seed"
+            )
         # A missing or bad scenario file fails here (reading, then loading), before any work.
         specs = sweep.expand(
             scenarios, planner_specs, objectives, seeds, args.row_length, args.rows, csv_frame=args.frame
@@ -581,6 +588,10 @@ def _trial_specs(
     except OSError as exc:
         raise UserError(f"--out {args.out}: cannot create it ({exc.strerror})") from None
     return scenarios, planner_specs, objectives, specs
+
+
+MAX_SWEEP_RUNS = 100_000
+"""The most runs one ``trial`` call expands (about 1 GB of run specs held at once)."""
 
 
 class _SweepProgress:

@@ -50,6 +50,26 @@ from safpick.sim.topp_batch import batch_durations
 
 TIMINGS = ("drive", "cartesian")
 
+MOTION_RANGES: dict[str, tuple[float, float, str]] = {
+    # Speeds and accelerations up to 1.5x what a fast industrial delta does (ABB's IRB 360
+    # FlexPicker datasheet: 10 m/s, 100 m/s^2), down to where a stop's trajectories stay within
+    # memory (1e-9 m/s once asked for 216 GiB of samples); the rest plausible for a picking cell.
+    "tcp_max_speed": (0.01, 15.0, "m/s"),
+    "tcp_max_acceleration": (0.1, 150.0, "m/s^2"),
+    "tcp_max_jerk": (1.0, 1e5, "m/s^3"),
+    "approach_speed": (0.001, 15.0, "m/s"),
+    "approach_acceleration": (0.01, 150.0, "m/s^2"),
+    "approach_jerk": (0.1, 1e5, "m/s^3"),
+    "settle_timeout": (0.0, 60.0, "s"),
+    "blend_radius": (0.0, 0.2, "m"),
+    "arch_clearance": (0.0, 0.5, "m"),
+    "approach_distance": (0.0, 0.3, "m"),
+    "dwell_time": (0.0, 60.0, "s"),
+    "pick_tolerance": (0.0, 0.05, "m"),
+}
+"""Valid range of each [motion] number (low, high, unit); see _POSITIVE for open lower ends."""
+_POSITIVE = {"settle_timeout", "blend_radius", "pick_tolerance"}
+
 
 @dataclass(frozen=True)
 class MotionConfig:
@@ -91,27 +111,14 @@ class MotionConfig:
             raise ValueError(f"motion.transfer must be 'direct' or 'arch', got {self.transfer!r}")
         if self.timing not in TIMINGS:
             raise ValueError(f"motion.timing must be one of {', '.join(TIMINGS)}, got {self.timing!r}")
-        for key in (
-            "tcp_max_speed",
-            "tcp_max_acceleration",
-            "tcp_max_jerk",
-            "approach_speed",
-            "approach_acceleration",
-            "approach_jerk",
-            "settle_timeout",
-            "blend_radius",
-        ):
+        for key, (low, high, unit) in MOTION_RANGES.items():
             value = getattr(self, key)
-            if not (math.isfinite(value) and value > 0):
-                raise ValueError(f"motion.{key} must be positive, got {value!r}")
-        for key in ("arch_clearance", "approach_distance", "dwell_time"):
-            value = getattr(self, key)
-            if not (math.isfinite(value) and value >= 0):
-                raise ValueError(f"motion.{key} must be >= 0, got {value!r}")
+            positive = key in _POSITIVE  # its lower end is open: 0 itself is refused
+            if not (math.isfinite(value) and low <= value <= high and not (positive and value <= 0)):
+                bound = f"({low:g}, {high:g}]" if positive else f"[{low:g}, {high:g}]"
+                raise ValueError(f"motion.{key} must lie in {bound} {unit}, got {value!r}")
         if not (math.isfinite(self.torque_share) and 0 < self.torque_share <= 1):
             raise ValueError(f"motion.torque_share must lie in (0, 1], got {self.torque_share!r}")
-        if not (math.isfinite(self.pick_tolerance) and self.pick_tolerance > 0):
-            raise ValueError(f"motion.pick_tolerance must be positive, got {self.pick_tolerance!r}")
 
 
 @dataclass(frozen=True)

@@ -159,8 +159,22 @@ def test_a_planner_spec_and_a_param_read_none_alike():
         (["plan", "missing.toml", "--planner", "lkh"], "file not found"),
         (["plan", "paper-25", "--planner", "lkh", "--optimum-time", "-1"], "--optimum-time must be"),
         (["plan", "paper-25", "--planner", "lkh", "--optimum-time", "nan"], "--optimum-time must be"),
-        (["plan", "paper-25", "--planner", "aco", "--param", "alpha=nan"], "alpha must be a finite"),
+        (["plan", "paper-25", "--planner", "aco", "--param", "alpha=nan"], "alpha must be finite"),
         (["plan", "paper-25", "--planner", "ortools", "--param", "first_solution=FOO"], "first_solution"),
+        # Magnitudes that once reached elkai (TypeError) or LKH (node candidates) or ran for ever.
+        (["plan", "paper-25", "--planner", "lkh", "--param", "runs=1099511627776"], "runs must lie within"),
+        (["plan", "paper-25", "--planner", "lkh", "--param", f"runs={2**70}"], "runs must lie within"),
+        (["plan", "paper-25", "--planner", "lkh", "--param", "max_candidates=1000"], "lie in [2, 50]"),
+        (["plan", "paper-25", "--planner", "aco", "--param", f"evaluations={2**70}"], "evaluations must lie"),
+        (
+            ["plan", "paper-25", "--planner", "pso", "--param", "evaluations=100000000"],
+            "evaluations must lie",
+        ),
+        (
+            ["plan", "paper-25", "--planner", "exact", "--param", "time_limit=inf"],
+            "time_limit must be finite",
+        ),
+        (["trial", "--n-seeds", "100000000"], "the sweep would be 800,000,000 runs"),
     ],
 )
 def test_plan_errors_are_one_line(args, fragment, capsys):

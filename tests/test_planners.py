@@ -133,7 +133,7 @@ def test_integer_solvers_survive_one_huge_cost(name):
     ("name", "params", "message"),
     [
         ("aco", {"global_best_every": 0}, "global_best_every must be >= 1"),
-        ("aco", {"alpha": float("nan")}, "alpha must be a finite number"),
+        ("aco", {"alpha": float("nan")}, "alpha must be finite"),
         ("pso", {"inertia": float("nan")}, "inertia must be finite"),
         ("pso", {"max_speed": float("inf")}, "max_speed must be finite"),
         ("ortools", {"first_solution": "FOO"}, "unknown first_solution 'FOO'"),

@@ -307,7 +307,11 @@ def test_the_lumped_model_predicts_the_torques_the_physics_takes():
             '[motion]\ntiming = "cartesian"\nblend_radius = 0.02',
             "motion.blend_radius applies only with motion.timing = 'drive'",
         ),
-        ("[motion]\nblend_radius = 0", "motion.blend_radius must be positive, got 0"),
+        ("[motion]\nblend_radius = 0", "motion.blend_radius must lie in (0, 0.2] m, got 0"),
+        (
+            '[motion]\ntiming = "cartesian"\ntcp_max_speed = 1e-9',
+            "motion.tcp_max_speed must lie in [0.01, 15] m/s",
+        ),
         ("[motion]\ntorque_share = 1.5", "motion.torque_share must lie in (0, 1], got 1.5"),
         (
             "[robot.drive]\ngravity_compensation = 1",
