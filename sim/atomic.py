@@ -142,12 +142,22 @@ def _fsync_folder(folder: Path) -> None:
         os.close(fd)
 
 
+MAX_USER_FILE_BYTES = 200 * 10**6
+"""The most a user's text file may hold: a CSV of a whole field's detected heads (a million heads at
+about 60 bytes a line) fits with room; anything larger is not a scenario or a detection list."""
+
+
 def read_user_text(path: Path, kind: str, missing: str = "file", error: type[ValueError] = ValueError) -> str:
     """A file the user named (a scenario, a CSV of heads) as UTF-8 text; every failure is an ``error``
     with one line naming the file: ``{path}: {missing} not found``, ``is a directory, not a {kind}``,
-    ``cannot read (...)``, ``not UTF-8 text (byte N)``."""
+    ``cannot read (...)``, ``not UTF-8 text (byte N)``, ``larger than ... MB``: at most
+    MAX_USER_FILE_BYTES are read, so a device or an endless pipe (``/dev/zero``) is not read for ever."""
     try:
-        return path.read_text(encoding="utf-8")
+        with path.open("rb") as stream:
+            raw = stream.read(MAX_USER_FILE_BYTES + 1)
+        if len(raw) > MAX_USER_FILE_BYTES:
+            raise error(f"{path}: larger than {MAX_USER_FILE_BYTES // 10**6} MB, too large for a {kind}")
+        return raw.decode("utf-8")
     except FileNotFoundError:
         raise error(f"{path}: {missing} not found") from None
     except IsADirectoryError:

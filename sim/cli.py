@@ -63,8 +63,10 @@ def _write_json(path: Path | str, payload: object) -> None:
 
 def _check_output(path: str | None) -> None:
     """Refuse an output path that cannot be written, before any work is done."""
-    if not path:
+    if path is None:
         return
+    if not path.strip():
+        raise UserError("an output file name is empty (give a path, or leave the option out)")
     target = Path(path)
     if target.is_dir():
         raise UserError(f"{path}: is a directory; give a file name")

@@ -134,6 +134,11 @@ class ExplicitFieldConfig:
                 raise ValueError(f"field.points[{i}] must be [x, y, z], got {list(point)!r}")
             if not all(isinstance(c, int | float) and math.isfinite(c) for c in point):
                 raise ValueError(f"field.points[{i}] must be finite numbers, got {list(point)!r}")
+        first_at: dict[tuple[float, ...], int] = {}
+        for i, point in enumerate(self.points):  # one head cannot be picked twice
+            j = first_at.setdefault(tuple(float(c) for c in point), i)
+            if j != i:
+                raise ValueError(f"field.points[{i}] repeats field.points[{j}] ({list(point)!r})")
         if not (math.isfinite(self.mapping_scale) and self.mapping_scale > 0):
             raise ValueError(f"field.mapping_scale must be positive, got {self.mapping_scale!r}")
 

@@ -127,10 +127,13 @@ def resolve_path(name_or_path: str | Path) -> Path:
     path = Path(name_or_path)
     if path.suffix == ".toml" or path.exists():
         return path
+    known = ", ".join(shipped_names())
+    # A name is one of the shipped files' stems, never a path through them (``../x`` left the folder).
+    if str(name_or_path) not in shipped_names():
+        raise ScenarioError(f"{name_or_path}: no such scenario file or shipped scenario (shipped: {known})")
     shipped = SCENARIO_DIR / f"{name_or_path}.toml"
     if shipped.exists():
         return shipped
-    known = ", ".join(shipped_names())
     raise ScenarioError(f"{name_or_path}: no such scenario file or shipped scenario (shipped: {known})")
 
 
@@ -232,6 +235,15 @@ def loads(
     motion = _build(MotionConfig, motion_table, "motion", source)
     _check_timing_keys(motion, motion_table, source)
     _check_workspace(robot, motion, source)
+    if isinstance(field_cfg, ExplicitFieldConfig):
+        at_home = np.flatnonzero(
+            np.all(np.isclose(field_cfg.arm_points(robot), robot.home_tcp, atol=1e-9), axis=1)
+        )
+        if at_home.size:  # the tour starts and ends there: a head at home cannot be one of its stops
+            raise ScenarioError(
+                f"{source}: field.points[{int(at_home[0])}] is the arm's home pose "
+                f"{[round(float(c), 6) for c in robot.home_tcp]}: a head cannot be where every tour starts"
+            )
     if motion.timing == "drive":
         _check_drives_hold(robot, dynamics, drive, motion, source)
 

@@ -412,3 +412,33 @@ def test_physics_settings_out_of_range_are_one_line(tmp_path, capsys, sim, fragm
     assert main(["scene", str(path)]) == 2
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0 and fragment in err
+
+
+def test_damaged_or_strange_inputs_are_one_line(tmp_path, capsys, monkeypatch):
+    """An endless device read in bounded time; a shipped name never a path out of the folder;
+    duplicate heads, a head at home and an empty output name each named."""
+    from safpick.sim.shipped import SCENARIO_DIR
+
+    outside = tmp_path / "outside.toml"
+    outside.write_text((SCENARIO_DIR / "paper-25.toml").read_text())
+    cases = [
+        (["scene", "/dev/zero"], "/dev/zero: larger than 200 MB"),
+        (
+            ["scene", os.path.relpath(outside.with_suffix(""), SCENARIO_DIR)],
+            "no such scenario file or shipped",
+        ),
+    ]
+    dup = tmp_path / "dup.toml"
+    dup.write_text(
+        "[field]\nkind = 'explicit'\npoints = [[0.05, 0.02, -0.7], [0.1, 0, -0.7], [0.05, 0.02, -0.7]]\n"
+    )
+    cases.append((["plan", str(dup), "--planner", "lkh"], "field.points[2] repeats field.points[0]"))
+    home = tmp_path / "home.toml"
+    home.write_text("[field]\nkind = 'explicit'\npoints = [[0.05, 0.02, -0.7], [0.0, 0.0, -0.62]]\n")
+    cases.append((["plan", str(home), "--planner", "lkh"], f"{home}: field.points[1] is the arm's home pose"))
+    cases.append((["plan", "paper-25", "--planner", "lkh", "--json", ""], "an output file name is empty"))
+    monkeypatch.chdir(tmp_path)
+    for args, fragment in cases:
+        assert main(args) == 2, args
+        err = capsys.readouterr().err.strip()
+        assert err.count("\n") == 0 and fragment in err, (args, err)
