@@ -555,6 +555,11 @@ def _trial_specs(
     if args.row_length is not None and not (math.isfinite(args.row_length) and args.row_length > 0):
         raise UserError(f"--row-length must be a positive number of metres, got {args.row_length}")
     _check_folder(out, f"--out {args.out}")
+    if args.ray is not None:
+        try:
+            sweep.check_ray_address(args.ray)
+        except ValueError as exc:
+            raise UserError(str(exc)) from None
     scenarios = args.scenarios or [DEFAULT_SCENARIO]
     if args.frame is not None and not any(is_csv_of_heads(sc) for sc in scenarios):
         raise UserError("--frame applies to a CSV of heads given as a scenario; none is given")

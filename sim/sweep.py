@@ -504,6 +504,30 @@ def _run_on_pool(
             todo.sort(key=lambda s: order[s.run_id])
 
 
+RAY_CONNECT_TIMEOUT_S = 5.0
+"""How long a cluster's address may take to accept a connection before the sweep gives up on it."""
+
+
+def check_ray_address(address: str) -> None:
+    """Refuse an address Ray cannot use, before any work: 'local', 'auto', HOST:PORT or
+    ray://HOST:PORT, and for the last two something must accept a TCP connection there (Ray itself
+    waits for minutes on a closed port); a ValueError naming the address."""
+    if address in ("local", "auto"):
+        return
+    match = re.fullmatch(r"(ray://)?([A-Za-z0-9.\-]+|\[[0-9A-Fa-f:]+\]):([0-9]{1,5})", address)
+    if match is None or not 0 < int(match.group(3)) < 65536:
+        raise ValueError(f"--ray {address}: give 'local', 'auto', HOST:PORT or ray://HOST:PORT")
+    import socket
+
+    host, port = match.group(2).strip("[]"), int(match.group(3))
+    try:
+        with socket.create_connection((host, port), timeout=RAY_CONNECT_TIMEOUT_S):
+            pass
+    except OSError as exc:
+        why = exc.strerror or type(exc).__name__
+        raise ValueError(f"--ray {address}: no Ray cluster answers there ({why})") from None
+
+
 def _run_on_ray(
     pending: list[RunSpec],
     address: str,
@@ -519,12 +543,17 @@ def _run_on_ray(
         ) from None
     started_here = not ray.is_initialized()
     if started_here:
-        if address == "local":
-            # Ray runs its workers at nice 15 by default; a local sweep's workers are the work.
-            os.environ.setdefault("RAY_worker_niceness", "0")
-            ray.init(include_dashboard=False, log_to_driver=False)
-        else:
-            ray.init(address=address, log_to_driver=False)
+        try:
+            check_ray_address(address)
+            if address == "local":
+                # Ray runs its workers at nice 15 by default; a local sweep's workers are the work.
+                os.environ.setdefault("RAY_worker_niceness", "0")
+                ray.init(include_dashboard=False, log_to_driver=False)
+            else:
+                ray.init(address=address, log_to_driver=False)
+        except Exception as exc:  # Ray's own errors for a cluster that is not there (ConnectionError...)
+            first = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
+            raise SweepError(first if first.startswith("--ray") else f"--ray {address}: {first}") from None
     try:
         remote = ray.remote(max_retries=MAX_RETRIES, num_cpus=1)(runner)
         refs = {remote.remote(spec, replay): spec for spec in pending}

@@ -271,6 +271,10 @@ def test_trial_command_writes_the_report_and_replays(tmp_path, capsys, monkeypat
         (["paper-25"], "fixed head list"),
         (["--planners", "lkh,lkh[]"], "listed twice"),
         (["field-yuhong1", "field-yuhong1"], "listed twice"),
+        (["--ray", "bogus"], "--ray bogus: give 'local', 'auto', HOST:PORT or ray://HOST:PORT"),
+        (["--ray", "127.0.0.1:1"], "--ray 127.0.0.1:1: no Ray cluster answers there"),  # Ray hung here
+        (["--ray", "ray://127.0.0.1:1"], "no Ray cluster answers there"),
+        (["--ray", "10.0.0.1:99999"], "give 'local', 'auto'"),
     ],
 )
 def test_bad_trial_input_is_one_line_before_any_work(args, fragment, tmp_path, capsys):
@@ -389,3 +393,14 @@ def test_a_run_file_from_an_older_safpick_stops_only_the_sweep_that_names_it(tmp
     (tmp_path / "runs" / f"{specs[0].run_id}.json").write_text(json.dumps(older))
     with pytest.raises(sweep.SweepError, match="older safpick"):
         sweep.run_sweep(specs, tmp_path, workers=1)
+
+
+def test_ray_auto_without_a_cluster_is_one_line(tmp_path, capsys):
+    """'auto' can only be tried by Ray itself (the test extras install it): its own error, as one line,
+    and no run file written."""
+    out = tmp_path / "t"
+    args = ["trial", "--ray", "auto", "--planners", "lkh", "--n-seeds", "1", "--row-length", "0.5"]
+    assert main([*args, "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("safpick: error: --ray auto:") and len(err.splitlines()) == 1
+    assert not list((out / "runs").glob("*.json"))
