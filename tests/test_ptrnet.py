@@ -238,7 +238,12 @@ def test_a_config_file_and_overrides_resolve_with_one_line_refusals(tmp_path):
     refusals = {
         "unknown key 'lernrate'": ("lernrate = 0.1\n", {}),
         "malformed TOML": ("steps = \n", {}),
-        "steps must be >= 1": ("", {"steps": 0}),
+        r"--steps 0: steps must lie in \[1, 1e\+08\]": ("", {"steps": 0}),
+        r"--n 1: n must lie in \[2, 1000\]": ("", {"n": 1}),
+        r"c.toml: lr must be float, got 'fast'": ('lr = "fast"\n', {}),
+        r"c.toml: grad_clip must lie in": ("grad_clip = nan\n", {}),
+        r"c.toml: lr_decay_every must lie in \[1,": ("lr_decay_every = 0\n", {}),
+        r"c.toml: n must be int, got 4.5": ("n = 4.5\n", {}),
         "variant must be one of": ('variant = "tiny"\n', {}),
     }
     for fragment, (text, overrides) in refusals.items():
@@ -248,6 +253,8 @@ def test_a_config_file_and_overrides_resolve_with_one_line_refusals(tmp_path):
             trainer.resolve_config(path, overrides, tmp_path / "run")
     with pytest.raises(ValueError, match="file not found"):
         trainer.resolve_config(tmp_path / "missing.toml", {}, tmp_path / "run")
+    with pytest.raises(ValueError, match="is a directory, not a training configuration"):
+        trainer.resolve_config(tmp_path, {}, tmp_path / "run")
     with pytest.raises(ValueError, match=r"--resume: .*latest\.pt does not exist"):
         trainer.resolve_config(None, {}, tmp_path / "run", resume=True)
 
@@ -298,3 +305,41 @@ def test_listing_planners_loads_neither_torch_nor_scipys_optimizer():
     for cls in (PtrNetPlanner, ACRLPtrNetPlanner):
         assert planner.describe(cls.name) == cls.__doc__
         assert planner.parameters(cls.name) == dataclasses.asdict(cls.Params())
+
+
+def test_a_resume_alone_continues_with_the_checkpoints_settings_and_logs_the_same_gaps(tmp_path):
+    """Once, --resume without --config or --n scored the reference on the default validation set,
+    logged wrong gaps and printed the wrong variant; the weights stayed right."""
+    from safpick.sim.cli import main
+
+    config = tmp_path / "small.toml"
+    config.write_text("validate_every = 1\nvalidation_size = 8\ncheckpoint_every = 1\n")
+    args = ["train", "--config", str(config), "--variant", "dema", "--batch", "8", "--n", "6"]
+    assert main([*args, "--steps", "4", "--out", str(tmp_path / "straight")]) == 0
+    assert main([*args, "--steps", "2", "--out", str(tmp_path / "stopped")]) == 0
+    assert main(["train", "--resume", "--steps", "4", "--out", str(tmp_path / "stopped")]) == 0
+
+    def gaps(folder):
+        rows = (tmp_path / folder / "log.csv").read_text().splitlines()[1:]
+        return [row.split(",")[4] for row in rows]
+
+    assert gaps("stopped") == gaps("straight") and len(gaps("straight")) == 4
+
+
+def test_a_crafted_checkpoint_is_refused_before_training(tmp_path):
+    from safpick.planner.ptrnet import train as trainer
+
+    state = new_state(TrainConfig(variant="dema", **TINY))
+    train_step(state)
+    save(state, tmp_path / "latest.pt")
+    good = torch.load(tmp_path / "latest.pt", weights_only=True)
+    crafted = {
+        "no generator state": {k: v for k, v in good.items() if k != "generator"},
+        "a generator state of the wrong type": {**good, "generator": [1, 2, 3]},
+        "a history of the wrong type": {**good, "history": "oops"},
+        "a step beyond its own steps": {**good, "step": 10**6},
+    }
+    for payload in crafted.values():
+        torch.save(payload, tmp_path / "crafted.pt")
+        with pytest.raises(ValueError, match="a damaged checkpoint"):
+            trainer.resume_state(tmp_path / "crafted.pt")

@@ -46,6 +46,25 @@ VARIANTS = ("baseline", "dema", "nodist-dema", "dema-prune", "full")
 FORMAT_VERSION = 1
 
 
+TRAIN_RANGES: dict[str, tuple[float, float]] = {
+    # What this machine can train and a pointer network can use; n = 1 has no tour to learn.
+    "n": (2, 1000),
+    "batch": (1, 65536),
+    "steps": (1, 10**8),
+    "lr": (0, 1),
+    "lr_decay": (0, 1),
+    "lr_decay_every": (1, 10**8),
+    "grad_clip": (0, 1e6),
+    "hidden": (1, 4096),
+    "heads": (1, 64),
+    "validation_size": (1, 100_000),
+    "validate_every": (1, 10**8),
+    "checkpoint_every": (1, 10**8),
+    "seed": (0, 2**63 - 1),
+}
+"""Valid range of each number of a training configuration (both ends included)."""
+
+
 @dataclass(frozen=True)
 class TrainConfig:
     variant: str = "full"
@@ -66,13 +85,26 @@ class TrainConfig:
     seed: int = 0
 
     def __post_init__(self) -> None:
+        for f in fields(self):  # the type first: a string learning rate is named, not compared
+            value, kind = getattr(self, f.name), _FIELD_TYPES[f.name]
+            ok = isinstance(value, kind) and not isinstance(value, bool)
+            if kind is float:
+                ok = isinstance(value, int | float) and not isinstance(value, bool)
+            if not ok:
+                raise ValueError(f"{f.name} must be {kind.__name__}, got {value!r}")
         if self.variant not in VARIANTS:
             raise ValueError(f"variant must be one of {VARIANTS}, got {self.variant!r}")
         if self.reward not in ("euclidean", "squared"):
             raise ValueError(f"reward must be 'euclidean' or 'squared', got {self.reward!r}")
-        for key in ("n", "batch", "steps", "validation_size", "validate_every", "checkpoint_every"):
-            if getattr(self, key) < 1:
-                raise ValueError(f"{key} must be >= 1, got {getattr(self, key)!r}")
+        for key, (low, high) in TRAIN_RANGES.items():
+            value = getattr(self, key)
+            if not (math.isfinite(value) and low <= value <= high):
+                raise ValueError(f"{key} must lie in [{low:g}, {high:g}], got {value!r}")
+        for key in ("lr", "lr_decay", "grad_clip"):  # open at 0: a zero rate or clip trains nothing
+            if getattr(self, key) <= 0:
+                raise ValueError(f"{key} must be > 0, got {getattr(self, key)!r}")
+        if self.variant != "baseline" and self.hidden % self.heads:
+            raise ValueError(f"hidden ({self.hidden}) must be a multiple of heads ({self.heads})")
 
     def actor_config(self) -> ActorConfig:
         if self.variant == "baseline":
@@ -91,6 +123,12 @@ class TrainConfig:
     @property
     def enhanced_critic(self) -> bool:
         return self.variant == "full"
+
+
+_FIELD_TYPES: dict[str, type] = {
+    f.name: {"int": int, "float": float, "str": str}[f.type] for f in fields(TrainConfig)
+}
+"""Each setting's type, from the annotations (strings under ``from __future__ import annotations``)."""
 
 
 def build(config: TrainConfig) -> tuple[PointerActor, torch.nn.Module, Pruner | None]:
@@ -321,6 +359,19 @@ def resume_state(path: Path, device: str = "cpu") -> TrainState:
         raise ValueError(
             f"{path}: weights do not match the model configuration ({str(exc).splitlines()[0]})"
         ) from None
+    try:
+        _restore_training(state, payload)
+    except (KeyError, TypeError, ValueError, RuntimeError, IndexError) as exc:
+        what = f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else 'missing entry'}"
+        raise ValueError(
+            f"{path}: a damaged checkpoint, its training state cannot be restored ({what})"
+        ) from None
+    return state
+
+
+def _restore_training(state: TrainState, payload: dict) -> None:
+    """Optimisers, schedules, masks, generators, step, best length and history from ``payload``, each
+    checked for what it must be (a crafted file fails here, not later in training)."""
     state.actor_opt.load_state_dict(payload["actor_opt"])
     state.critic_opt.load_state_dict(payload["critic_opt"])
     state.actor_sched.load_state_dict(payload["actor_sched"])
@@ -328,13 +379,20 @@ def resume_state(path: Path, device: str = "cpu") -> TrainState:
     if state.pruner is not None:
         state.pruner.masks = {k: v.bool().to(state.device) for k, v in payload["masks"].items()}
         state.pruner.apply()
+    for key in ("generator", "sample_generator"):
+        if key in payload and not isinstance(payload[key], torch.ByteTensor):
+            raise TypeError(f"{key} must be a generator state (a byte tensor)")
     state.generator.set_state(payload["generator"])
     if "sample_generator" in payload and state.sample_generator is not state.generator:
         state.sample_generator.set_state(payload["sample_generator"])
-    state.step = int(payload["step"])
-    state.best_validation = float(payload["best_validation"])
-    state.history = list(payload["history"])
-    return state
+    step, best, history = payload["step"], payload["best_validation"], payload["history"]
+    if not isinstance(step, int) or isinstance(step, bool) or not 0 <= step <= state.config.steps:
+        raise ValueError(f"step {step!r} is not a count within its own {state.config.steps} steps")
+    if not isinstance(best, float | int) or not (math.isfinite(best) or best == math.inf):
+        raise ValueError(f"best_validation {best!r} is not a length")
+    if not isinstance(history, list) or not all(isinstance(row, dict) for row in history):
+        raise TypeError(f"history must be a list of rows, got {type(history).__name__}")
+    state.step, state.best_validation, state.history = step, float(best), list(history)
 
 
 def train(
@@ -481,7 +539,6 @@ def validation_reference(config: TrainConfig) -> float:
 
 OVERRIDABLE = ("variant", "steps", "seed", "batch", "n")
 """Settings given on the command line (``safpick train --steps`` ...) over the config file's."""
-KEPT_ON_RESUME = ("variant", "seed", "batch", "n")
 """Settings a resumed run takes from its checkpoint; only ``steps`` may change."""
 
 
@@ -491,6 +548,10 @@ def read_config_file(path: Path | str) -> dict[str, object]:
         values = tomllib.loads(Path(path).read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise ValueError(f"{path}: file not found") from None
+    except IsADirectoryError:
+        raise ValueError(f"{path}: is a directory, not a training configuration") from None
+    except OSError as exc:
+        raise ValueError(f"{path}: cannot read ({exc.strerror})") from None
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise ValueError(f"{path}: malformed TOML: {exc}") from None
     known = {f.name for f in fields(TrainConfig)}
@@ -507,36 +568,42 @@ def resolve_config(
     resume: bool = False,
     device: str = "cpu",
 ) -> TrainConfig:
-    """The run's configuration: the file's settings, then the ``overrides`` that are not None.
+    """The run's configuration: the file's settings, then the ``overrides`` that are not None; on
+    ``resume`` the checkpoint's own settings, of which only ``steps`` may be changed.
 
-    Refuses, with a one-line ``ValueError``, a bad setting or device, and a
-    resume without ``out/latest.pt`` or one whose overrides contradict the
-    checkpoint's configuration (messages name the ``safpick train`` options).
+    Refuses, with a one-line ``ValueError`` naming the file or the option, a bad setting or device,
+    and a resume without ``out/latest.pt`` or one whose settings contradict the checkpoint's.
     """
-    values = read_config_file(config_file) if config_file else {}
-    values.update({k: v for k, v in overrides.items() if k in OVERRIDABLE and v is not None})
+    from_file = read_config_file(config_file) if config_file else {}
+    given = {k: v for k, v in overrides.items() if k in OVERRIDABLE and v is not None}
+    values = {**from_file, **given}
+    if resume:
+        values = _resumed_values(Path(out) / "latest.pt", values)
     try:
         config = TrainConfig(**values)
-    except TypeError as exc:  # a value of the wrong type in the file
-        raise ValueError(str(exc)) from None
+    except ValueError as exc:
+        key = str(exc).split(" ", 1)[0]
+        where = f"--{key} {given[key]}" if key in given else (str(config_file) if key in from_file else "")
+        where = where or (str(Path(out) / "latest.pt") if resume else "")
+        raise ValueError(f"{where}: {exc}" if where else str(exc)) from None
     resolve_device(device)
-    if resume:
-        _check_resume(Path(out) / "latest.pt", overrides)
     return config
 
 
-def _check_resume(latest: Path, overrides: Mapping[str, object | None]) -> None:
-    """A resumed run keeps its checkpoint's configuration; only the number of steps may change."""
+def _resumed_values(latest: Path, values: Mapping[str, object]) -> dict[str, object]:
+    """A resumed run's settings: its checkpoint's, with only ``steps`` taken from ``values`` (the
+    file's and the options'); any other setting given must agree with the checkpoint's."""
     if not latest.exists():
         raise ValueError(f"--resume: {latest} does not exist")
-    try:
-        saved = load_checkpoint(latest)["train_config"]
-    except KeyError as exc:
-        raise ValueError(str(exc)) from None
-    for key in KEPT_ON_RESUME:
-        given = overrides.get(key)
-        if given is not None and given != saved.get(key):
+    saved = load_checkpoint(latest).get("train_config")
+    known = {f.name for f in fields(TrainConfig)}
+    if not isinstance(saved, dict) or set(saved) != known:
+        raise ValueError(f"{latest}: its train_config is not a training configuration of this version")
+    for key, value in values.items():
+        if key != "steps" and value != saved[key]:
+            option = f"--{key} {value}" if key in OVERRIDABLE else f"{key} = {value!r}"
             raise ValueError(
-                f"--{key} {given}: {latest} was trained with {key} = {saved.get(key)!r}; "
-                "a resumed run keeps its configuration"
+                f"{option}: {latest} was trained with {key} = {saved[key]!r}; a resumed run keeps its "
+                "configuration"
             )
+    return {**saved, **({"steps": values["steps"]} if "steps" in values else {})}
