@@ -22,10 +22,12 @@ if (
     os.environ.setdefault("MUJOCO_GL", "egl")
 
 import argparse
+import contextlib
 import json
 import math
 import shlex
 import time
+from collections.abc import Iterable
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -54,6 +56,27 @@ def _write_output(path: Path | str, data: str | bytes) -> None:
         write_atomically(path, data)
     except OSError as exc:
         raise UserError(f"{path}: cannot write ({exc.strerror})") from None
+
+
+def _write_files(files: Iterable[tuple[Path, str | bytes]]) -> None:
+    """Several files that belong together (a model and its meshes): all of them, or, if one cannot
+    be written (a full disk), none, and no folder made for them left behind."""
+    written: list[Path] = []
+    made: list[Path] = []
+    try:
+        for path, data in files:
+            folder = Path(path).parent
+            missing = [f for f in (folder, *folder.parents) if not f.exists()]
+            made += reversed(missing)  # outermost first, removed last
+            _write_output(path, data)
+            written.append(Path(path))
+    except UserError:
+        for path in written:
+            path.unlink(missing_ok=True)
+        for folder in reversed(made):
+            with contextlib.suppress(OSError):
+                folder.rmdir()  # only if empty: never a folder the user had files in
+        raise
 
 
 def _write_json(path: Path | str, payload: object) -> None:
@@ -127,8 +150,7 @@ def cmd_scene(args: argparse.Namespace) -> int:
     summary = scene.summarise_scene(cell, report, args.stop, row=args.row)
     print("\n".join(summary.lines()))
     if args.xml:
-        for path, data in scene.mjcf_files(cell, Path(args.xml)):
-            _write_output(path, data)
+        _write_files(scene.mjcf_files(cell, Path(args.xml)))
         print(f"wrote     {args.xml} (meshes in {Path(args.xml).stem}_meshes/)")
     if args.json:
         _write_json(args.json, summary.to_json())
@@ -753,7 +775,15 @@ class _Parser(argparse.ArgumentParser):
         super().__init__(*args, **kwargs)
 
     def error(self, message: str) -> None:  # type: ignore[override]
-        self.exit(2, f"safpick: error: {message} (see '{self.prog} --help')\n")
+        self.exit(2, f"safpick: error: {one_line(message)} (see '{self.prog} --help')\n")
+
+
+def one_line(message: str) -> str:
+    """A message as one printable line: a value the user gave may hold newlines or control
+    characters (a TOML string, an option's argument), shown escaped as Python would."""
+    if message.isprintable():
+        return message
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in message)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -1067,7 +1097,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return args.func(args)
     except (ScenarioError, UserError) as exc:
-        print(f"safpick: error: {exc}", file=sys.stderr)
+        print(f"safpick: error: {one_line(str(exc))}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("safpick: interrupted", file=sys.stderr)
@@ -1082,12 +1112,12 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     except OSError as exc:  # a full disk, a folder made read-only under a running command, ...
         where = f" ({exc.filename})" if exc.filename else ""
-        print(f"safpick: error: {args.command}: {exc.strerror or exc}{where}", file=sys.stderr)
+        print(f"safpick: error: {one_line(f'{args.command}: {exc.strerror or exc}{where}')}", file=sys.stderr)
         return 2
     except Exception as exc:
         if args.debug:
             raise
-        print(f"safpick: internal error: {_internal_error(args, exc)}", file=sys.stderr)
+        print(f"safpick: internal error: {one_line(_internal_error(args, exc))}", file=sys.stderr)
         return 1
 
 

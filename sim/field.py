@@ -109,6 +109,25 @@ class SampledFieldConfig:
                 f"field.max_depth ({self.max_depth}) must be below plant_height_mean "
                 f"({self.plant_height_mean})"
             )
+        expected = self.expected_heads
+        if expected > MAX_FIELD_HEADS:  # within every key's limit, together a field of millions
+            raise ValueError(
+                f"field: row_length {self.row_length:g} m / plant_spacing {self.plant_spacing:g} m x "
+                f"heads_per_plant_mean {self.heads_per_plant_mean:g} x {1 + 2 * self.context_rows} rows "
+                f"(context_rows = {self.context_rows}) is about {expected:,.0f} heads, more than the "
+                f"{MAX_FIELD_HEADS:,} a cell can hold; shorten the row or thin the plants"
+            )
+
+    @property
+    def expected_heads(self) -> float:
+        """The mean number of heads the field samples: the worked row and its context rows."""
+        plants = (self.row_length / self.plant_spacing + 1) * (1 + 2 * self.context_rows)
+        return plants * self.heads_per_plant_mean
+
+
+MAX_FIELD_HEADS = 100_000
+"""The most heads a sampled field may expect (the shipped fields' 10 m rows hold about 2 000 with
+their context rows): a field of 11 million was still being built after 300 s."""
 
 
 @dataclass(frozen=True)

@@ -442,3 +442,23 @@ def test_damaged_or_strange_inputs_are_one_line(tmp_path, capsys, monkeypatch):
         assert main(args) == 2, args
         err = capsys.readouterr().err.strip()
         assert err.count("\n") == 0 and fragment in err, (args, err)
+
+
+def test_a_full_disk_while_exporting_leaves_neither_files_nor_folders(tmp_path, monkeypatch, capsys):
+    from safpick.sim import cli
+
+    calls = []
+    real = cli.write_atomically
+
+    def fills_up(path, data):
+        calls.append(path)
+        if len(calls) == 2:
+            raise OSError(28, "No space left on device", str(path))
+        return real(path, data)
+
+    monkeypatch.setattr(cli, "write_atomically", fills_up)
+    out = tmp_path / "export" / "deeper" / "cell.xml"
+    assert main(["scene", "paper-25", "--xml", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "No space left on device" in err and err.count("\n") == 0
+    assert len(calls) == 2 and not (tmp_path / "export").exists()

@@ -404,3 +404,26 @@ def test_ray_auto_without_a_cluster_is_one_line(tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert err.startswith("safpick: error: --ray auto:") and len(err.splitlines()) == 1
     assert not list((out / "runs").glob("*.json"))
+
+
+def test_a_full_disk_mid_sweep_is_one_line_keeps_finished_runs_and_resumes(tmp_path, monkeypatch, capsys):
+    calls = []
+    real = sweep.write_json_atomically
+
+    def fills_up(path, payload):
+        calls.append(path)
+        if len(calls) == 2:
+            raise OSError(28, "No space left on device", str(path))
+        return real(path, payload)
+
+    out = tmp_path / "t"
+    args = ["trial", rigid_file(), "--planners", "nearest-neighbour", "--objectives", "euclidean"]
+    args += ["--n-seeds", "2", "--row-length", "0.5", "--workers", "1", "--out", str(out)]
+    monkeypatch.setattr(sweep, "write_json_atomically", fills_up)
+    assert main(args) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.splitlines()[-1].startswith("safpick: error: trial: No space left on device")
+    assert "Traceback" not in err and len(list((out / "runs").glob("*.json"))) == 1
+    monkeypatch.setattr(sweep, "write_json_atomically", real)
+    assert main(args) == 0
+    assert "resumed   1 run(s)" in capsys.readouterr().out
