@@ -167,6 +167,17 @@ _SOLVERS = {
 }
 
 
+MAX_LOOP_GAP = 1.0e-3
+"""The step check's limit on the delta's loop closures in free motion (m): ``scene --step`` (and a
+run or trial whose [sim] differs from the shipped settings) fails a timestep that lets them open
+further in its random moves, as the solver then no longer holds the parallel linkage."""
+MAX_RUN_LOOP_GAP = 5.0e-3
+"""The same limit for an executed run (m), where contacts with the crop and full-speed moves load
+the loops: valid runs of the shipped settings open them to 1.2 mm (the main job's 288 stops), while
+too coarse a timestep opens them by 20-90 mm. A run stops at the step it is exceeded, as if it
+diverged, and the picks it had not finished are not counted."""
+
+
 @dataclass(frozen=True)
 class SimConfig:
     """Physics timing and solver: the ``[sim]`` table of a scenario file.

@@ -48,7 +48,7 @@ import numpy as np
 from mujoco import rollout
 from numpy.typing import NDArray
 
-from safpick.sim.arm_model import CROP_BIT, ShoulderJoint
+from safpick.sim.arm_model import CROP_BIT, MAX_RUN_LOOP_GAP, ShoulderJoint
 from safpick.sim.batched import add_per_rollout, add_rows_per_rollout
 from safpick.sim.cell import Cell
 from safpick.sim.disturbance import CropWatch
@@ -392,6 +392,14 @@ class Executor:
         warned = [mujoco.mjtWarning(i).name for i in np.flatnonzero(counts)] if counts.any() else []
         if not np.all(np.isfinite(states)) or warned:
             self.diverged = self._divergence(states, t0, warned)
+            return None
+        gaps = np.linalg.norm(sensors[:, h.loop_gap_sensor], axis=-1).max(axis=1)
+        if gaps.max() > MAX_RUN_LOOP_GAP:  # the loops opened: what follows is not a delta's motion
+            bad = int(np.argmax(gaps > MAX_RUN_LOOP_GAP))
+            self.diverged = (
+                f"loop-closure gap {1e3 * gaps[bad]:.2f} mm exceeds the physics' validity limit "
+                f"{1e3 * MAX_RUN_LOOP_GAP:g} mm at t = {t0 + bad * self.dt:.3f} s"
+            )
             return None
         mujoco.mj_setState(self.model, self.data, states[-1], self.state_spec)
         self.steps += len(control)

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from safpick.sim.arm_model import SimConfig
+from safpick.sim.arm_model import MAX_LOOP_GAP, SimConfig
 from safpick.sim.camera import PerceptionConfig, StereoRig
 from safpick.sim.cell import Cell, build_cell, make_field, make_stops, stop_window
 from safpick.sim.excite import StepReport, play_reference, random_smooth_reference
@@ -22,8 +22,6 @@ from safpick.sim.field import Stop
 from safpick.sim.robot import Reach
 from safpick.sim.scenario import Scenario
 
-MAX_LOOP_GAP = 1.0e-3
-"""A step check fails above this loop-closure gap (m): the physics is then too coarse to trust."""
 MAX_TILT_DEG = 1.0
 """A step check fails above this platform tilt (deg): the loops let the platform rotate."""
 STEP_SEGMENT_S = 0.6

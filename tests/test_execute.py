@@ -336,3 +336,15 @@ def test_the_time_objective_refuses_a_tour_without_home():
     assert stop_problem(sc, field_, stop, "time").instance.has_home
     with pytest.raises(ValueError, match="home pose"):
         stop_problem(sc, field_, stop, "time", with_home=False)
+
+
+def test_a_run_whose_loops_open_is_stopped_and_counts_no_picks(tmp_path):
+    """Through the library (where no step check ran first), at the largest timestep: once, 3 of 6
+    heads came out picked with a 90 mm loop gap; now the run stops where the loops open."""
+    from safpick.sim.arm_model import MAX_RUN_LOOP_GAP
+
+    _, cell = explicit_cell(tmp_path, extra="[sim]\ntimestep = 0.01\ncontrol_dt = 0.01\n")
+    result = execute_sequence(cell, np.array(THREE_HEADS), np.array([0, 1, 2]), head_ids=np.arange(3))
+    assert result.diverged and "loop-closure gap" in result.diverged
+    assert f"validity limit {1e3 * MAX_RUN_LOOP_GAP:g} mm" in result.diverged
+    assert result.picked == 0 and all(p.outcome is PickOutcome.NOT_REACHED for p in result.picks)
