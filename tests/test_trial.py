@@ -406,24 +406,32 @@ def test_ray_auto_without_a_cluster_is_one_line(tmp_path, capsys):
     assert not list((out / "runs").glob("*.json"))
 
 
-def test_a_full_disk_mid_sweep_is_one_line_keeps_finished_runs_and_resumes(tmp_path, monkeypatch, capsys):
+@pytest.mark.parametrize(("errno", "why"), [(28, "No space left on device"), (13, "Permission denied")])
+def test_a_full_disk_or_read_only_folder_mid_sweep_is_one_line_and_the_resume_is_exact(
+    tmp_path, monkeypatch, capsys, errno, why
+):
+    """The write of the second run fails (a full disk; a folder made read-only, injected, as the
+    tests may run as root): one line, the first run's file intact; with the folder restored the
+    resumed sweep's results.csv is the uninterrupted sweep's, byte for byte."""
     calls = []
     real = sweep.write_json_atomically
 
-    def fills_up(path, payload):
+    def fails(path, payload):
         calls.append(path)
         if len(calls) == 2:
-            raise OSError(28, "No space left on device", str(path))
+            raise OSError(errno, why, str(path))
         return real(path, payload)
 
-    out = tmp_path / "t"
     args = ["trial", rigid_file(), "--planners", "nearest-neighbour", "--objectives", "euclidean"]
-    args += ["--n-seeds", "2", "--row-length", "0.5", "--workers", "1", "--out", str(out)]
-    monkeypatch.setattr(sweep, "write_json_atomically", fills_up)
-    assert main(args) == 2
+    args += ["--n-seeds", "2", "--row-length", "0.5", "--workers", "1"]
+    assert main([*args, "--out", str(tmp_path / "straight")]) == 0
+    out = tmp_path / "t"
+    monkeypatch.setattr(sweep, "write_json_atomically", fails)
+    assert main([*args, "--out", str(out)]) == 2
     err = capsys.readouterr().err.strip()
-    assert err.splitlines()[-1].startswith("safpick: error: trial: No space left on device")
+    assert err.splitlines()[-1].startswith(f"safpick: error: trial: {why}")
     assert "Traceback" not in err and len(list((out / "runs").glob("*.json"))) == 1
     monkeypatch.setattr(sweep, "write_json_atomically", real)
-    assert main(args) == 0
+    assert main([*args, "--out", str(out)]) == 0
     assert "resumed   1 run(s)" in capsys.readouterr().out
+    assert (out / "results.csv").read_bytes() == (tmp_path / "straight" / "results.csv").read_bytes()
