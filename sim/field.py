@@ -130,6 +130,12 @@ MAX_FIELD_HEADS = 100_000
 their context rows): a field of 11 million was still being built after 300 s."""
 
 
+MAX_STOP_POINTS = 1000
+"""The most heads one explicit stop may list: the workspace disc (0.3 m radius, 0.28 m^2) holds
+about 300 capitula of 30 mm side by side, and a 3 000-point stop kept 2-opt, LKH and the learned
+planner busy for 2-3 minutes and ACO for ever."""
+
+
 @dataclass(frozen=True)
 class ExplicitFieldConfig:
     """Heads given one by one, for a single stop with the chassis at x = 0.
@@ -148,6 +154,11 @@ class ExplicitFieldConfig:
             raise ValueError(f"field.frame must be 'arm' or 'unit_cube', got {self.frame!r}")
         if len(self.points) == 0:
             raise ValueError("field.points must hold at least one [x, y, z] point")
+        if len(self.points) > MAX_STOP_POINTS:
+            raise ValueError(
+                f"field.points holds {len(self.points)} points; one stop's workspace holds at most "
+                f"{MAX_STOP_POINTS} (a CSV of heads in the world frame spreads more over rows of stops)"
+            )
         for i, point in enumerate(self.points):
             if len(point) != 3:
                 raise ValueError(f"field.points[{i}] must be [x, y, z], got {list(point)!r}")
