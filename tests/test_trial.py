@@ -10,6 +10,7 @@ import os
 import signal
 import subprocess
 import sys
+import time
 from collections import Counter
 from pathlib import Path
 
@@ -434,4 +435,32 @@ def test_a_full_disk_or_read_only_folder_mid_sweep_is_one_line_and_the_resume_is
     monkeypatch.setattr(sweep, "write_json_atomically", real)
     assert main([*args, "--out", str(out)]) == 0
     assert "resumed   1 run(s)" in capsys.readouterr().out
+    assert (out / "results.csv").read_bytes() == (tmp_path / "straight" / "results.csv").read_bytes()
+
+
+def test_ctrl_c_stops_a_sweep_keeps_its_finished_runs_and_the_resume_is_exact(tmp_path):
+    """SIGINT to the whole process group, as a terminal sends it, once a run has finished: exit 130
+    with one line, the runs in flight stopped (no longer awaited: that took 12-19 s), and the resumed
+    sweep's results.csv equal to an uninterrupted one's."""
+    args = ["trial", rigid_file(), "--planners", "nearest-neighbour", "--objectives", "euclidean"]
+    args += ["--n-seeds", "4", "--row-length", "0.5", "--workers", "2"]
+    out = tmp_path / "interrupted"
+    safpick = str(Path(sys.executable).with_name("safpick"))
+    process = subprocess.Popen(
+        [safpick, *args, "--out", str(out)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        start_new_session=True,
+    )
+    while not list((out / "runs").glob("*.json")) and process.poll() is None:
+        time.sleep(0.2)  # until a run is on disk (the test waits for it; it times nothing)
+    os.killpg(process.pid, signal.SIGINT)
+    _, err = process.communicate(timeout=300)
+    assert process.returncode == 130, err
+    lines = err.decode().strip().splitlines()
+    assert lines[-1].startswith("safpick: interrupted;") and "Traceback" not in err.decode()
+    kept = len(list((out / "runs").glob("*.json")))
+    assert 1 <= kept < 4
+    assert main([*args, "--out", str(out)]) == 0
+    assert main([*args, "--out", str(tmp_path / "straight")]) == 0
     assert (out / "results.csv").read_bytes() == (tmp_path / "straight" / "results.csv").read_bytes()
