@@ -11,6 +11,20 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+TRIAL_RANGES: dict[str, tuple[float, float, str]] = {
+    # A field chassis crawls at well under 5 m/s; below 1 cm/s a drive between stops would take
+    # hours of simulated time (and its samples the memory); waits and turns within what a trial is.
+    "drive_speed": (0.01, 5.0, "m/s"),
+    "drive_acceleration": (0.01, 20.0, "m/s^2"),
+    "drive_jerk": (0.1, 1000.0, "m/s^3"),
+    "arrive_tolerance": (0.0, 0.1, "m"),
+    "arrive_speed": (0.0, 1.0, "m/s"),
+    "arrive_timeout": (0.0, 60.0, "s"),
+    "row_change_time": (0.0, 3600.0, "s"),
+}
+"""Valid range of each [trial] number (low, high, unit); _POSITIVE keys exclude 0."""
+_POSITIVE = {"arrive_tolerance", "arrive_speed"}
+
 
 @dataclass(frozen=True)
 class TrialConfig:
@@ -38,13 +52,11 @@ class TrialConfig:
     def __post_init__(self) -> None:
         if not (math.isfinite(self.stop_overlap) and self.stop_overlap >= 0):
             raise ValueError(f"trial.stop_overlap must be >= 0, got {self.stop_overlap!r}")
-        if not (isinstance(self.rows, int) and not isinstance(self.rows, bool) and self.rows >= 1):
-            raise ValueError(f"trial.rows must be an integer >= 1, got {self.rows!r}")
-        for key in ("drive_speed", "drive_acceleration", "drive_jerk", "arrive_tolerance", "arrive_speed"):
+        if not (isinstance(self.rows, int) and not isinstance(self.rows, bool) and 1 <= self.rows <= 100):
+            raise ValueError(f"trial.rows must be an integer in 1..100, got {self.rows!r}")
+        for key, (low, high, unit) in TRIAL_RANGES.items():
             value = getattr(self, key)
-            if not (math.isfinite(value) and value > 0):
-                raise ValueError(f"trial.{key} must be positive, got {value!r}")
-        for key in ("arrive_timeout", "row_change_time"):
-            value = getattr(self, key)
-            if not (math.isfinite(value) and value >= 0):
-                raise ValueError(f"trial.{key} must be >= 0, got {value!r}")
+            positive = key in _POSITIVE  # open at 0
+            if not (math.isfinite(value) and low <= value <= high and not (positive and value <= 0)):
+                bound = f"({low:g}, {high:g}]" if positive else f"[{low:g}, {high:g}]"
+                raise ValueError(f"trial.{key} must lie in {bound} {unit}, got {value!r}")

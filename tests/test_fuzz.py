@@ -28,6 +28,8 @@ from safpick.sim.crop import CropConfig
 from safpick.sim.field import ExplicitFieldConfig
 from safpick.sim.motion import MotionConfig
 from safpick.sim.picking import PickingConfig
+from safpick.sim.robot import DeltaGeometry
+from safpick.sim.rows import TrialConfig
 
 EXAMPLES = int(os.environ.get("SAFPICK_FUZZ_EXAMPLES", "25"))
 FUZZ = settings(
@@ -43,8 +45,10 @@ TABLES = {
     "crop": CropConfig,
     "picking": PickingConfig,
     "perception": PerceptionConfig,
+    "trial": TrialConfig,
 }
 KEYS = [(table, f.name) for table, cls in TABLES.items() for f in dataclasses.fields(cls)]
+KEYS += [("robot", f.name) for f in dataclasses.fields(DeltaGeometry)]
 KEYS += [("field", f.name) for f in dataclasses.fields(ExplicitFieldConfig) if f.name != "points"]
 KEYS += [("motion", "no_such_key"), ("nonsense", "key")]
 
