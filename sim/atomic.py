@@ -157,7 +157,8 @@ def read_user_text(path: Path, kind: str, missing: str = "file", error: type[Val
             raw = stream.read(MAX_USER_FILE_BYTES + 1)
         if len(raw) > MAX_USER_FILE_BYTES:
             raise error(f"{path}: larger than {MAX_USER_FILE_BYTES // 10**6} MB, too large for a {kind}")
-        return raw.decode("utf-8")
+        # As text mode reads it: universal newlines (a CSV written on Windows, or by csv's \r\n).
+        return raw.decode("utf-8").replace("\r\n", "\n").replace("\r", "\n")
     except FileNotFoundError:
         raise error(f"{path}: {missing} not found") from None
     except IsADirectoryError:

@@ -235,15 +235,7 @@ def loads(
     motion = _build(MotionConfig, motion_table, "motion", source)
     _check_timing_keys(motion, motion_table, source)
     _check_workspace(robot, motion, source)
-    if isinstance(field_cfg, ExplicitFieldConfig):
-        at_home = np.flatnonzero(
-            np.all(np.isclose(field_cfg.arm_points(robot), robot.home_tcp, atol=1e-9), axis=1)
-        )
-        if at_home.size:  # the tour starts and ends there: a head at home cannot be one of its stops
-            raise ScenarioError(
-                f"{source}: field.points[{int(at_home[0])}] is the arm's home pose "
-                f"{[round(float(c), 6) for c in robot.home_tcp]}: a head cannot be where every tour starts"
-            )
+    _check_not_at_home(field_cfg, robot, source)
     if motion.timing == "drive":
         _check_drives_hold(robot, dynamics, drive, motion, source)
 
@@ -342,6 +334,21 @@ def _robot(
     drive = _build(ShoulderDrive, drive_table, "robot.drive", source)
     _check_drive(robot, dynamics, drive, drive_table, source)
     return robot, dynamics, chassis, drive
+
+
+def _check_not_at_home(field_cfg: object, robot: DeltaGeometry, source: str) -> None:
+    """An explicit head at the arm's home pose: every tour starts and ends there, so it cannot be
+    one of the tour's stops (the planners' instances refuse it too, without naming the file)."""
+    if not isinstance(field_cfg, ExplicitFieldConfig):
+        return
+    at_home = np.flatnonzero(
+        np.all(np.isclose(field_cfg.arm_points(robot), robot.home_tcp, atol=1e-9), axis=1)
+    )
+    if at_home.size:
+        raise ScenarioError(
+            f"{source}: field.points[{int(at_home[0])}] is the arm's home pose "
+            f"{[round(float(c), 6) for c in robot.home_tcp]}: a head cannot be where every tour starts"
+        )
 
 
 def _check_drive(
