@@ -29,7 +29,6 @@ tour at the end (off by default).
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -57,8 +56,8 @@ class ACOParams:
     def __post_init__(self) -> None:
         for key in ("alpha", "beta"):
             value = getattr(self, key)
-            if not (math.isfinite(value) and value >= 0):
-                raise ValueError(f"aco: {key} must be a finite number >= 0, got {value!r}")
+            if not 0 <= value <= 10:  # MMAS uses 1 and 2-5; beyond 10 the weights underflow to 0
+                raise ValueError(f"aco: {key} must lie in [0, 10], got {value!r}")
         for key in ("global_best_every", "restart_after"):
             if getattr(self, key) < 1:
                 raise ValueError(f"aco: {key} must be >= 1, got {getattr(self, key)!r}")

@@ -23,6 +23,7 @@ if (
 
 import argparse
 import contextlib
+import errno
 import json
 import math
 import shlex
@@ -597,14 +598,17 @@ def _trial_specs(
             raise ValueError(
                 f"--objectives: unknown objective '{unknown[0]}' (known: {', '.join(OBJECTIVES)})"
             )
-        seeds = range(args.first_seed, args.first_seed + args.n_seeds)
-        runs = len(scenarios) * len(planner_specs) * len(objectives) * len(seeds)
+        runs = len(scenarios) * len(planner_specs) * len(objectives) * args.n_seeds  # before range():
+        # len(range(...)) overflows for --n-seeds 2**70
         if runs > MAX_SWEEP_RUNS:
             raise ValueError(
                 f"--n-seeds {args.n_seeds}: the sweep would be {runs:,} runs, more than the "
                 f"{MAX_SWEEP_RUNS:,} safpick plans at once (each run takes minutes); split it"
                 " with --first-seed"
             )
+        if args.first_seed > 2**63 - 1:
+            raise ValueError(f"--first-seed {args.first_seed}: seeds must lie in [0, 2^63 - 1]")
+        seeds = range(args.first_seed, args.first_seed + args.n_seeds)
         # A missing or bad scenario file fails here (reading, then loading), before any work.
         specs = sweep.expand(
             scenarios, planner_specs, objectives, seeds, args.row_length, args.rows, csv_frame=args.frame
@@ -1111,6 +1115,11 @@ def main(argv: list[str] | None = None) -> int:
         )
         return 2
     except OSError as exc:  # a full disk, a folder made read-only under a running command, ...
+        if exc.errno not in _RESOURCE_ERRNOS:
+            if args.debug:
+                raise
+            print(f"safpick: internal error: {one_line(_internal_error(args, exc))}", file=sys.stderr)
+            return 1
         where = f" ({exc.filename})" if exc.filename else ""
         print(f"safpick: error: {one_line(f'{args.command}: {exc.strerror or exc}{where}')}", file=sys.stderr)
         return 2
@@ -1119,6 +1128,19 @@ def main(argv: list[str] | None = None) -> int:
             raise
         print(f"safpick: internal error: {one_line(_internal_error(args, exc))}", file=sys.stderr)
         return 1
+
+
+_RESOURCE_ERRNOS = {
+    errno.ENOSPC,
+    errno.EDQUOT,
+    errno.EFBIG,
+    errno.EROFS,
+    errno.EACCES,
+    errno.EPERM,
+    errno.EIO,
+}
+"""OSErrors of the machine, not of safpick: a full disk or quota, a read-only or unwritable folder,
+a failing device. Any other OSError escaping a command is a bug, reported as one."""
 
 
 def _internal_error(args: argparse.Namespace, exc: Exception) -> str:
@@ -1134,7 +1156,7 @@ def _internal_error(args: argparse.Namespace, exc: Exception) -> str:
             out.write(f"safpick {__version__}: {shlex.join(['safpick', *args.argv])}\n\n{report}")
     except OSError:
         return f"{what} (rerun with --debug for the traceback)"
-    return f"{what}; full report in {path} (or rerun with --debug)"
+    return f"{what}; full report in {path} (or rerun as safpick --debug COMMAND ...)"
 
 
 if __name__ == "__main__":

@@ -396,6 +396,7 @@ class Executor:
         gaps = np.linalg.norm(sensors[:, h.loop_gap_sensor], axis=-1).max(axis=1)
         if gaps.max() > MAX_RUN_LOOP_GAP:  # the loops opened: what follows is not a delta's motion
             bad = int(np.argmax(gaps > MAX_RUN_LOOP_GAP))
+            self.stats.loop_max = max(self.stats.loop_max, float(gaps[: bad + 1].max()))  # on record
             self.diverged = (
                 f"loop-closure gap {1e3 * gaps[bad]:.2f} mm exceeds the physics' validity limit "
                 f"{1e3 * MAX_RUN_LOOP_GAP:g} mm at t = {t0 + bad * self.dt:.3f} s"

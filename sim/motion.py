@@ -114,7 +114,7 @@ class MotionConfig:
         for key, (low, high, unit) in MOTION_RANGES.items():
             value = getattr(self, key)
             positive = key in _POSITIVE  # its lower end is open: 0 itself is refused
-            if not (math.isfinite(value) and low <= value <= high and not (positive and value <= 0)):
+            if not (low <= value <= high and not (positive and value <= 0)):  # NaN fails, huge ints compare
                 bound = f"({low:g}, {high:g}]" if positive else f"[{low:g}, {high:g}]"
                 raise ValueError(f"motion.{key} must lie in {bound} {unit}, got {value!r}")
         if not (math.isfinite(self.torque_share) and 0 < self.torque_share <= 1):

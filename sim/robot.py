@@ -109,12 +109,28 @@ class DeltaGeometry:
             value = getattr(self, name)
             if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
                 raise ValueError(f"DeltaGeometry.{name} must be a positive finite number, got {value!r}")
+            # Upper ends: a picking delta is metres across at most, and its shoulders' limits within
+            # what a motor can do; 1e300 m arms overflowed the kinematics.
+            high = {"max_joint_velocity": 1e3, "max_joint_acceleration": 1e5, "max_joint_jerk": 1e7}.get(
+                name, 5.0
+            )
+            if value > high:
+                raise ValueError(f"DeltaGeometry.{name} must be at most {high:g}, got {value!r}")
         for name in ("tcp_offset", "workspace_top", "joint_min", "joint_max"):
             value = getattr(self, name)
             if not (isinstance(value, int | float) and math.isfinite(value)):
                 raise ValueError(f"DeltaGeometry.{name} must be a finite number, got {value!r}")
-        if self.tcp_offset < 0:
-            raise ValueError(f"DeltaGeometry.tcp_offset must be >= 0, got {self.tcp_offset!r}")
+        if not 0 <= self.tcp_offset <= 1:
+            raise ValueError(f"DeltaGeometry.tcp_offset must lie in [0, 1] m, got {self.tcp_offset!r}")
+        if not -10 <= self.workspace_top <= 0:
+            raise ValueError(
+                f"DeltaGeometry.workspace_top must lie in [-10, 0] m, got {self.workspace_top!r}"
+            )
+        for name in ("joint_min", "joint_max"):
+            if not -2 * math.pi <= getattr(self, name) <= 2 * math.pi:
+                raise ValueError(
+                    f"DeltaGeometry.{name} must lie within +-2 pi rad, got {getattr(self, name)!r}"
+                )
         if self.platform_radius >= self.base_radius:
             raise ValueError(
                 "DeltaGeometry.platform_radius must be smaller than base_radius, got "

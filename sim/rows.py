@@ -52,11 +52,11 @@ class TrialConfig:
     def __post_init__(self) -> None:
         if not (math.isfinite(self.stop_overlap) and self.stop_overlap >= 0):
             raise ValueError(f"trial.stop_overlap must be >= 0, got {self.stop_overlap!r}")
-        if not (isinstance(self.rows, int) and not isinstance(self.rows, bool) and 1 <= self.rows <= 100):
-            raise ValueError(f"trial.rows must be an integer in 1..100, got {self.rows!r}")
+        if not (isinstance(self.rows, int) and not isinstance(self.rows, bool) and 1 <= self.rows <= 1000):
+            raise ValueError(f"trial.rows must be an integer in 1..1000, got {self.rows!r}")
         for key, (low, high, unit) in TRIAL_RANGES.items():
             value = getattr(self, key)
             positive = key in _POSITIVE  # open at 0
-            if not (math.isfinite(value) and low <= value <= high and not (positive and value <= 0)):
+            if not (low <= value <= high and not (positive and value <= 0)):  # NaN fails, huge ints compare
                 bound = f"({low:g}, {high:g}]" if positive else f"[{low:g}, {high:g}]"
                 raise ValueError(f"trial.{key} must lie in {bound} {unit}, got {value!r}")

@@ -242,7 +242,10 @@ def loads(
     trial_table = _take(data, "trial", source)
     trial = _build(TrialConfig, trial_table, "trial", source)
     if isinstance(field_cfg, CsvField) and "rows" not in trial_table:
-        trial = dataclasses.replace(trial, rows=field_cfg.heads.n_rows)  # every row the file holds
+        try:  # every row the file holds
+            trial = dataclasses.replace(trial, rows=field_cfg.heads.n_rows)
+        except ValueError as exc:
+            raise ScenarioError(f"{source}: {exc} (the CSV holds {field_cfg.heads.n_rows} rows)") from None
     if trial.stop_overlap >= 2 * robot.workspace_radius:
         raise ScenarioError(
             f"{source}: trial.stop_overlap = {trial.stop_overlap}: must be below the workspace diameter "
@@ -314,7 +317,10 @@ def _csv_field(
     if config.frame == "arm":
         if config.row_length:
             raise ScenarioError(f"{source}: field.row_length applies only with field.frame = 'world'")
-        return ExplicitFieldConfig(points=tuple(tuple(map(float, p)) for p in heads.positions))
+        try:  # the explicit list's own checks (distinct heads, at most a stop's worth), on the file
+            return ExplicitFieldConfig(points=tuple(tuple(map(float, p)) for p in heads.positions))
+        except ValueError as exc:
+            raise ScenarioError(f"{source}: {exc} (the CSV's rows, in file order)") from None
     return CsvField(config, heads)
 
 
@@ -453,7 +459,10 @@ def _coerce(value: object, annotation: object, key: str, source: str) -> object:
     if annotation is float:
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise ScenarioError(f"{source}: {key} = {value!r}: expected a number")
-        return float(value)
+        try:
+            return float(value)
+        except OverflowError:  # a TOML integer of 309 digits or more
+            raise ScenarioError(f"{source}: {key} = {value}: beyond any floating-point number") from None
     if annotation is int:
         if isinstance(value, bool) or not isinstance(value, int):
             raise ScenarioError(f"{source}: {key} = {value!r}: expected an integer")

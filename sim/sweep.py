@@ -146,10 +146,12 @@ def load_scenario_for(spec: RunSpec):
         spec.scenario_text, source=spec.scenario, path=path, field_text=spec.field_text
     ).with_seed(spec.seed)
     if spec.row_length is not None:
+        if sc.is_explicit:
+            raise ValueError(f"{spec.scenario}: a fixed head list has no row length to override")
         try:
             sc = sc.with_row_length(spec.row_length)
-        except ValueError:
-            raise ValueError(f"{spec.scenario}: a fixed head list has no row length to override") from None
+        except ValueError as exc:
+            raise ValueError(f"--row-length {spec.row_length:g}: {spec.scenario}: {exc}") from None
     if spec.rows is not None:
         sc = dataclasses.replace(sc, trial=dataclasses.replace(sc.trial, rows=spec.rows))
     return sc

@@ -441,6 +441,20 @@ def test_damaged_or_strange_inputs_are_one_line(tmp_path, capsys, monkeypatch):
     grid = ", ".join(f"[{0.001 * (i % 40) - 0.02}, {0.001 * (i // 40) - 0.02}, -0.7]" for i in range(1001))
     crowded.write_text(f"[field]\nkind = 'explicit'\npoints = [{grid}]\n")
     cases.append((["plan", str(crowded), "--planner", "lkh"], "field.points holds 1001 points"))
+    # Found in review: values that overflowed on their way to a range check.
+    huge = tmp_path / "huge.toml"
+    huge.write_text("[motion]\ntiming = 'cartesian'\ntcp_max_speed = 1" + "0" * 400 + "\n")
+    cases.append((["scene", str(huge)], "motion.tcp_max_speed = 1000"))
+    arm = tmp_path / "arm.toml"
+    arm.write_text("[robot]\nforearm = 1e300\n")
+    cases.append((["scene", str(arm)], "robot.forearm must be at most 5, got 1e+300"))
+    cases.append((["trial", "--n-seeds", str(2**70), "--out", str(tmp_path / "t")], "the sweep would be"))
+    cases.append(
+        (["plan", "paper-25", "--planner", "aco", "--param", "alpha=1e300"], "alpha must lie in [0, 10]")
+    )
+    heads = tmp_path / "heads.csv"
+    heads.write_text("x,y,z\n0.05,0.02,-0.7\n0.1,0.0,-0.7\n0.05,0.02,-0.7\n")
+    cases.append((["plan", str(heads), "--frame", "arm", "--planner", "lkh"], "repeats field.points[0]"))
     monkeypatch.chdir(tmp_path)
     for args, fragment in cases:
         assert main(args) == 2, args

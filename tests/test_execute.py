@@ -348,3 +348,4 @@ def test_a_run_whose_loops_open_is_stopped_and_counts_no_picks(tmp_path):
     assert result.diverged and "loop-closure gap" in result.diverged
     assert f"validity limit {1e3 * MAX_RUN_LOOP_GAP:g} mm" in result.diverged
     assert result.picked == 0 and all(p.outcome is PickOutcome.NOT_REACHED for p in result.picks)
+    assert result.max_loop_violation_mm > 1e3 * MAX_RUN_LOOP_GAP  # the gap that stopped it, on record

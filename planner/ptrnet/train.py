@@ -40,7 +40,7 @@ import torch
 from safpick.planner.ptrnet.critic import BaselineCritic, EnhancedCritic
 from safpick.planner.ptrnet.model import ActorConfig, PointerActor, tour_lengths
 from safpick.planner.ptrnet.prune import PruneConfig, Pruner, parameter_report
-from safpick.sim.atomic import atomic_path
+from safpick.sim.atomic import atomic_path, read_user_text
 
 VARIANTS = ("baseline", "dema", "nodist-dema", "dema-prune", "full")
 FORMAT_VERSION = 1
@@ -98,7 +98,7 @@ class TrainConfig:
             raise ValueError(f"reward must be 'euclidean' or 'squared', got {self.reward!r}")
         for key, (low, high) in TRAIN_RANGES.items():
             value = getattr(self, key)
-            if not (math.isfinite(value) and low <= value <= high):
+            if not low <= value <= high:  # NaN fails; a huge int compares where isfinite overflows
                 raise ValueError(f"{key} must lie in [{low:g}, {high:g}], got {value!r}")
         for key in ("lr", "lr_decay", "grad_clip"):  # open at 0: a zero rate or clip trains nothing
             if getattr(self, key) <= 0:
@@ -361,7 +361,7 @@ def resume_state(path: Path, device: str = "cpu") -> TrainState:
         ) from None
     try:
         _restore_training(state, payload)
-    except (KeyError, TypeError, ValueError, RuntimeError, IndexError) as exc:
+    except (KeyError, TypeError, ValueError, RuntimeError, IndexError, AttributeError) as exc:
         what = f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else 'missing entry'}"
         raise ValueError(
             f"{path}: a damaged checkpoint, its training state cannot be restored ({what})"
@@ -544,14 +544,9 @@ OVERRIDABLE = ("variant", "steps", "seed", "batch", "n")
 
 def read_config_file(path: Path | str) -> dict[str, object]:
     """A TOML file of :class:`TrainConfig` keys; a missing, malformed or misspelt one is refused."""
+    text = read_user_text(Path(path), "training configuration")  # bounded: /dev/zero is refused
     try:
-        values = tomllib.loads(Path(path).read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ValueError(f"{path}: file not found") from None
-    except IsADirectoryError:
-        raise ValueError(f"{path}: is a directory, not a training configuration") from None
-    except OSError as exc:
-        raise ValueError(f"{path}: cannot read ({exc.strerror})") from None
+        values = tomllib.loads(text)
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise ValueError(f"{path}: malformed TOML: {exc}") from None
     known = {f.name for f in fields(TrainConfig)}
