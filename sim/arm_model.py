@@ -173,9 +173,9 @@ run or trial whose [sim] differs from the shipped settings) fails a timestep tha
 further in its random moves, as the solver then no longer holds the parallel linkage."""
 MAX_RUN_LOOP_GAP = 5.0e-3
 """The same limit for an executed run (m), where contacts with the crop and full-speed moves load
-the loops: valid runs of the shipped settings open them to 1.2 mm (the main job's 288 stops), while
-too coarse a timestep opens them by 20-90 mm. A run stops at the step it is exceeded, as if it
-diverged, and the picks it had not finished are not counted."""
+the loops: valid runs of the shipped settings open them to 1.24 mm (the main job's 288 stops, median
+0.90 mm), while too coarse a timestep opens them by 20-90 mm. A run stops at the step it is
+exceeded, as if it diverged, and the picks it had not finished are not counted."""
 
 
 @dataclass(frozen=True)
