@@ -242,10 +242,7 @@ def loads(
     trial_table = _take(data, "trial", source)
     trial = _build(TrialConfig, trial_table, "trial", source)
     if isinstance(field_cfg, CsvField) and "rows" not in trial_table:
-        try:  # every row the file holds
-            trial = dataclasses.replace(trial, rows=field_cfg.heads.n_rows)
-        except ValueError as exc:
-            raise ScenarioError(f"{source}: {exc} (the CSV holds {field_cfg.heads.n_rows} rows)") from None
+        trial = _every_csv_row(trial, field_cfg, source)
     if trial.stop_overlap >= 2 * robot.workspace_radius:
         raise ScenarioError(
             f"{source}: trial.stop_overlap = {trial.stop_overlap}: must be below the workspace diameter "
@@ -340,6 +337,14 @@ def _robot(
     drive = _build(ShoulderDrive, drive_table, "robot.drive", source)
     _check_drive(robot, dynamics, drive, drive_table, source)
     return robot, dynamics, chassis, drive
+
+
+def _every_csv_row(trial: TrialConfig, field_cfg: CsvField, source: str) -> TrialConfig:
+    """A CSV of heads is worked on every row it holds, unless ``trial.rows`` says otherwise."""
+    try:
+        return dataclasses.replace(trial, rows=field_cfg.heads.n_rows)
+    except ValueError as exc:
+        raise ScenarioError(f"{source}: {exc} (the CSV holds {field_cfg.heads.n_rows} rows)") from None
 
 
 def _check_not_at_home(field_cfg: object, robot: DeltaGeometry, source: str) -> None:

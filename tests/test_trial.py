@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import dataclasses
 import io
@@ -443,7 +444,8 @@ def test_ctrl_c_stops_a_sweep_keeps_its_finished_runs_and_the_resume_is_exact(tm
     with one line, the runs in flight stopped (no longer awaited: that took 12-19 s), and the resumed
     sweep's results.csv equal to an uninterrupted one's."""
     args = ["trial", rigid_file(), "--planners", "nearest-neighbour", "--objectives", "euclidean"]
-    args += ["--n-seeds", "4", "--row-length", "0.5", "--workers", "2"]
+    # Enough runs that some are still to come when the first lands (a fast machine finished 4 short ones).
+    args += ["--n-seeds", "8", "--row-length", "1.0", "--workers", "2"]
     out = tmp_path / "interrupted"
     safpick = str(Path(sys.executable).with_name("safpick"))
     process = subprocess.Popen(
@@ -454,13 +456,14 @@ def test_ctrl_c_stops_a_sweep_keeps_its_finished_runs_and_the_resume_is_exact(tm
     )
     while not list((out / "runs").glob("*.json")) and process.poll() is None:
         time.sleep(0.2)  # until a run is on disk (the test waits for it; it times nothing)
-    os.killpg(process.pid, signal.SIGINT)
+    with contextlib.suppress(ProcessLookupError):  # it cannot have finished all 8 by now, but be safe
+        os.killpg(process.pid, signal.SIGINT)
     _, err = process.communicate(timeout=300)
     assert process.returncode == 130, err
     lines = err.decode().strip().splitlines()
     assert lines[-1].startswith("safpick: interrupted;") and "Traceback" not in err.decode()
     kept = len(list((out / "runs").glob("*.json")))
-    assert 1 <= kept < 4
+    assert 1 <= kept < 8
     assert main([*args, "--out", str(out)]) == 0
     assert main([*args, "--out", str(tmp_path / "straight")]) == 0
     assert (out / "results.csv").read_bytes() == (tmp_path / "straight" / "results.csv").read_bytes()
