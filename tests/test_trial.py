@@ -453,6 +453,8 @@ def test_ctrl_c_stops_a_sweep_keeps_its_finished_runs_and_the_resume_is_exact(tm
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         start_new_session=True,
+        # A background job (CI started with &) inherits SIGINT ignored; a terminal's sweep does not.
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     while not list((out / "runs").glob("*.json")) and process.poll() is None:
         time.sleep(0.2)  # until a run is on disk (the test waits for it; it times nothing)
