@@ -103,6 +103,13 @@ def lkh_budget(seed: int) -> list[dict]:
     return rows
 
 
+def _canonical(tour: list[int]) -> list[int]:
+    """A closed tour from node 0, in the direction whose second node is the smaller."""
+    k = tour.index(0)
+    cycle = tour[k:] + tour[:k]
+    return cycle if len(cycle) < 3 or cycle[1] < cycle[-1] else [cycle[0], *cycle[:0:-1]]
+
+
 def fast_tsp_check(seed: int, lengths: list[float]) -> list[dict]:
     """fast-tsp (``pip install fast-tsp``; not a dependency) on every row instance, twice at each of
     two time budgets: its length against LKH's, and whether the same call twice gives the same tour
@@ -117,7 +124,10 @@ def fast_tsp_check(seed: int, lengths: list[float]) -> list[dict]:
             instance = row_instance(scenario, length, seed)
             matrix = instance.cycle_matrix
             lkh = planner.get("lkh").solve(instance, seed=seed)
-            micrometres = np.rint(matrix * 1e6).astype(np.int64).tolist()  # integer costs; tours < 2^31
+            # fast-tsp takes integer costs of at most 65 535: the longest move maps to that (0.15 mm
+            # a unit on a 10 m row), so ties within that rounding may break either way.
+            scale = 65535 / float(matrix.max())
+            micrometres = np.minimum(np.rint(matrix * scale), 65535).astype(np.int64).tolist()
             for budget in (1.0, 5.0):
                 tours = [fast_tsp.find_tour(micrometres, duration_seconds=budget) for _ in range(2)]
                 costs = [cycle_cost(matrix, np.array(t)) for t in tours]
@@ -127,7 +137,9 @@ def fast_tsp_check(seed: int, lengths: list[float]) -> list[dict]:
                     "heads": len(instance.points),
                     "budget_s": budget,
                     "lengths_m": costs,
-                    "same_tour_twice": tours[0] == tours[1],
+                    # The same cycle from another start or in the other direction is the same tour.
+                    "same_tour_twice": _canonical(tours[0]) == _canonical(tours[1]),
+                    "cost_unit_mm": 1e3 / scale,
                     "lkh_m": lkh.cost,
                     "vs_lkh_pct": [100 * (c / lkh.cost - 1) for c in costs],
                 }
