@@ -73,6 +73,13 @@ class NSGAPlanner(CyclePlanner):
     def solve_cycle(
         self, instance: PickInstance, rng: np.random.Generator, callback: ProgressCallback | None
     ) -> CycleAnswer:
+        p = self.params
+        matrix = instance.cycle_matrix
+        n_var = len(matrix) - 1
+        if math.factorial(n_var) <= p.evaluations:
+            orders = np.array(list(itertools.permutations(range(n_var))), dtype=np.int64).reshape(-1, n_var)
+            return self._answer(instance, orders, _objectives(matrix, orders), len(orders), 1)
+
         from pymoo.algorithms.moo.nsga2 import NSGA2
         from pymoo.core.callback import Callback
         from pymoo.core.problem import Problem
@@ -80,13 +87,6 @@ class NSGAPlanner(CyclePlanner):
         from pymoo.operators.mutation.inversion import InversionMutation
         from pymoo.operators.sampling.rnd import PermutationRandomSampling
         from pymoo.optimize import minimize
-
-        p = self.params
-        matrix = instance.cycle_matrix
-        n_var = len(matrix) - 1
-        if math.factorial(n_var) <= p.evaluations:
-            orders = np.array(list(itertools.permutations(range(n_var))), dtype=np.int64).reshape(-1, n_var)
-            return self._answer(instance, orders, _objectives(matrix, orders), len(orders), 1)
 
         class Sequencing(Problem):
             def __init__(self) -> None:
@@ -133,8 +133,7 @@ class NSGAPlanner(CyclePlanner):
         longest_before = np.minimum.accumulate(np.concatenate([[np.inf], fs[by_cost, 1]]))[:-1]
         keep = by_cost[fs[by_cost, 1] < longest_before]
         front_x, front_f = xs[keep], fs[keep]
-        order = np.arange(len(keep))
-        best = front_x[order[0]]
+        best = front_x[0]
         cycle = np.concatenate([[0], best + 1]).astype(np.int64)
         unpolished = cycle_cost(matrix, cycle)
         if self.params.polish:
@@ -145,7 +144,7 @@ class NSGAPlanner(CyclePlanner):
                 "longest_move": float(front_f[k, 1]),
                 "tour": instance.tour_from_cycle(np.concatenate([[0], front_x[k] + 1])).tolist(),
             }
-            for k in order
+            for k in range(len(keep))
         ]
         return CycleAnswer(
             cycle=cycle,

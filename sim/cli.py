@@ -414,7 +414,13 @@ def cmd_train(args: argparse.Namespace) -> int:
         config = trainer.resolve_config(args.config, overrides, out, resume=args.resume, device=args.device)
     except ValueError as exc:
         raise UserError(str(exc)) from None
+    if not args.out.strip():
+        raise UserError("--out: the folder name is empty (training would write into the current folder)")
     _check_output(str(out / "latest.pt"))
+    try:  # made now, so a folder that cannot be (under /proc, say) fails before the LKH reference
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise UserError(f"--out {args.out}: cannot create it ({exc.strerror})") from None
     print(f"scoring the validation set ({config.validation_size} instances, n = {config.n}) with LKH ...")
     reference = trainer.validation_reference(config)
     try:

@@ -173,7 +173,10 @@ def check(specs: list[RunSpec]) -> None:
                 f"scenario '{sc}' is a fixed head list for one stop; a trial needs rows "
                 "(a sampled field, or a CSV in the world frame)"
             )
-        scene.check_physics(loaded)  # coarse [sim] settings fail here, not as picks of a broken physics
+        try:  # coarse [sim] settings fail here, not as picks of a broken physics
+            scene.check_physics(loaded)
+        except ValueError as exc:
+            raise ValueError(f"scenario '{sc}': {exc}") from None
         available = loaded.rows_available
         if available is not None and loaded.trial.rows > available:
             raise ValueError(
@@ -521,7 +524,7 @@ def check_ray_address(address: str) -> None:
     waits for minutes on a closed port); a ValueError naming the address."""
     if address in ("local", "auto"):
         return
-    match = re.fullmatch(r"(ray://)?([A-Za-z0-9.\-]+|\[[0-9A-Fa-f:]+\]):([0-9]{1,5})", address)
+    match = re.fullmatch(r"(ray://)?([A-Za-z0-9._\-]+|\[[0-9A-Fa-f:]+\]):([0-9]{1,5})", address)
     if match is None or not 0 < int(match.group(3)) < 65536:
         raise ValueError(f"--ray {address}: give 'local', 'auto', HOST:PORT or ray://HOST:PORT")
     import socket

@@ -437,6 +437,8 @@ def test_damaged_or_strange_inputs_are_one_line(tmp_path, capsys, monkeypatch):
     home.write_text("[field]\nkind = 'explicit'\npoints = [[0.05, 0.02, -0.7], [0.0, 0.0, -0.62]]\n")
     cases.append((["plan", str(home), "--planner", "lkh"], f"{home}: field.points[1] is the arm's home pose"))
     cases.append((["plan", "paper-25", "--planner", "lkh", "--json", ""], "an output file name is empty"))
+    cases.append((["train", "--out", ""], "--out: the folder name is empty"))
+    cases.append((["train", "--out", "/proc/safpick-cannot"], "--out /proc/safpick-cannot: cannot create it"))
     crowded = tmp_path / "crowded.toml"
     grid = ", ".join(f"[{0.001 * (i % 40) - 0.02}, {0.001 * (i // 40) - 0.02}, -0.7]" for i in range(1001))
     crowded.write_text(f"[field]\nkind = 'explicit'\npoints = [{grid}]\n")

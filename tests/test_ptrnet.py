@@ -238,7 +238,7 @@ def test_a_config_file_and_overrides_resolve_with_one_line_refusals(tmp_path):
     refusals = {
         "unknown key 'lernrate'": ("lernrate = 0.1\n", {}),
         "malformed TOML": ("steps = \n", {}),
-        r"--steps 0: steps must lie in \[1, 1e\+08\]": ("", {"steps": 0}),
+        r"--steps 0: steps must lie in \[1, 100000000\]": ("", {"steps": 0}),
         r"--n 1: n must lie in \[2, 1000\]": ("", {"n": 1}),
         r"c.toml: lr must be float, got 'fast'": ('lr = "fast"\n', {}),
         r"c.toml: grad_clip must lie in": ("grad_clip = nan\n", {}),

@@ -397,10 +397,11 @@ def test_a_run_file_from_an_older_safpick_stops_only_the_sweep_that_names_it(tmp
         sweep.run_sweep(specs, tmp_path, workers=1)
 
 
-def test_ray_auto_without_a_cluster_is_one_line(tmp_path, capsys):
+def test_ray_auto_without_a_cluster_is_one_line(tmp_path, capsys, monkeypatch):
     """'auto' can only be tried by Ray itself (the test extras install it): its own error, as one line,
     and no run file written."""
     out = tmp_path / "t"
+    monkeypatch.delenv("RAY_ADDRESS", raising=False)  # a machine with a cluster configured has one
     args = ["trial", "--ray", "auto", "--planners", "lkh", "--n-seeds", "1", "--row-length", "0.5"]
     assert main([*args, "--out", str(out)]) == 2
     err = capsys.readouterr().err.strip()

@@ -30,6 +30,7 @@ import csv
 import math
 import time
 import tomllib
+import typing
 from collections.abc import Callable, Mapping
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
@@ -99,7 +100,7 @@ class TrainConfig:
         for key, (low, high) in TRAIN_RANGES.items():
             value = getattr(self, key)
             if not low <= value <= high:  # NaN fails; a huge int compares where isfinite overflows
-                raise ValueError(f"{key} must lie in [{low:g}, {high:g}], got {value!r}")
+                raise ValueError(f"{key} must lie in [{low!r}, {high!r}], got {value!r}")
         for key in ("lr", "lr_decay", "grad_clip"):  # open at 0: a zero rate or clip trains nothing
             if getattr(self, key) <= 0:
                 raise ValueError(f"{key} must be > 0, got {getattr(self, key)!r}")
@@ -125,10 +126,8 @@ class TrainConfig:
         return self.variant == "full"
 
 
-_FIELD_TYPES: dict[str, type] = {
-    f.name: {"int": int, "float": float, "str": str}[f.type] for f in fields(TrainConfig)
-}
-"""Each setting's type, from the annotations (strings under ``from __future__ import annotations``)."""
+_FIELD_TYPES: dict[str, type] = typing.get_type_hints(TrainConfig)
+"""Each setting's type, from the annotations (resolved: they are strings under ``from __future__``)."""
 
 
 def build(config: TrainConfig) -> tuple[PointerActor, torch.nn.Module, Pruner | None]:
