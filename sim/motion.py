@@ -44,6 +44,7 @@ from ruckig import InputParameter, Result, Ruckig, Trajectory
 
 from safpick.sim.drive_limits import ArmTiming
 from safpick.sim.paths import TcpPath, arch, line
+from safpick.sim.ranges import check_ranges
 from safpick.sim.robot import DeltaGeometry, ik, jacobian
 from safpick.sim.topp import TimedMove, time_path
 from safpick.sim.topp_batch import batch_durations
@@ -68,7 +69,7 @@ MOTION_RANGES: dict[str, tuple[float, float, str]] = {
     "pick_tolerance": (0.0, 0.05, "m"),
 }
 """Valid range of each [motion] number (low, high, unit); see _POSITIVE for open lower ends."""
-_POSITIVE = {"settle_timeout", "blend_radius", "pick_tolerance"}
+_POSITIVE = frozenset({"settle_timeout", "blend_radius", "pick_tolerance"})
 
 
 @dataclass(frozen=True)
@@ -111,12 +112,7 @@ class MotionConfig:
             raise ValueError(f"motion.transfer must be 'direct' or 'arch', got {self.transfer!r}")
         if self.timing not in TIMINGS:
             raise ValueError(f"motion.timing must be one of {', '.join(TIMINGS)}, got {self.timing!r}")
-        for key, (low, high, unit) in MOTION_RANGES.items():
-            value = getattr(self, key)
-            positive = key in _POSITIVE  # its lower end is open: 0 itself is refused
-            if not (low <= value <= high and not (positive and value <= 0)):  # NaN fails, huge ints compare
-                bound = f"({low:g}, {high:g}]" if positive else f"[{low:g}, {high:g}]"
-                raise ValueError(f"motion.{key} must lie in {bound} {unit}, got {value!r}")
+        check_ranges("motion", self, MOTION_RANGES, _POSITIVE)
         if not (math.isfinite(self.torque_share) and 0 < self.torque_share <= 1):
             raise ValueError(f"motion.torque_share must lie in (0, 1], got {self.torque_share!r}")
 

@@ -2,14 +2,16 @@
 
 The stop spacing is read where a cell's stops are planned (sim.cell.make_stops);
 the drive limits, the arrival test, the number of rows and the headland turn
-where a trial runs (sim.trial). A module of its own, importing nothing from sim,
-so that both can read it from below (the layers in pyproject.toml).
+where a trial runs (sim.trial). A module of its own, importing from sim only its
+bottom layer (sim.ranges), so that both can read it from below (the layers in pyproject.toml).
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+
+from safpick.sim.ranges import check_ranges
 
 TRIAL_RANGES: dict[str, tuple[float, float, str]] = {
     # A field chassis crawls at well under 5 m/s; below 1 cm/s a drive between stops would take
@@ -23,7 +25,7 @@ TRIAL_RANGES: dict[str, tuple[float, float, str]] = {
     "row_change_time": (0.0, 3600.0, "s"),
 }
 """Valid range of each [trial] number (low, high, unit); _POSITIVE keys exclude 0."""
-_POSITIVE = {"arrive_tolerance", "arrive_speed"}
+_POSITIVE = frozenset({"arrive_tolerance", "arrive_speed"})
 
 
 @dataclass(frozen=True)
@@ -54,9 +56,4 @@ class TrialConfig:
             raise ValueError(f"trial.stop_overlap must be >= 0, got {self.stop_overlap!r}")
         if not (isinstance(self.rows, int) and not isinstance(self.rows, bool) and 1 <= self.rows <= 1000):
             raise ValueError(f"trial.rows must be an integer in 1..1000, got {self.rows!r}")
-        for key, (low, high, unit) in TRIAL_RANGES.items():
-            value = getattr(self, key)
-            positive = key in _POSITIVE  # open at 0
-            if not (low <= value <= high and not (positive and value <= 0)):  # NaN fails, huge ints compare
-                bound = f"({low:g}, {high:g}]" if positive else f"[{low:g}, {high:g}]"
-                raise ValueError(f"trial.{key} must lie in {bound} {unit}, got {value!r}")
+        check_ranges("trial", self, TRIAL_RANGES, _POSITIVE)
