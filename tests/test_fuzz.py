@@ -192,7 +192,8 @@ def test_any_command_line_is_a_clean_answer(tmp_path_factory, capsys, command, o
     for option, value in options:
         args += [option, value]
     # Where every fuzzed option happens to be valid, the work stays small: the options appended last
-    # win (a trial of whole rows is left to the sweep tests; here its options are parsed and checked).
+    # win. A trial gets --help: only argparse sees its options here (their checks before work are
+    # tested one by one in tests/test_trial.py), as a valid trial of whole rows would run for minutes.
     if command == "trial":
         args += ["--out", str(folder / "out"), "--help"]
     if command == "train":
