@@ -35,6 +35,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from safpick.planner.base import BestSoFar, CycleAnswer, CyclePlanner
+from safpick.planner.budget import Work
 from safpick.planner.local_search import two_opt
 from safpick.planner.pso import DEFAULT_EVALUATIONS, batch_costs
 from safpick.planner.types import PickInstance, ProgressCallback, cycle_cost
@@ -100,6 +101,15 @@ class ACOPlanner(CyclePlanner):
 
     name = "aco"
     Params = ACOParams
+
+    def work(self, nodes: int) -> Work:
+        # Measured 0.8-2.2e8 ant steps x candidate nodes per second at 40-400 nodes (bench_budget).
+        ants = self.params.ants or nodes
+        return Work(
+            seconds=self.params.evaluations * nodes**2 / 2.5e8,
+            bytes=32.0 * nodes**2 + 24.0 * ants * nodes,
+            what=f"evaluations = {self.params.evaluations}, ants = {ants}",
+        )
 
     def solve_cycle(
         self, instance: PickInstance, rng: np.random.Generator, callback: ProgressCallback | None

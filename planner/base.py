@@ -23,6 +23,7 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
+from safpick.planner.budget import Work, check_work
 from safpick.planner.types import PickInstance, PlanResult, ProgressCallback, cycle_cost
 
 
@@ -109,6 +110,10 @@ def enumerate_cycles(matrix: NDArray[np.float64]) -> tuple[NDArray[np.int64], fl
     return best, best_cost
 
 
+SMALLEST_SEARCHED = 4
+"""The fewest cycle nodes a planner's own search sees; three or fewer are enumerated by solve()."""
+
+
 class CyclePlanner:
     """Base class of the registered planners."""
 
@@ -117,6 +122,14 @@ class CyclePlanner:
 
     def __init__(self, **params: Any) -> None:
         self.params = check_params(self.Params, params, self.name)
+        # Work that does not grow with the stop (a population's size) is refused here, before a
+        # trial starts; the rest when the stop's size is known, in solve().
+        check_work(self.name, self.work(SMALLEST_SEARCHED), SMALLEST_SEARCHED, smallest=True)
+
+    def work(self, nodes: int) -> Work:
+        """What these parameters ask for on ``nodes`` cycle nodes (planner.budget); override where a
+        parameter can make the work unbounded."""
+        return Work()
 
     def solve_cycle(
         self,
@@ -138,6 +151,7 @@ class CyclePlanner:
             answer = CycleAnswer(cycle=cycle, evaluations=2, optimal=True)
             answer.lower_bound = cycle_cost(matrix, cycle)
         else:
+            check_work(self.name, self.work(len(matrix)), len(matrix))
             answer = self.solve_cycle(instance, np.random.default_rng(seed), callback)
         elapsed = time.perf_counter() - start
         tour = instance.tour_from_cycle(answer.cycle)

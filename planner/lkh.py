@@ -23,6 +23,7 @@ from elkai import _elkai
 from numpy.typing import NDArray
 
 from safpick.planner.base import CycleAnswer, CyclePlanner
+from safpick.planner.budget import Work
 from safpick.planner.types import PickInstance, ProgressCallback
 
 TRIAL_BUDGET = 100
@@ -114,6 +115,16 @@ class LKHPlanner(CyclePlanner):
 
     name = "lkh"
     Params = LKHParams
+
+    def work(self, nodes: int) -> Work:
+        # Measured 1.5-4e7 trial x node^2 per second at 40-400 nodes, and 2-3 ms a run besides on
+        # small stops (3 ms a run on paper-25) (bench_budget).
+        trials = trials_per_run(nodes, self.params.max_trials) or nodes
+        return Work(
+            seconds=self.params.runs * (trials * nodes**2 / 5e7 + 1.5e-3),
+            bytes=8.0 * nodes**2 * 4,
+            what=f"runs = {self.params.runs}, {trials} trials a run",
+        )
 
     def solve_cycle(
         self, instance: PickInstance, rng: np.random.Generator, callback: ProgressCallback | None

@@ -38,9 +38,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from safpick.planner.base import CycleAnswer, CyclePlanner
+from safpick.planner.budget import MEMORY_BUDGET_BYTES, Work
 from safpick.planner.local_search import two_opt
 from safpick.planner.pso import DEFAULT_EVALUATIONS
 from safpick.planner.types import PickInstance, ProgressCallback, cycle_cost
+
+MAX_POPULATION = math.isqrt(MEMORY_BUDGET_BYTES // 16)
+"""pymoo holds 16 bytes per pair of population and offspring (work() below): beyond this the
+population alone passes the memory budget, whatever the stop."""
 
 
 @dataclass(frozen=True)
@@ -50,8 +55,8 @@ class NSGAParams:
     polish: bool = False
 
     def __post_init__(self) -> None:
-        if self.population < 4:
-            raise ValueError(f"nsga2: population must be >= 4, got {self.population!r}")
+        if not 4 <= self.population <= MAX_POPULATION:
+            raise ValueError(f"nsga2: population must lie in 4..{MAX_POPULATION}, got {self.population!r}")
         if self.evaluations < self.population:
             raise ValueError(
                 f"nsga2: evaluations ({self.evaluations}) must cover one population ({self.population})"
@@ -69,6 +74,23 @@ class NSGAPlanner(CyclePlanner):
 
     name = "nsga2"
     Params = NSGAParams
+
+    def work(self, nodes: int) -> Work:
+        p = self.params
+        n_var = nodes - 1
+        what = f"evaluations = {p.evaluations}, population = {p.population}"
+        if math.factorial(n_var) <= p.evaluations:  # enumerated: every order held at once
+            count = math.factorial(n_var)
+            return Work(seconds=count * nodes / 4e6, bytes=32.0 * count * nodes, what=what)
+        # pymoo's duplicate elimination compares the offspring with the population pairwise: 16 bytes
+        # per pair held (1.1 GB measured at 8000), 7e8-1e9 pair-node comparisons per second, and
+        # about 4 ms a generation besides (bench_budget).
+        generations = p.evaluations / p.population
+        return Work(
+            seconds=p.evaluations * (p.population * nodes / 1.2e9 + nodes / 4e6) + 3e-3 * generations,
+            bytes=16.0 * p.population**2,
+            what=what,
+        )
 
     def solve_cycle(
         self, instance: PickInstance, rng: np.random.Generator, callback: ProgressCallback | None

@@ -16,6 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from safpick.planner.base import CycleAnswer, CyclePlanner
+from safpick.planner.budget import Work
 from safpick.planner.lkh import integer_costs
 from safpick.planner.types import PickInstance, ProgressCallback
 
@@ -70,6 +71,13 @@ class ORToolsPlanner(CyclePlanner):
 
     name = "ortools"
     Params = ORToolsParams
+
+    def work(self, nodes: int) -> Work:
+        # Measured 1.3e6 solutions x node^2 per second at 40 and 160 nodes (bench_budget).
+        return Work(
+            seconds=self.params.solution_limit * nodes**2 / 1.3e6,
+            what=f"solution_limit = {self.params.solution_limit}",
+        )
 
     def solve_cycle(
         self, instance: PickInstance, rng: np.random.Generator, callback: ProgressCallback | None

@@ -34,6 +34,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from safpick.planner.base import BestSoFar, CycleAnswer, CyclePlanner
+from safpick.planner.budget import Work
 from safpick.planner.local_search import two_opt
 from safpick.planner.types import PickInstance, ProgressCallback, cycle_cost
 
@@ -81,6 +82,16 @@ class PSOPlanner(CyclePlanner):
 
     name = "pso"
     Params = PSOParams
+
+    def work(self, nodes: int) -> Work:
+        # Measured 1.2-2.2e7 particle keys decoded per second at 40-400 nodes, 72 bytes held a key
+        # (bench_budget).
+        p = self.params
+        return Work(
+            seconds=p.evaluations * nodes / 2.5e7,
+            bytes=80.0 * p.swarm_size * nodes,
+            what=f"evaluations = {p.evaluations}, swarm_size = {p.swarm_size}",
+        )
 
     def solve_cycle(
         self, instance: PickInstance, rng: np.random.Generator, callback: ProgressCallback | None

@@ -25,7 +25,7 @@ the closed chains, and a cheap broadphase.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from pathlib import Path
 
 import mujoco
@@ -35,6 +35,7 @@ from numpy.typing import NDArray
 from safpick.sim import names
 from safpick.sim.drives import ShoulderDrive
 from safpick.sim.dynamics import TUBE_MASS_SHARE, ArmDynamics
+from safpick.sim.ranges import check_ranges
 from safpick.sim.robot import (
     DeltaGeometry,
     elbow_positions,
@@ -122,6 +123,23 @@ class ShoulderJoint:
         return q + self.velocity_lead * qdot, np.zeros_like(qdot)
 
 
+CHASSIS_RANGES: dict[str, tuple[float, float, str]] = {
+    # Field robots from a cart to a tractor (the seed paper's chassis is 1.6 x 1.28 x 1.4 m, 260 kg);
+    # drive gains and force to about a hundred times this one's. Every lower end open.
+    "length": (0.0, 10.0, "m"),
+    "width": (0.0, 10.0, "m"),
+    "height": (0.0, 5.0, "m"),
+    "mount_height": (0.0, 5.0, "m"),
+    "track": (0.0, 10.0, "m"),
+    "wheel_radius": (0.0, 2.0, "m"),
+    "mass": (0.0, 1e4, "kg"),
+    "drive_kp": (0.0, 1e8, "N/m"),
+    "drive_kv": (0.0, 1e7, "N s/m"),
+    "max_drive_force": (0.0, 1e6, "N"),
+}
+"""Valid range of each [robot.chassis] number (low, high, unit)."""
+
+
 @dataclass(frozen=True)
 class ChassisGeometry:
     """The high-clearance chassis (m, kg). Overall size from the seed paper, section 1.1.1."""
@@ -142,9 +160,7 @@ class ChassisGeometry:
     max_drive_force: float = 4000.0
 
     def __post_init__(self) -> None:
-        for key, value in asdict(self).items():
-            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
-                raise ValueError(f"ChassisGeometry.{key} must be a positive finite number, got {value!r}")
+        check_ranges("ChassisGeometry", self, CHASSIS_RANGES, frozenset(CHASSIS_RANGES))
         if self.mount_height > self.height:
             raise ValueError(
                 f"ChassisGeometry.mount_height ({self.mount_height}) must not exceed height ({self.height})"

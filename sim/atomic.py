@@ -12,11 +12,14 @@ from __future__ import annotations
 import errno
 import json
 import os
+import select
 import shutil
+import stat
 import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
+from typing import BinaryIO
 
 __all__ = ["atomic_path", "read_user_text", "write_atomically", "write_json_atomically"]
 
@@ -147,13 +150,34 @@ MAX_USER_FILE_BYTES = 200 * 10**6
 about 60 bytes a line) fits with room; anything larger is not a scenario or a detection list."""
 
 
+PIPE_WAIT_S = 5.0
+"""How long a named pipe given as a file may stay silent before it is refused (s)."""
+
+
+def _open_to_read(path: Path, error: type[ValueError]) -> BinaryIO:
+    """``path`` open for reading without hanging: a named pipe nobody writes to would block open()
+    for ever, so it is opened without waiting and refused if nothing arrives within PIPE_WAIT_S (a
+    shell's ``<(command)`` has its writer at once)."""
+    fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+    try:
+        if stat.S_ISFIFO(os.fstat(fd).st_mode):
+            ready, _, _ = select.select([fd], [], [], PIPE_WAIT_S)
+            if not ready:
+                raise error(f"{path}: a pipe with nothing written to it within {PIPE_WAIT_S:g} s")
+        os.set_blocking(fd, True)
+        return os.fdopen(fd, "rb")
+    except BaseException:
+        os.close(fd)
+        raise
+
+
 def read_user_text(path: Path, kind: str, missing: str = "file", error: type[ValueError] = ValueError) -> str:
     """A file the user named (a scenario, a CSV of heads) as UTF-8 text; every failure is an ``error``
     with one line naming the file: ``{path}: {missing} not found``, ``is a directory, not a {kind}``,
     ``cannot read (...)``, ``not UTF-8 text (byte N)``, ``larger than ... MB``: at most
     MAX_USER_FILE_BYTES are read, so a device or an endless pipe (``/dev/zero``) is not read for ever."""
     try:
-        with path.open("rb") as stream:
+        with _open_to_read(path, error) as stream:
             raw = stream.read(MAX_USER_FILE_BYTES + 1)
         if len(raw) > MAX_USER_FILE_BYTES:
             raise error(f"{path}: larger than {MAX_USER_FILE_BYTES // 10**6} MB, too large for a {kind}")

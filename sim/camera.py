@@ -37,9 +37,34 @@ import numpy as np
 from numpy.typing import NDArray
 
 from safpick.sim import names
+from safpick.sim.ranges import check_ranges
 
 PERCEPTION_KINDS = ("stereo", "ground_truth")
 REPLAN = ("never", "after_detection")
+
+
+PERCEPTION_RANGES: dict[str, tuple[float, float, str]] = {
+    # Stereo rigs from a 12 mm baseline (phone modules) to half a metre; focal lengths of real
+    # sensors (the rig's 674 px); depths of a picking cell; noise up to many times the datasheet's;
+    # a calibration error to 0.1 m (40 times Chen et al.'s); the look within a minute; a match gate
+    # within the workspace (fields of view below 180 degrees are checked apart).
+    "baseline": (0.0, 1.0, "m"),
+    "focal_length": (50.0, 1e4, "px"),
+    "horizontal_fov": (0.0, 180.0, "degrees"),
+    "vertical_fov": (0.0, 180.0, "degrees"),
+    "min_depth": (0.0, 10.0, "m"),
+    "max_depth": (0.0, 100.0, "m"),
+    "disparity_noise": (0.0, 10.0, "px"),
+    "pixel_noise": (0.0, 100.0, "px"),
+    "calibration_error": (0.0, 0.1, "m"),
+    "detection_time": (0.0, 60.0, "s"),
+    "match_gate": (0.0, 0.5, "m"),
+    "recall": (0.0, 1.0, ""),
+}
+"""Valid range of each [perception] number (low, high, unit); see _PERCEPTION_OPEN."""
+_PERCEPTION_OPEN = frozenset(
+    {"baseline", "horizontal_fov", "vertical_fov", "min_depth", "max_depth", "match_gate", "recall"}
+)
 
 
 @dataclass(frozen=True)
@@ -93,30 +118,19 @@ class PerceptionConfig:
             )
         if self.replan not in REPLAN:
             raise ValueError(f"perception.replan must be one of {', '.join(REPLAN)}, got {self.replan!r}")
-        for key in ("baseline", "focal_length", "min_depth", "match_gate"):
-            value = getattr(self, key)
-            if not (math.isfinite(value) and 0 < value <= 1e4):
-                raise ValueError(f"perception.{key} must be a positive number, got {value!r}")
+        check_ranges("perception", self, PERCEPTION_RANGES, _PERCEPTION_OPEN)
         for key in ("horizontal_fov", "vertical_fov"):
-            value = getattr(self, key)
-            if not (math.isfinite(value) and 0 < value < 180):
-                raise ValueError(f"perception.{key} must lie in (0, 180) degrees, got {value!r}")
-        if not (math.isfinite(self.max_depth) and self.min_depth < self.max_depth <= 1e3):
+            if not getattr(self, key) < 180:
+                raise ValueError(f"perception.{key} must lie below 180 degrees, got {getattr(self, key)!r}")
+        if not self.min_depth < self.max_depth:
             raise ValueError(
-                f"perception.max_depth must lie above min_depth ({self.min_depth}) and be finite, "
-                f"got {self.max_depth!r}"
+                f"perception.max_depth must lie above min_depth ({self.min_depth}), got {self.max_depth!r}"
             )
-        for key in ("disparity_noise", "pixel_noise", "calibration_error", "detection_time"):
-            value = getattr(self, key)
-            if not (math.isfinite(value) and 0 <= value <= 100):
-                raise ValueError(f"perception.{key} must lie in [0, 100], got {value!r}")
         if not (0 <= self.min_visible_fraction < self.full_visible_fraction <= 1):
             raise ValueError(
                 "perception.min_visible_fraction and full_visible_fraction must satisfy "
                 f"0 <= min < full <= 1, got {self.min_visible_fraction!r} and {self.full_visible_fraction!r}"
             )
-        if not (math.isfinite(self.recall) and 0 < self.recall <= 1):
-            raise ValueError(f"perception.recall must lie in (0, 1], got {self.recall!r}")
         if not (isinstance(self.redetect_every, int) and 1 <= self.redetect_every <= 10**6):
             raise ValueError(
                 f"perception.redetect_every must be an integer >= 1, got {self.redetect_every!r}"

@@ -33,7 +33,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from safpick.sim import __version__
-from safpick.sim.atomic import write_atomically
+from safpick.sim.atomic import atomic_path, write_atomically
 from safpick.sim.objectives import COST_UNITS, OBJECTIVES
 from safpick.sim.scenario import DEFAULT_SCENARIO, ScenarioError, is_csv_of_heads, shipped_names
 
@@ -56,28 +56,32 @@ def _write_output(path: Path | str, data: str | bytes) -> None:
     try:
         write_atomically(path, data)
     except OSError as exc:
-        raise UserError(f"{path}: cannot write ({exc.strerror})") from None
+        raise UserError(f"{path}: cannot write ({exc.strerror or exc})") from None
 
 
 def _write_files(files: Iterable[tuple[Path, str | bytes]]) -> None:
     """Several files that belong together (a model and its meshes): all of them, or, if one cannot
-    be written (a full disk), none, and no folder made for them left behind."""
-    written: list[Path] = []
+    be written (a full disk), none, the files they would replace left as they were, and no folder
+    made for them left behind. Each is written to a temporary beside it first and renamed onto its
+    name only once every one is written."""
     made: list[Path] = []
+    path = Path()
     try:
-        for path, data in files:
-            folder = Path(path).parent
-            missing = [f for f in (folder, *folder.parents) if not f.exists()]
-            made += reversed(missing)  # outermost first, removed last
-            _write_output(path, data)
-            written.append(Path(path))
-    except UserError:
-        for path in written:
-            path.unlink(missing_ok=True)
-        for folder in reversed(made):
+        with contextlib.ExitStack() as commits:
+            for path, data in files:
+                path = Path(path)
+                if path.is_dir():
+                    raise UserError(f"{path}: is a directory; give a file name")
+                made += reversed([f for f in (path.parent, *path.parent.parents) if not f.exists()])
+                temporary = commits.enter_context(atomic_path(path))
+                temporary.write_bytes(data if isinstance(data, bytes) else data.encode())
+    except (OSError, UserError) as exc:
+        for folder in reversed(made):  # outermost last
             with contextlib.suppress(OSError):
                 folder.rmdir()  # only if empty: never a folder the user had files in
-        raise
+        if isinstance(exc, UserError):
+            raise
+        raise UserError(f"{path}: cannot write ({exc.strerror})") from None
 
 
 def _write_json(path: Path | str, payload: object) -> None:
@@ -263,6 +267,7 @@ def _planner_seed(args: argparse.Namespace, sc) -> int:
 
 def cmd_plan(args: argparse.Namespace) -> int:
     from safpick import planner
+    from safpick.planner.budget import WorkTooLarge
     from safpick.sim import cell as cell_mod
     from safpick.sim.instance import stop_problem
     from safpick.sim.planned import assess_plan
@@ -289,6 +294,8 @@ def cmd_plan(args: argparse.Namespace) -> int:
     bar = _ProgressBar(getattr(solver.params, "evaluations", None), args.planner)
     try:
         result = solver.solve(problem.instance, seed=_planner_seed(args, sc), callback=bar)
+    except WorkTooLarge as exc:
+        raise UserError(str(exc)) from None
     except Exception as exc:  # a planner (perhaps another package's) failing is one line, not a traceback
         raise UserError(f"planner '{args.planner}' failed: {type(exc).__name__}: {exc}") from None
     finally:

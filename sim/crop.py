@@ -44,6 +44,7 @@ from numpy.typing import NDArray
 from safpick.sim import names
 from safpick.sim.arm_model import CROP_BIT
 from safpick.sim.field import BRANCH_RADIUS, HEAD_RADIUS, STEM_RADIUS, Field
+from safpick.sim.ranges import check_ranges
 
 CROP_KINDS = ("compliant", "rigid")
 
@@ -76,6 +77,22 @@ Where a hinge is stiffer, armature is added until it is not (a numerical guard, 
 :func:`tune_hinges`)."""
 
 
+CROP_RANGES: dict[str, tuple[float, float, str]] = {
+    # Herbaceous stems, from seedlings to a sunflower's; tissue from soft green stems (about 10 MPa)
+    # to wood along the grain (10-20 GPa, bending strength to about 150 MPa); any plant tissue's
+    # density; a capitulum up to a large sunflower head's 100 g.
+    "stem_base_diameter": (0.0, 0.05, "m"),
+    "stem_top_diameter": (0.0, 0.05, "m"),
+    "elastic_modulus": (1e6, 5e10, "Pa"),
+    "bending_strength": (1e4, 3e8, "Pa"),
+    "tissue_density": (50.0, 1500.0, "kg/m^3"),
+    "head_mass": (0.0, 0.1, "kg"),
+    "damping_ratio": (0.0, 10.0, ""),
+}
+"""Valid range of each [crop] number (low, high, unit)."""
+_CROP_OPEN = frozenset({"stem_base_diameter", "stem_top_diameter", "head_mass", "damping_ratio"})
+
+
 @dataclass(frozen=True)
 class CropConfig:
     """The ``[crop]`` table: which crop, and the plant tissue's mechanics (SI units)."""
@@ -105,20 +122,7 @@ class CropConfig:
             raise ValueError(f"crop.kind must be one of {', '.join(CROP_KINDS)}, got {self.kind!r}")
         if not (isinstance(self.stem_segments, int) and 3 <= self.stem_segments <= 12):
             raise ValueError(f"crop.stem_segments must be an integer in 3..12, got {self.stem_segments!r}")
-        positive = (
-            "elastic_modulus",
-            "bending_strength",
-            "tissue_density",
-            "head_mass",
-            "stem_base_diameter",
-            "stem_top_diameter",
-        )
-        for key in positive:
-            value = getattr(self, key)
-            if not (math.isfinite(value) and value > 0):
-                raise ValueError(f"crop.{key} must be a positive number, got {value!r}")
-        if not (math.isfinite(self.damping_ratio) and 0 < self.damping_ratio <= 10):
-            raise ValueError(f"crop.damping_ratio must lie in (0, 10], got {self.damping_ratio!r}")
+        check_ranges("crop", self, CROP_RANGES, _CROP_OPEN)
 
     @property
     def compliant(self) -> bool:

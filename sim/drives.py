@@ -21,12 +21,32 @@ gives every figure with its source and marks the assumed ones).
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from safpick.sim.ranges import check_ranges
+
 DRIVE_MODELS = ("gearmotor", "ideal")
+
+
+DRIVE_RANGES: dict[str, tuple[float, float, str]] = {
+    # Servo motors and gearboxes from the smallest to far past this arm's 400 W size (Yaskawa's
+    # Sigma-7 range tops out near 7 kW, 70 N m peak; a gearbox ratio to 1000); friction to the
+    # output torque's order.
+    "motor_rated_torque": (0.0, 1e3, "N m"),
+    "motor_peak_torque": (0.0, 1e3, "N m"),
+    "motor_no_load_speed": (0.0, 2e3, "rad/s"),
+    "motor_rotor_inertia": (0.0, 1.0, "kg m^2"),
+    "gearbox_ratio": (1.0, 1e3, ""),
+    "gearbox_efficiency": (0.0, 1.0, ""),
+    "gearbox_input_inertia": (0.0, 1.0, "kg m^2"),
+    "coulomb_friction": (0.0, 1e3, "N m"),
+    "viscous_friction": (0.0, 1e3, "N m s/rad"),
+}
+"""Valid range of each [robot.drive] number (low, high, unit); friction may be 0, nothing else."""
+_DRIVE_OPEN = frozenset(set(DRIVE_RANGES) - {"gearbox_ratio", "coulomb_friction", "viscous_friction"})
 
 
 @dataclass(frozen=True)
@@ -67,18 +87,7 @@ class ShoulderDrive:
             raise ValueError(
                 f"ShoulderDrive.model must be one of {', '.join(DRIVE_MODELS)}, got {self.model!r}"
             )
-        for key, value in asdict(self).items():
-            if key in ("model", "gravity_compensation"):
-                continue
-            friction = key in ("coulomb_friction", "viscous_friction")
-            low_ok = value >= 0 if friction else value > 0
-            if not (isinstance(value, int | float) and math.isfinite(value) and low_ok):
-                kind = "a finite number >= 0" if friction else "a positive finite number"
-                raise ValueError(f"ShoulderDrive.{key} must be {kind}, got {value!r}")
-        if self.gearbox_efficiency > 1:
-            raise ValueError(
-                f"ShoulderDrive.gearbox_efficiency must lie in (0, 1], got {self.gearbox_efficiency!r}"
-            )
+        check_ranges("ShoulderDrive", self, DRIVE_RANGES, _DRIVE_OPEN)
         derived = {
             "peak torque": self.peak_torque,
             "armature": self.armature,

@@ -13,15 +13,31 @@ tests/test_topp.py checks it against the torques the MuJoCo model really takes.
 
 from __future__ import annotations
 
-import math
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from safpick.sim import names
 from safpick.sim.drives import ShoulderDrive
+from safpick.sim.ranges import check_ranges
 from safpick.sim.robot import DeltaGeometry, jacobian
+
+DYNAMICS_RANGES: dict[str, tuple[float, float, str]] = {
+    # Parts of a picking delta, up to well past ABB's IRB 360 (8 kg payload); gains and torques to
+    # about a hundred times this arm's. Every lower end is open (0 itself refused).
+    "upper_arm_mass": (0.0, 20.0, "kg"),
+    "rod_mass": (0.0, 5.0, "kg"),
+    "platform_mass": (0.0, 20.0, "kg"),
+    "nozzle_mass": (0.0, 20.0, "kg"),
+    "shoulder_armature": (0.0, 10.0, "kg m^2"),
+    "shoulder_damping": (0.0, 1e3, "N m s/rad"),
+    "rod_spin_damping": (0.0, 10.0, "N m s/rad"),
+    "kp": (0.0, 1e6, "N m/rad"),
+    "kv": (0.0, 1e4, "N m s/rad"),
+    "max_torque": (0.0, 1e4, "N m"),
+}
+"""Valid range of each [robot.dynamics] number (low, high, unit)."""
 
 
 @dataclass(frozen=True)
@@ -51,9 +67,7 @@ class ArmDynamics:
     """Shoulder torque limit per actuator, position and velocity parts each (N m); ideal drives only."""
 
     def __post_init__(self) -> None:
-        for key, value in asdict(self).items():
-            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
-                raise ValueError(f"ArmDynamics.{key} must be a positive finite number, got {value!r}")
+        check_ranges("ArmDynamics", self, DYNAMICS_RANGES, frozenset(DYNAMICS_RANGES))
 
 
 TUBE_MASS_SHARE = 0.8

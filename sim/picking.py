@@ -34,13 +34,30 @@ would; only its retries look again.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
+from safpick.sim.ranges import check_ranges
+
 AIMS = ("current", "planned")
+
+
+PICKING_RANGES: dict[str, tuple[float, float, str]] = {
+    # Offsets within a nozzle mouth's reach (a 25 mm head; a mouth wider than 0.1 m would swallow a
+    # neighbour); times of the order of the dwell and a stem's sway periods; speeds to 1 m/s, far
+    # above a swinging head's (tens of mm/s); a re-aim threshold within the workspace.
+    "capture_radius": (0.0, 0.1, "m"),
+    "certain_radius": (0.0, 0.1, "m"),
+    "capture_time": (0.0, 10.0, "s"),
+    "settle_speed": (0.0, 1.0, "m/s"),
+    "settle_window": (0.0, 10.0, "s"),
+    "settle_timeout": (0.0, 10.0, "s"),
+    "reaim_distance": (0.0, 0.5, "m"),
+}
+"""Valid range of each [picking] number (low, high, unit); see _PICKING_OPEN for open lower ends."""
+_PICKING_OPEN = frozenset({"capture_radius", "settle_speed"})
 
 
 @dataclass(frozen=True)
@@ -69,11 +86,8 @@ class PickingConfig:
     """A head that moved more than this from where the arm is headed gets a new aim point (m)."""
 
     def __post_init__(self) -> None:
-        for key in ("capture_radius", "settle_speed"):
-            value = getattr(self, key)
-            if not (math.isfinite(value) and value > 0):
-                raise ValueError(f"picking.{key} must be a positive number, got {value!r}")
-        if not (math.isfinite(self.certain_radius) and 0 <= self.certain_radius <= self.capture_radius):
+        check_ranges("picking", self, PICKING_RANGES, _PICKING_OPEN)
+        if not self.certain_radius <= self.capture_radius:
             raise ValueError(
                 f"picking.certain_radius must lie in [0, capture_radius = {self.capture_radius}], "
                 f"got {self.certain_radius!r}"
@@ -82,10 +96,6 @@ class PickingConfig:
             raise ValueError(f"picking.max_retries must be an integer in 0..10, got {self.max_retries!r}")
         if self.aim not in AIMS:
             raise ValueError(f"picking.aim must be one of {', '.join(AIMS)}, got {self.aim!r}")
-        for key in ("settle_timeout", "settle_window", "reaim_distance", "capture_time"):
-            value = getattr(self, key)
-            if not (math.isfinite(value) and 0 <= value <= 10):
-                raise ValueError(f"picking.{key} must lie in [0, 10], got {value!r}")
 
     def capture_probability(self, offset: float | NDArray[np.float64]) -> NDArray[np.float64]:
         """p(d) of the module docstring, for offsets ``d`` (m)."""

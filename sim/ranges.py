@@ -20,4 +20,5 @@ def check_ranges(
         opened = key in open_low
         if not (low <= value <= high and not (opened and value <= 0)):
             bound = f"({low:g}, {high:g}]" if opened else f"[{low:g}, {high:g}]"
-            raise ValueError(f"{table}.{key} must lie in {bound} {unit}, got {value!r}")
+            unit = f" {unit}" if unit else ""
+            raise ValueError(f"{table}.{key} must lie in {bound}{unit}, got {value!r}")

@@ -38,6 +38,7 @@ from numpy.typing import NDArray
 
 from safpick.planner import PickInstance, PlanResult, ProgressCallback
 from safpick.planner.base import CyclePlanner
+from safpick.planner.budget import WorkTooLarge
 from safpick.sim.camera import StereoRig
 from safpick.sim.cell import Cell
 from safpick.sim.execute import Resequence, reach_reasons
@@ -59,6 +60,8 @@ def solve(
     """Plan, with a planner's own failure reported as the planner's."""
     try:
         return solver.solve(instance, seed=seed, callback=callback)
+    except WorkTooLarge as exc:  # the user's parameters, not the planner's fault
+        raise PlannerError(str(exc)) from exc
     except Exception as exc:  # a planner (perhaps another package's) failing is the planner's error
         raise PlannerError(f"planner '{solver.name}' failed: {type(exc).__name__}: {exc}") from exc
 

@@ -32,6 +32,7 @@ import hashlib
 import json
 import os
 import re
+import stat
 import tempfile
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
@@ -48,7 +49,21 @@ MAX_RETRIES = 3
 
 
 class SweepError(RuntimeError):
-    """A run could not be completed (its worker kept dying, or it raised)."""
+    """A run could not be completed (its worker kept dying, or it raised on its input)."""
+
+
+class RunCrashed(RuntimeError):
+    """A run raised something no input explains (a bug): reported as an internal error, not the
+    user's."""
+
+
+def _run_failure(spec: RunSpec, error: BaseException, where: str = "") -> RuntimeError:
+    """The sweep's error for a run that raised ``error``: the input's (invalid values, a planner
+    refusing, memory or the disk) or a bug."""
+    message = f"run {spec.run_id} failed{where}: {type(error).__name__}: {error}"
+    if isinstance(error, ValueError | MemoryError | OSError):
+        return SweepError(message)
+    return RunCrashed(message)
 
 
 @dataclass(frozen=True)
@@ -278,11 +293,23 @@ class RunFiles:
     """Files that are not a run record, and why; their runs are redone."""
 
 
+MAX_RUN_FILE_BYTES = 64 * 10**6
+"""A run file larger than this is not one safpick wrote (a 3 m row's is 55 kB, and a field is at most
+100 000 heads, about 1 000 times as many): it is redone rather than read."""
+
+
 def read_run_files(out: Path) -> RunFiles:
     """Every run file in ``out``; reading a sweep's results this way loads neither torch nor MuJoCo."""
     runs, legacy, damaged = {}, set(), []
     for path in sorted((Path(out) / RUNS_DIR).glob("*.json")):
         try:
+            status = path.stat()
+            if not stat.S_ISREG(status.st_mode):
+                damaged.append((path, "not a regular file"))
+                continue
+            if status.st_size > MAX_RUN_FILE_BYTES:
+                damaged.append((path, f"{status.st_size:,} bytes, more than a run file holds"))
+                continue
             data = json.loads(path.read_text())
         except (ValueError, OSError) as exc:
             damaged.append((path, f"not JSON ({type(exc).__name__})"))
@@ -363,7 +390,7 @@ def run_sweep(
                 try:
                     output = runner(spec, replay)
                 except Exception as exc:  # as the pool and Ray report a run that raised
-                    raise SweepError(f"run {spec.run_id} failed: {type(exc).__name__}: {exc}") from exc
+                    raise _run_failure(spec, exc) from exc
                 finish(spec, output)
         else:
             _run_on_pool(pending, workers, replay, finish, runner)
@@ -463,7 +490,7 @@ def _run_on_pool(
             }
             processes = dict(pool._processes or {})  # pid -> Process: to tell which worker died
             todo = []
-            failure: SweepError | None = None
+            failure: RuntimeError | None = None
             broken = False
             finished_before = len(order) - len(futures)
             interrupted = False
@@ -480,7 +507,7 @@ def _run_on_pool(
                             broken = True
                             todo.append(spec)
                         elif failure is None:
-                            failure = SweepError(f"run {spec.run_id} failed: {type(error).__name__}: {error}")
+                            failure = _run_failure(spec, error)
                             todo.append(spec)
                 # The pool broke or a run failed: keep what finished, the rest goes round again.
                 for future, spec in futures.items():
@@ -490,6 +517,9 @@ def _run_on_pool(
                         todo.append(spec)
             except KeyboardInterrupt:
                 interrupted = True  # stop now: the runs in flight are lost, the finished ones kept
+                for future, spec in futures.items():  # including those done since the last wait
+                    if future.done() and not future.cancelled() and future.exception() is None:
+                        finish(spec, future.result())
                 raise
             finally:
                 # Waiting for the runs in flight made Ctrl-C take 12-19 s; they are stopped instead.
@@ -531,11 +561,39 @@ def check_ray_address(address: str) -> None:
 
     host, port = match.group(2).strip("[]"), int(match.group(3))
     try:
-        with socket.create_connection((host, port), timeout=RAY_CONNECT_TIMEOUT_S):
-            pass
+        with socket.create_connection((host, port), timeout=RAY_CONNECT_TIMEOUT_S) as connection:
+            answer = _http2_handshake(connection)
     except OSError as exc:
         why = exc.strerror or type(exc).__name__
         raise ValueError(f"--ray {address}: no Ray cluster answers there ({why})") from None
+    # Ray's GCS and its client server are gRPC services: they answer HTTP/2's preface with a SETTINGS
+    # frame (type 4 in a 9-byte header). Anything else (an HTTP/1 server, silence) would leave
+    # ray.init waiting for minutes.
+    if len(answer) < 9 or answer[3] != 0x04:
+        raise ValueError(
+            f"--ray {address}: what answers there is not a Ray cluster (no gRPC handshake within "
+            f"{RAY_CONNECT_TIMEOUT_S:g} s)"
+        )
+
+
+_HTTP2_PREFACE = b"PRI * HTTP/2.0\r\n\r\nSM\r\n\r\n" + bytes([0, 0, 0, 4, 0, 0, 0, 0, 0])
+"""HTTP/2's client connection preface and an empty SETTINGS frame (RFC 9113, section 3.4)."""
+
+
+def _http2_handshake(connection) -> bytes:
+    """The first 9 bytes the server sends after HTTP/2's preface (fewer if it closes or times out)."""
+    connection.settimeout(RAY_CONNECT_TIMEOUT_S)
+    connection.sendall(_HTTP2_PREFACE)
+    answer = b""
+    try:
+        while len(answer) < 9:
+            chunk = connection.recv(9 - len(answer))
+            if not chunk:
+                break
+            answer += chunk
+    except TimeoutError:
+        pass
+    return answer
 
 
 def _run_on_ray(

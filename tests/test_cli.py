@@ -175,6 +175,13 @@ def test_a_planner_spec_and_a_param_read_none_alike():
             "time_limit must be finite",
         ),
         (["trial", "--n-seeds", "100000000"], "the sweep would be 800,000,000 runs"),
+        # Counts within MAX_COUNT that would still take hours or gigabytes (planner.budget).
+        (["plan", "paper-25", "--planner", "lkh", "--param", "runs=10000000"], "more than the 1 h budget"),
+        (["plan", "paper-25", "--planner", "nsga2", "--param", "population=40000"], "population must lie"),
+        (
+            ["plan", "paper-25", "--planner", "ortools", "--param", "solution_limit=10000000"],
+            "would run for at least",
+        ),
     ],
 )
 def test_plan_errors_are_one_line(args, fragment, capsys):
@@ -457,6 +464,24 @@ def test_damaged_or_strange_inputs_are_one_line(tmp_path, capsys, monkeypatch):
     heads = tmp_path / "heads.csv"
     heads.write_text("x,y,z\n0.05,0.02,-0.7\n0.1,0.0,-0.7\n0.05,0.02,-0.7\n")
     cases.append((["plan", str(heads), "--frame", "arm", "--planner", "lkh"], "repeats field.points[0]"))
+    # A named pipe nobody writes to (open() alone would block for ever).
+    from safpick.sim import atomic
+
+    monkeypatch.setattr(atomic, "PIPE_WAIT_S", 0.2)
+    os.mkfifo(tmp_path / "pipe.toml")
+    cases.append((["scene", str(tmp_path / "pipe.toml")], "pipe.toml: a pipe with nothing written to it"))
+    # Ranges of the physical tables (issue 17: capture_radius = 1e300 was accepted).
+    for table, line, fragment in [
+        ("picking", "capture_radius = 1e300", "picking.capture_radius must lie in (0, 0.1] m"),
+        ("crop", "elastic_modulus = 1e20", "crop.elastic_modulus must lie in [1e+06, 5e+10] Pa"),
+        ("perception", "baseline = 50.0", "perception.baseline must lie in (0, 1] m"),
+        ("robot.dynamics", "kp = 1e12", "robot.dynamics.kp must lie in (0, 1e+06] N m/rad"),
+        ("robot.drive", "gearbox_ratio = 0.5", "robot.drive.gearbox_ratio must lie in [1, 1000]"),
+        ("robot.chassis", "mass = 1e9", "robot.chassis.mass must lie in (0, 10000] kg"),
+    ]:
+        path = tmp_path / f"{table}.toml"
+        path.write_text(f"[{table}]\n{line}\n")
+        cases.append((["scene", str(path)], f"{path}: {fragment}"))
     monkeypatch.chdir(tmp_path)
     for args, fragment in cases:
         assert main(args) == 2, args
@@ -465,20 +490,33 @@ def test_damaged_or_strange_inputs_are_one_line(tmp_path, capsys, monkeypatch):
 
 
 def test_a_full_disk_while_exporting_leaves_neither_files_nor_folders(tmp_path, monkeypatch, capsys):
+    """The second file of an export fails (a full disk, injected): no file or folder of the export
+    is left, and an earlier export's files in the same place are kept as they were."""
+    import contextlib
+
     from safpick.sim import cli
 
     calls = []
-    real = cli.write_atomically
+    real = cli.atomic_path
 
-    def fills_up(path, data):
+    @contextlib.contextmanager
+    def fills_up(path):
         calls.append(path)
-        if len(calls) == 2:
-            raise OSError(28, "No space left on device", str(path))
-        return real(path, data)
+        with real(path) as temporary:
+            if len(calls) == 2:
+                raise OSError(28, "No space left on device", str(path))
+            yield temporary
 
-    monkeypatch.setattr(cli, "write_atomically", fills_up)
+    monkeypatch.setattr(cli, "atomic_path", fills_up)
     out = tmp_path / "export" / "deeper" / "cell.xml"
     assert main(["scene", "paper-25", "--xml", str(out)]) == 2
     err = capsys.readouterr().err.strip()
     assert "No space left on device" in err and err.count("\n") == 0
     assert len(calls) == 2 and not (tmp_path / "export").exists()
+    # Over an earlier export: the old model stays, no temporary is left beside it.
+    earlier = tmp_path / "earlier" / "cell.xml"
+    earlier.parent.mkdir()
+    earlier.write_text("old")
+    calls.clear()
+    assert main(["scene", "paper-25", "--xml", str(earlier)]) == 2
+    assert earlier.read_text() == "old" and [p.name for p in earlier.parent.iterdir()] == ["cell.xml"]

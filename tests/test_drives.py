@@ -137,13 +137,13 @@ def test_the_drive_envelope_clips_the_torque_at_every_step_at_the_speed_the_shou
 @pytest.mark.parametrize(
     ("line", "fragment"),
     [
-        ("motor_peak_torque = 0", "robot.drive.motor_peak_torque must be a positive finite number, got 0"),
-        ("motor_rated_torque = -1", "robot.drive.motor_rated_torque must be a positive finite number"),
-        ("motor_no_load_speed = 0", "robot.drive.motor_no_load_speed must be a positive finite number"),
-        ("gearbox_ratio = 0", "robot.drive.gearbox_ratio must be a positive finite number, got 0"),
+        ("motor_peak_torque = 0", "robot.drive.motor_peak_torque must lie in (0, 1000] N m, got 0.0"),
+        ("motor_rated_torque = -1", "robot.drive.motor_rated_torque must lie in (0, 1000] N m"),
+        ("motor_no_load_speed = 0", "robot.drive.motor_no_load_speed must lie in (0, 2000] rad/s"),
+        ("gearbox_ratio = 0", "robot.drive.gearbox_ratio must lie in [1, 1000], got 0.0"),
         ("gearbox_efficiency = 1.2", "robot.drive.gearbox_efficiency must lie in (0, 1], got 1.2"),
-        ("gearbox_efficiency = 0", "robot.drive.gearbox_efficiency must be a positive finite number"),
-        ("coulomb_friction = -0.1", "robot.drive.coulomb_friction must be a finite number >= 0"),
+        ("gearbox_efficiency = 0", "robot.drive.gearbox_efficiency must lie in (0, 1], got 0.0"),
+        ("coulomb_friction = -0.1", "robot.drive.coulomb_friction must lie in [0, 1000] N m, got -0.1"),
         ('model = "servo"', "robot.drive.model must be one of gearmotor, ideal, got 'servo'"),
         (
             "motor_rated_torque = 5.0",

@@ -117,7 +117,7 @@ def test_divergence_is_reported_with_the_time(tmp_path):
     _, cell = explicit_cell(
         tmp_path,
         extra="[sim]\ntimestep = 0.01\ncontrol_dt = 0.01\nintegrator = 'euler'\n"
-        "[robot.dynamics]\nkp = 1e9\nmax_torque = 1e12\n[robot.drive]\nmodel = 'ideal'\n",
+        "[robot.dynamics]\nkp = 1e6\nmax_torque = 1e4\n[robot.drive]\nmodel = 'ideal'\n",
     )
     result = execute_sequence(cell, np.array(THREE_HEADS), np.array([0, 1, 2]), head_ids=np.arange(3))
     assert result.diverged is not None and "at t = " in result.diverged

@@ -58,7 +58,7 @@ control_dt = 0.004
         ),
         ("[field]\nrow_spacing = 'wide'", "field.row_spacing = 'wide': expected a number"),
         ("[robot]\nupper_arm = 0", "robot.upper_arm must be a positive finite number"),
-        ("[robot.dynamics]\nkp = -1", "robot.dynamics.kp must be a positive finite number"),
+        ("[robot.dynamics]\nkp = -1", "robot.dynamics.kp must lie in (0, 1e+06] N m/rad, got -1.0"),
         ("[sim]\ncontrol_dt = 0.0025", "sim.control_dt (0.0025) must be a whole multiple"),
         (
             "[field]\nkind = 'explicit'\npoints = [[0.0, 0.0, -0.7], [0.1, nan, -0.7]]",

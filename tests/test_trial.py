@@ -212,6 +212,40 @@ def test_a_run_that_always_kills_its_worker_stops_the_sweep_by_name(tmp_path):
         sweep.run_sweep(_specs(seeds=(0,)), tmp_path, workers=2, runner=always_dying_runner)
 
 
+def invalid_input_runner(spec, replay):
+    raise ValueError("planner 'x': parameters over budget")
+
+
+def buggy_runner(spec, replay):
+    raise KeyError("a bug")
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_a_run_raising_on_its_input_is_the_users_error_a_bug_is_not(tmp_path, workers):
+    with pytest.raises(sweep.SweepError, match="failed: ValueError: planner 'x'"):
+        sweep.run_sweep(_specs(seeds=(0,)), tmp_path / "a", workers=workers, runner=invalid_input_runner)
+    with pytest.raises(sweep.RunCrashed, match="failed: KeyError"):
+        sweep.run_sweep(_specs(seeds=(0,)), tmp_path / "b", workers=workers, runner=buggy_runner)
+
+
+def test_runs_done_when_ctrl_c_arrives_are_kept(tmp_path, monkeypatch):
+    """Ctrl-C lands while the pool waits, after both runs have finished but before the sweep saw
+    them (injected): both are written, so a resume redoes neither."""
+    import concurrent.futures
+
+    real_wait = concurrent.futures.wait
+
+    def interrupted_wait(futures, return_when=None):
+        real_wait(futures, return_when=concurrent.futures.ALL_COMPLETED)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(concurrent.futures, "wait", interrupted_wait)
+    specs = _specs(planners=("nearest-neighbour",), seeds=(0, 1))
+    with pytest.raises(KeyboardInterrupt):
+        sweep.run_sweep(specs, tmp_path, workers=2)
+    assert sorted(sweep.finished_runs(tmp_path)) == sorted(s.run_id for s in specs)
+
+
 def terminated_runner(spec, replay):
     os.kill(os.getpid(), signal.SIGTERM)  # looks like the pool's own shutdown: no run is charged
 
@@ -407,6 +441,55 @@ def test_ray_auto_without_a_cluster_is_one_line(tmp_path, capsys, monkeypatch):
     err = capsys.readouterr().err.strip()
     assert err.startswith("safpick: error: --ray auto:") and len(err.splitlines()) == 1
     assert not list((out / "runs").glob("*.json"))
+
+
+@pytest.mark.parametrize(
+    ("reply", "accepted"),
+    [
+        (b"HTTP/1.0 400 Bad request\r\n\r\n", False),  # a web server on the port: ray.init hung 81 s
+        (b"", False),  # accepts and says nothing
+        (bytes([0, 0, 0x18, 4, 0, 0, 0, 0, 0]), True),  # a SETTINGS frame, as Ray's GCS answers
+    ],
+)
+def test_ray_address_must_answer_grpc_handshake(reply, accepted, monkeypatch):
+    import socket
+    import threading
+
+    monkeypatch.setattr(sweep, "RAY_CONNECT_TIMEOUT_S", 0.5)
+    server = socket.create_server(("127.0.0.1", 0))
+    port = server.getsockname()[1]
+
+    def serve():
+        connection, _ = server.accept()
+        with connection:
+            connection.recv(64)
+            if reply:
+                connection.sendall(reply)
+            threading.Event().wait(1.0)  # keep the line open past the client's timeout
+
+    thread = threading.Thread(target=serve, daemon=True)
+    thread.start()
+    try:
+        if accepted:
+            sweep.check_ray_address(f"127.0.0.1:{port}")
+        else:
+            with pytest.raises(ValueError, match=f"--ray 127.0.0.1:{port}: what answers there is not a Ray"):
+                sweep.check_ray_address(f"127.0.0.1:{port}")
+    finally:
+        server.close()
+
+
+def test_oversized_or_special_run_files_are_redone_not_read(tmp_path, monkeypatch):
+    runs = tmp_path / "runs"
+    runs.mkdir()
+    (runs / "big.json").write_text("[" + "0," * 100 + "0]")
+    os.mkfifo(runs / "pipe.json")  # read_text() would block on it for ever
+    monkeypatch.setattr(sweep, "MAX_RUN_FILE_BYTES", 100)
+    damaged = dict(sweep.read_run_files(tmp_path).damaged)
+    assert damaged == {
+        runs / "big.json": "203 bytes, more than a run file holds",
+        runs / "pipe.json": "not a regular file",
+    }
 
 
 @pytest.mark.parametrize(("errno", "why"), [(28, "No space left on device"), (13, "Permission denied")])
