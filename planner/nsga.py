@@ -43,8 +43,8 @@ from safpick.planner.local_search import two_opt
 from safpick.planner.pso import DEFAULT_EVALUATIONS
 from safpick.planner.types import PickInstance, ProgressCallback, cycle_cost
 
-MAX_POPULATION = math.isqrt(MEMORY_BUDGET_BYTES // 16)
-"""pymoo holds 16 bytes per pair of population and offspring (work() below): beyond this the
+MAX_POPULATION = math.isqrt(MEMORY_BUDGET_BYTES // 18)
+"""pymoo holds about 18 bytes per pair of population and offspring (work() below): beyond this the
 population alone passes the memory budget, whatever the stop."""
 
 
@@ -82,13 +82,13 @@ class NSGAPlanner(CyclePlanner):
         if math.factorial(n_var) <= p.evaluations:  # enumerated: every order held at once
             count = math.factorial(n_var)
             return Work(seconds=count * nodes / 4e6, bytes=32.0 * count * nodes, what=what)
-        # pymoo's duplicate elimination compares the offspring with the population pairwise: 16 bytes
-        # per pair held (1.1 GB measured at 8000), 7e8-1e9 pair-node comparisons per second, and
+        # pymoo's duplicate elimination compares the offspring with the population pairwise: about 18
+        # bytes per pair held (1.18 GB resident at 8000), 7e8-1e9 pair-node comparisons per second, and
         # about 4 ms a generation besides (bench_budget).
         generations = p.evaluations / p.population
         return Work(
             seconds=p.evaluations * (p.population * nodes / 1.2e9 + nodes / 4e6) + 3e-3 * generations,
-            bytes=16.0 * p.population**2,
+            bytes=18.0 * p.population**2,
             what=what,
         )
 

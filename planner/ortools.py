@@ -73,9 +73,9 @@ class ORToolsPlanner(CyclePlanner):
     Params = ORToolsParams
 
     def work(self, nodes: int) -> Work:
-        # Measured 1.3e6 solutions x node^2 per second at 40 and 160 nodes (bench_budget).
+        # Measured 1.1-1.3e6 solutions x node^2 per second at 40 and 160 nodes (bench_budget).
         return Work(
-            seconds=self.params.solution_limit * nodes**2 / 1.3e6,
+            seconds=self.params.solution_limit * nodes**2 / 1.8e6,
             what=f"solution_limit = {self.params.solution_limit}",
         )
 

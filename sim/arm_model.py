@@ -124,15 +124,15 @@ class ShoulderJoint:
 
 
 CHASSIS_RANGES: dict[str, tuple[float, float, str]] = {
-    # Field robots from a cart to a tractor (the seed paper's chassis is 1.6 x 1.28 x 1.4 m, 260 kg);
-    # drive gains and force to about a hundred times this one's. Every lower end open.
+    # Field robots from a cart to a large tractor (the seed paper's chassis is 1.6 x 1.28 x 1.4 m,
+    # 260 kg); drive gains and force to about a hundred times this one's. Every lower end open.
     "length": (0.0, 10.0, "m"),
     "width": (0.0, 10.0, "m"),
     "height": (0.0, 5.0, "m"),
     "mount_height": (0.0, 5.0, "m"),
     "track": (0.0, 10.0, "m"),
     "wheel_radius": (0.0, 2.0, "m"),
-    "mass": (0.0, 1e4, "kg"),
+    "mass": (0.0, 5e4, "kg"),
     "drive_kp": (0.0, 1e8, "N/m"),
     "drive_kv": (0.0, 1e7, "N s/m"),
     "max_drive_force": (0.0, 1e6, "N"),

@@ -16,12 +16,18 @@ import select
 import shutil
 import stat
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from typing import BinaryIO
 
-__all__ = ["atomic_path", "read_user_text", "write_atomically", "write_json_atomically"]
+__all__ = [
+    "atomic_path",
+    "read_user_text",
+    "write_all_atomically",
+    "write_atomically",
+    "write_json_atomically",
+]
 
 # Errors meaning "this platform or file system cannot fsync a folder", not "the disk failed".
 _NO_FOLDER_FSYNC = {errno.EINVAL, errno.ENOTSUP, errno.EOPNOTSUPP, errno.EBADF, errno.EISDIR}
@@ -46,6 +52,37 @@ def write_atomically(path: Path | str, data: str | bytes) -> Path:
         Path(tmp).unlink(missing_ok=True)
         raise
     return path
+
+
+def write_all_atomically(files: Iterable[tuple[Path | str, str | bytes]]) -> list[Path]:
+    """Several files that belong together (a model and its meshes), all of them or none.
+
+    Each is written and fsynced to a temporary beside it first; only once every one is on the
+    disk are they renamed onto their names (renames need no space; one failing half-way, which
+    would leave some renamed, is the case this cannot cover). On failure the temporaries are
+    removed, the files they would have replaced are left as they were, and the ``OSError``
+    propagates with ``filename`` the file that failed."""
+    staged: list[tuple[Path, Path]] = []
+    try:
+        for path, data in files:
+            path = Path(path)
+            try:
+                fd, tmp = _make_temp(path)
+                staged.append((Path(tmp), path))
+                with os.fdopen(fd, "wb") as handle:
+                    handle.write(data.encode("utf-8") if isinstance(data, str) else data)
+                    handle.flush()
+                    os.fsync(handle.fileno())
+            except OSError as exc:
+                exc.filename = str(path)
+                raise
+        for tmp, path in staged:
+            _commit(tmp, path)
+    except BaseException:
+        for tmp, _ in staged:
+            tmp.unlink(missing_ok=True)
+        raise
+    return [path for _, path in staged]
 
 
 def write_json_atomically(path: Path | str, payload: object) -> Path:
@@ -151,21 +188,34 @@ about 60 bytes a line) fits with room; anything larger is not a scenario or a de
 
 
 PIPE_WAIT_S = 5.0
-"""How long a named pipe given as a file may stay silent before it is refused (s)."""
+"""How long a named pipe given as a file may wait for a writer to appear before it is refused (s)."""
 
 
-def _open_to_read(path: Path, error: type[ValueError]) -> BinaryIO:
-    """``path`` open for reading without hanging: a named pipe nobody writes to would block open()
-    for ever, so it is opened without waiting and refused if nothing arrives within PIPE_WAIT_S (a
-    shell's ``<(command)`` has its writer at once)."""
-    fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+def _open_to_read(path: Path, error: type[ValueError]) -> tuple[BinaryIO, bytes]:
+    """``path`` open for reading without hanging on a named pipe nobody writes to (``open()`` would
+    block for ever), and the bytes already read from it. A pipe with a writer (a shell's
+    ``<(command)``, however slow the command) is read as any file; one without a writer waits
+    PIPE_WAIT_S for one to appear, then is refused. A writer that stalls half-way is waited for.
+    Where the platform has no non-blocking open (Windows) files open as usual."""
+    if not hasattr(os, "O_NONBLOCK") or not hasattr(select, "poll"):
+        return path.open("rb"), b""
+    fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)
     try:
+        head = b""
         if stat.S_ISFIFO(os.fstat(fd).st_mode):
-            ready, _, _ = select.select([fd], [], [], PIPE_WAIT_S)
-            if not ready:
-                raise error(f"{path}: a pipe with nothing written to it within {PIPE_WAIT_S:g} s")
-        os.set_blocking(fd, True)
-        return os.fdopen(fd, "rb")
+            try:
+                head = os.read(fd, 65536)
+                writer = bool(head)  # b"": no writer has opened it yet (or one closed it empty)
+            except BlockingIOError:
+                writer = True  # a writer holds it open and has not written yet
+            if not writer:
+                waiting = select.poll()
+                waiting.register(fd, select.POLLIN)
+                if not waiting.poll(PIPE_WAIT_S * 1000):
+                    raise error(f"{path}: a pipe nobody writes to (waited {PIPE_WAIT_S:g} s for a writer)")
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            os.set_blocking(fd, True)  # devices and pipes: read the rest as a blocking stream
+        return os.fdopen(fd, "rb"), head
     except BaseException:
         os.close(fd)
         raise
@@ -177,8 +227,9 @@ def read_user_text(path: Path, kind: str, missing: str = "file", error: type[Val
     ``cannot read (...)``, ``not UTF-8 text (byte N)``, ``larger than ... MB``: at most
     MAX_USER_FILE_BYTES are read, so a device or an endless pipe (``/dev/zero``) is not read for ever."""
     try:
-        with _open_to_read(path, error) as stream:
-            raw = stream.read(MAX_USER_FILE_BYTES + 1)
+        stream, head = _open_to_read(path, error)
+        with stream:
+            raw = head + stream.read(MAX_USER_FILE_BYTES + 1 - len(head))
         if len(raw) > MAX_USER_FILE_BYTES:
             raise error(f"{path}: larger than {MAX_USER_FILE_BYTES // 10**6} MB, too large for a {kind}")
         # As text mode reads it: universal newlines (a CSV written on Windows, or by csv's \r\n).

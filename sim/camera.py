@@ -44,14 +44,14 @@ REPLAN = ("never", "after_detection")
 
 
 PERCEPTION_RANGES: dict[str, tuple[float, float, str]] = {
-    # Stereo rigs from a 12 mm baseline (phone modules) to half a metre; focal lengths of real
-    # sensors (the rig's 674 px); depths of a picking cell; noise up to many times the datasheet's;
-    # a calibration error to 0.1 m (40 times Chen et al.'s); the look within a minute; a match gate
-    # within the workspace (fields of view below 180 degrees are checked apart).
+    # Stereo rigs from a 12 mm baseline (phone modules) to a metre; focal lengths of real sensors
+    # (the rig's 674 px); fields of view to 170 degrees (a pinhole image grows without bound towards
+    # 180); depths of a picking cell; noise up to many times the datasheet's; a calibration error to
+    # 0.1 m (40 times Chen et al.'s); the look within a minute; a match gate within the workspace.
     "baseline": (0.0, 1.0, "m"),
     "focal_length": (50.0, 1e4, "px"),
-    "horizontal_fov": (0.0, 180.0, "degrees"),
-    "vertical_fov": (0.0, 180.0, "degrees"),
+    "horizontal_fov": (0.0, 170.0, "degrees"),
+    "vertical_fov": (0.0, 170.0, "degrees"),
     "min_depth": (0.0, 10.0, "m"),
     "max_depth": (0.0, 100.0, "m"),
     "disparity_noise": (0.0, 10.0, "px"),
@@ -119,9 +119,6 @@ class PerceptionConfig:
         if self.replan not in REPLAN:
             raise ValueError(f"perception.replan must be one of {', '.join(REPLAN)}, got {self.replan!r}")
         check_ranges("perception", self, PERCEPTION_RANGES, _PERCEPTION_OPEN)
-        for key in ("horizontal_fov", "vertical_fov"):
-            if not getattr(self, key) < 180:
-                raise ValueError(f"perception.{key} must lie below 180 degrees, got {getattr(self, key)!r}")
         if not self.min_depth < self.max_depth:
             raise ValueError(
                 f"perception.max_depth must lie above min_depth ({self.min_depth}), got {self.max_depth!r}"

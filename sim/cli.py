@@ -33,7 +33,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from safpick.sim import __version__
-from safpick.sim.atomic import atomic_path, write_atomically
+from safpick.sim.atomic import write_all_atomically, write_atomically
 from safpick.sim.objectives import COST_UNITS, OBJECTIVES
 from safpick.sim.scenario import DEFAULT_SCENARIO, ScenarioError, is_csv_of_heads, shipped_names
 
@@ -61,27 +61,25 @@ def _write_output(path: Path | str, data: str | bytes) -> None:
 
 def _write_files(files: Iterable[tuple[Path, str | bytes]]) -> None:
     """Several files that belong together (a model and its meshes): all of them, or, if one cannot
-    be written (a full disk), none, the files they would replace left as they were, and no folder
-    made for them left behind. Each is written to a temporary beside it first and renamed onto its
-    name only once every one is written."""
+    be written (a full disk), none, the files they would replace left as they were
+    (sim.atomic.write_all_atomically), and no folder made for them left behind."""
     made: list[Path] = []
-    path = Path()
+    staged: list[tuple[Path, str | bytes]] = []
     try:
-        with contextlib.ExitStack() as commits:
-            for path, data in files:
-                path = Path(path)
-                if path.is_dir():
-                    raise UserError(f"{path}: is a directory; give a file name")
-                made += reversed([f for f in (path.parent, *path.parent.parents) if not f.exists()])
-                temporary = commits.enter_context(atomic_path(path))
-                temporary.write_bytes(data if isinstance(data, bytes) else data.encode())
+        for path, data in files:
+            path = Path(path)
+            if path.is_dir():
+                raise UserError(f"{path}: is a directory; give a file name")
+            made += reversed([f for f in (path.parent, *path.parent.parents) if not f.exists()])
+            staged.append((path, data))
+        write_all_atomically(staged)
     except (OSError, UserError) as exc:
-        for folder in reversed(made):  # outermost last
+        for folder in reversed(sorted(set(made), key=lambda f: len(f.parts))):  # deepest first
             with contextlib.suppress(OSError):
                 folder.rmdir()  # only if empty: never a folder the user had files in
         if isinstance(exc, UserError):
             raise
-        raise UserError(f"{path}: cannot write ({exc.strerror})") from None
+        raise UserError(f"{exc.filename or 'an output file'}: cannot write ({exc.strerror or exc})") from None
 
 
 def _write_json(path: Path | str, payload: object) -> None:
@@ -544,7 +542,10 @@ def cmd_report(args: argparse.Namespace) -> int:
     out = Path(args.dir)
     if not (out / sweep.RUNS_DIR).is_dir():
         raise UserError(f"{args.dir}: no {sweep.RUNS_DIR}/ folder here (the --out of a trial)")
-    found = sweep.read_run_files(out)
+    try:
+        found = sweep.read_run_files(out)
+    except sweep.SweepError as exc:
+        raise UserError(str(exc)) from None
     for path, why in found.damaged:
         _warn(f"{path}: left out, {why}")
     if found.legacy:

@@ -80,7 +80,7 @@ Where a hinge is stiffer, armature is added until it is not (a numerical guard, 
 CROP_RANGES: dict[str, tuple[float, float, str]] = {
     # Herbaceous stems, from seedlings to a sunflower's; tissue from soft green stems (about 10 MPa)
     # to wood along the grain (10-20 GPa, bending strength to about 150 MPa); any plant tissue's
-    # density; a capitulum up to a large sunflower head's 100 g.
+    # density; a capitulum up to 100 g (a safflower head weighs grams: 20 times the default).
     "stem_base_diameter": (0.0, 0.05, "m"),
     "stem_top_diameter": (0.0, 0.05, "m"),
     "elastic_modulus": (1e6, 5e10, "Pa"),

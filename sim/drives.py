@@ -32,8 +32,8 @@ DRIVE_MODELS = ("gearmotor", "ideal")
 
 
 DRIVE_RANGES: dict[str, tuple[float, float, str]] = {
-    # Servo motors and gearboxes from the smallest to far past this arm's 400 W size (Yaskawa's
-    # Sigma-7 range tops out near 7 kW, 70 N m peak; a gearbox ratio to 1000); friction to the
+    # Servo motors and gearboxes from the smallest to far past this arm's 400 W size (torques to
+    # 1000 N m at the motor, speeds to about 19 000 rpm, a gearbox ratio to 1000); friction to the
     # output torque's order.
     "motor_rated_torque": (0.0, 1e3, "N m"),
     "motor_peak_torque": (0.0, 1e3, "N m"),

@@ -28,6 +28,10 @@ TRIAL_RANGES: dict[str, tuple[float, float, str]] = {
 _POSITIVE = frozenset({"arrive_tolerance", "arrive_speed"})
 
 
+MAX_ROWS = 100
+"""The most rows one trial works: a hundred 200 m rows is 20 km, days of field work."""
+
+
 @dataclass(frozen=True)
 class TrialConfig:
     """How the chassis works rows: the ``[trial]`` table of a scenario file."""
@@ -54,6 +58,8 @@ class TrialConfig:
     def __post_init__(self) -> None:
         if not (math.isfinite(self.stop_overlap) and self.stop_overlap >= 0):
             raise ValueError(f"trial.stop_overlap must be >= 0, got {self.stop_overlap!r}")
-        if not (isinstance(self.rows, int) and not isinstance(self.rows, bool) and 1 <= self.rows <= 1000):
-            raise ValueError(f"trial.rows must be an integer in 1..1000, got {self.rows!r}")
+        if not (
+            isinstance(self.rows, int) and not isinstance(self.rows, bool) and 1 <= self.rows <= MAX_ROWS
+        ):
+            raise ValueError(f"trial.rows must be an integer in 1..{MAX_ROWS}, got {self.rows!r}")
         check_ranges("trial", self, TRIAL_RANGES, _POSITIVE)

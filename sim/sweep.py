@@ -28,6 +28,7 @@ and planners are compared on the same heads (paired).
 from __future__ import annotations
 
 import dataclasses
+import errno
 import hashlib
 import json
 import os
@@ -37,12 +38,17 @@ import tempfile
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from safpick.sim.atomic import write_atomically, write_json_atomically
 
 # A sweep names its planners as PlannerSpecs: sweep.PlannerSpec and sweep.parse_planner are its API too.
 from safpick.sim.planner_spec import PlannerSpec, parse_planner  # noqa: F401
 from safpick.sim.results import Overrides, RecordError, RunKey, RunOutput, RunRecord
+
+if TYPE_CHECKING:
+    from safpick.planner.base import CyclePlanner
+    from safpick.sim.scenario import Scenario
 
 RUNS_DIR = "runs"
 MAX_RETRIES = 3
@@ -57,13 +63,27 @@ class RunCrashed(RuntimeError):
     user's."""
 
 
+_RESOURCE_ERRNOS = frozenset(
+    {errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EROFS, errno.EACCES, errno.EPERM, errno.EIO, errno.ENOMEM}
+)
+"""OSErrors of the machine (a full disk or quota, an unwritable folder, a failing device), not bugs."""
+
+
 def _run_failure(spec: RunSpec, error: BaseException, where: str = "") -> RuntimeError:
-    """The sweep's error for a run that raised ``error``: the input's (invalid values, a planner
-    refusing, memory or the disk) or a bug."""
+    """The sweep's error for a run that raised ``error``, chained to it: the input's (a scenario or
+    a planner refusing its values, the machine's memory or disk) as a SweepError, anything else,
+    a bug, as RunCrashed (reported as an internal error with its traceback)."""
+    from safpick.sim.offscreen import RenderError
+    from safpick.sim.replanning import PlannerError
+    from safpick.sim.scenario import ScenarioError
+
     message = f"run {spec.run_id} failed{where}: {type(error).__name__}: {error}"
-    if isinstance(error, ValueError | MemoryError | OSError):
-        return SweepError(message)
-    return RunCrashed(message)
+    theirs = isinstance(error, ScenarioError | PlannerError | RenderError | MemoryError) or (
+        isinstance(error, OSError) and error.errno in _RESOURCE_ERRNOS
+    )
+    failure = SweepError(message) if theirs else RunCrashed(message)
+    failure.__cause__ = error
+    return failure
 
 
 @dataclass(frozen=True)
@@ -181,6 +201,7 @@ def check(specs: list[RunSpec]) -> None:
     if not specs:
         raise ValueError("the sweep has no runs")
     _check_unique(specs)
+    largest: dict[str, int] = {}
     for sc in sorted({s.scenario for s in specs}):
         loaded = load_scenario_for(next(s for s in specs if s.scenario == sc))
         if loaded.is_explicit:
@@ -198,16 +219,42 @@ def check(specs: list[RunSpec]) -> None:
                 f"scenario '{sc}': {loaded.trial.rows} rows to work (trial.rows, or --rows), but "
                 f"{loaded.field.heads.source} has heads on {available} row(s)"
             )
+        largest[sc] = _largest_stop(loaded)
     for label, p in sorted({s.planner.label: s.planner for s in specs}.items()):
         try:
-            planner_pkg.get(p.name, **p.params)
+            solver = planner_pkg.get(p.name, **p.params)
         except (TypeError, ValueError) as exc:
             said = str(exc)
             raise ValueError(
                 said if said.startswith(f"planner '{p.name}'") else f"planner {label}: {said}"
             ) from None
+        _check_planning_work(solver, largest)
     for objective in sorted({s.objective for s in specs}):
         check_objective(objective)
+
+
+def _largest_stop(scenario: Scenario) -> int:
+    """Cycle nodes of the largest stop of the scenario's first row at its seed (its heads and home):
+    a sample of the sizes the sweep's planners will meet."""
+    from safpick.sim.cell import make_stops
+    from safpick.sim.trial import row_field
+
+    stops = make_stops(scenario, row_field(scenario, 0))
+    return 1 + max((len(stop.reachable) for stop in stops), default=0)
+
+
+def _check_planning_work(solver: CyclePlanner, largest: dict[str, int]) -> None:
+    """Refuse, before any run, planner parameters whose work is over budget on a stop as large as
+    the largest of a scenario's first row (planner.budget); a larger stop later is still checked
+    when it comes."""
+    from safpick.planner.budget import WorkTooLarge, check_work
+
+    for scenario, nodes in sorted(largest.items()):
+        if nodes > 3:  # smaller stops are enumerated, whatever the planner
+            try:
+                check_work(solver.name, solver.work(nodes), nodes)
+            except WorkTooLarge as exc:
+                raise ValueError(f"{exc} (the largest stop of scenario '{scenario}', first row)") from None
 
 
 def _check_unique(specs: list[RunSpec]) -> None:
@@ -293,9 +340,10 @@ class RunFiles:
     """Files that are not a run record, and why; their runs are redone."""
 
 
-MAX_RUN_FILE_BYTES = 64 * 10**6
-"""A run file larger than this is not one safpick wrote (a 3 m row's is 55 kB, and a field is at most
-100 000 heads, about 1 000 times as many): it is redone rather than read."""
+MAX_RUN_FILE_BYTES = 10**9
+"""A run file larger than this is not one safpick wrote: it is redone rather than read. A run's file
+grows about 15 kB per metre of row worked (7.6 kB for one 0.5 m row, 23 kB for three), and a trial
+works at most 100 rows of 200 m (trial.rows, field.row_length): 300 MB."""
 
 
 def read_run_files(out: Path) -> RunFiles:
@@ -304,9 +352,8 @@ def read_run_files(out: Path) -> RunFiles:
     for path in sorted((Path(out) / RUNS_DIR).glob("*.json")):
         try:
             status = path.stat()
-            if not stat.S_ISREG(status.st_mode):
-                damaged.append((path, "not a regular file"))
-                continue
+            if not stat.S_ISREG(status.st_mode):  # it could not be replaced by the run's file either
+                raise SweepError(f"{path}: not a regular file, where a run file belongs: remove it")
             if status.st_size > MAX_RUN_FILE_BYTES:
                 damaged.append((path, f"{status.st_size:,} bytes, more than a run file holds"))
                 continue
@@ -570,9 +617,11 @@ def check_ray_address(address: str) -> None:
     # frame (type 4 in a 9-byte header). Anything else (an HTTP/1 server, silence) would leave
     # ray.init waiting for minutes.
     if len(answer) < 9 or answer[3] != 0x04:
+        said = (
+            "answered, but not with HTTP/2" if answer else f"said nothing within {RAY_CONNECT_TIMEOUT_S:g} s"
+        )
         raise ValueError(
-            f"--ray {address}: what answers there is not a Ray cluster (no gRPC handshake within "
-            f"{RAY_CONNECT_TIMEOUT_S:g} s)"
+            f"--ray {address}: what answers there is not a Ray cluster (it {said}; Ray speaks gRPC)"
         )
 
 
@@ -633,11 +682,8 @@ def _run_on_ray(
                     try:
                         record = ray.get(ref)
                     except Exception as exc:
-                        # A task error's text holds the remote traceback: its first line says what failed.
-                        first = (str(exc).strip().splitlines() or [""])[0]
-                        raise SweepError(
-                            f"run {spec.run_id} failed on Ray: {type(exc).__name__}: {first}"
-                        ) from None
+                        # A task error wraps what the run raised (its text holds the remote traceback).
+                        raise _run_failure(spec, getattr(exc, "cause", None) or exc, " on Ray")  # noqa: B904
                     finish(spec, record)
         finally:
             for ref in refs:  # after an error or an interrupt, stop what is still queued or running

@@ -56,19 +56,44 @@ def test_the_check_is_the_stops_not_only_the_parameters():
 def test_nsga2_population_is_bounded_by_the_memory_budget():
     from safpick.planner.nsga import MAX_POPULATION
 
-    assert 16.0 * MAX_POPULATION**2 <= budget.MEMORY_BUDGET_BYTES < 16.0 * (MAX_POPULATION + 1) ** 2
+    assert 18.0 * MAX_POPULATION**2 <= budget.MEMORY_BUDGET_BYTES < 18.0 * (MAX_POPULATION + 1) ** 2
     with pytest.raises(ValueError, match=f"population must lie in 4..{MAX_POPULATION}"):
         planner_class("nsga2")(population=MAX_POPULATION + 1, evaluations=10**6)
 
 
-def test_sampling_in_batches_draws_every_sample(monkeypatch):
+def test_sampling_runs_in_batches_and_keeps_the_best_of_all(monkeypatch):
+    """Samples go through the network SAMPLE_BATCH at a time (memory bounded), every one is
+    considered, and up to one batch the draws are those of a single batch."""
     from safpick.planner.ptrnet import infer
 
-    assert infer._batch_sizes(7, 3) == [3, 3, 1] and infer._batch_sizes(3, 3) == [3]
     instance = PickInstance(np.random.default_rng(2).random((12, 3)), home=np.zeros(3))
-    whole = planner.get("ptrnet", decode="sample", samples=6).solve(instance, seed=4)
-    monkeypatch.setattr(infer, "SAMPLE_BATCH", 6)
-    assert planner.get("ptrnet", decode="sample", samples=6).solve(instance, seed=4).cost == whole.cost
+    whole = planner.get("ptrnet", decode="sample", samples=6)
+    sizes = []
+    forward = type(whole.actor).forward
+
+    def counted(actor, points, **kwargs):
+        sizes.append(len(points))
+        return forward(actor, points, **kwargs)
+
+    monkeypatch.setattr(type(whole.actor), "forward", counted)
+    one = whole.solve(instance, seed=4)
     monkeypatch.setattr(infer, "SAMPLE_BATCH", 4)
     batched = planner.get("ptrnet", decode="sample", samples=6).solve(instance, seed=4)
-    assert batched.evaluations == 6 and sorted(batched.tour.order.tolist()) == list(range(12))
+    assert sizes == [6, 4, 2] and batched.evaluations == one.evaluations == 6
+    # The two batches draw other tours than one batch does; the best of them is still a sample's.
+    monkeypatch.setattr(infer, "SAMPLE_BATCH", 6)
+    assert planner.get("ptrnet", decode="sample", samples=6).solve(instance, seed=4).cost == one.cost
+
+
+def test_over_budget_is_the_users_mistake_not_a_planner_failure(capsys, tmp_path):
+    from safpick.sim.cli import main
+
+    assert main(["plan", "paper-43", "--planner", "ortools", "--param", "solution_limit=10000000"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("safpick: error: planner 'ortools': solution_limit = 10000000 on 43 nodes")
+    assert "failed" not in err and "\n" not in err
+    # A trial refuses it before any run, on its scenario's largest stop, and writes nothing.
+    out = tmp_path / "t"
+    assert main(["trial", "--planners", "lkh[runs=2000000]", "--n-seeds", "1", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "(the largest stop of scenario 'field-yuhong1', first row)" in err and not out.exists()

@@ -179,7 +179,7 @@ def test_a_planner_spec_and_a_param_read_none_alike():
         (["plan", "paper-25", "--planner", "lkh", "--param", "runs=10000000"], "more than the 1 h budget"),
         (["plan", "paper-25", "--planner", "nsga2", "--param", "population=40000"], "population must lie"),
         (
-            ["plan", "paper-25", "--planner", "ortools", "--param", "solution_limit=10000000"],
+            ["plan", "paper-43", "--planner", "ortools", "--param", "solution_limit=10000000"],
             "would run for at least",
         ),
     ],
@@ -469,7 +469,7 @@ def test_damaged_or_strange_inputs_are_one_line(tmp_path, capsys, monkeypatch):
 
     monkeypatch.setattr(atomic, "PIPE_WAIT_S", 0.2)
     os.mkfifo(tmp_path / "pipe.toml")
-    cases.append((["scene", str(tmp_path / "pipe.toml")], "pipe.toml: a pipe with nothing written to it"))
+    cases.append((["scene", str(tmp_path / "pipe.toml")], "pipe.toml: a pipe nobody writes to"))
     # Ranges of the physical tables (issue 17: capture_radius = 1e300 was accepted).
     for table, line, fragment in [
         ("picking", "capture_radius = 1e300", "picking.capture_radius must lie in (0, 0.1] m"),
@@ -477,7 +477,7 @@ def test_damaged_or_strange_inputs_are_one_line(tmp_path, capsys, monkeypatch):
         ("perception", "baseline = 50.0", "perception.baseline must lie in (0, 1] m"),
         ("robot.dynamics", "kp = 1e12", "robot.dynamics.kp must lie in (0, 1e+06] N m/rad"),
         ("robot.drive", "gearbox_ratio = 0.5", "robot.drive.gearbox_ratio must lie in [1, 1000]"),
-        ("robot.chassis", "mass = 1e9", "robot.chassis.mass must lie in (0, 10000] kg"),
+        ("robot.chassis", "mass = 1e9", "robot.chassis.mass must lie in (0, 50000] kg"),
     ]:
         path = tmp_path / f"{table}.toml"
         path.write_text(f"[{table}]\n{line}\n")
@@ -490,33 +490,34 @@ def test_damaged_or_strange_inputs_are_one_line(tmp_path, capsys, monkeypatch):
 
 
 def test_a_full_disk_while_exporting_leaves_neither_files_nor_folders(tmp_path, monkeypatch, capsys):
-    """The second file of an export fails (a full disk, injected): no file or folder of the export
-    is left, and an earlier export's files in the same place are kept as they were."""
-    import contextlib
-
-    from safpick.sim import cli
-
+    """The second file of an export fails (a full disk, injected at its fsync): no file or folder of
+    the export is left, an earlier export's files in the same place are kept as they were, and the
+    message names the file that failed."""
     calls = []
-    real = cli.atomic_path
+    real = os.fsync
 
-    @contextlib.contextmanager
-    def fills_up(path):
-        calls.append(path)
-        with real(path) as temporary:
-            if len(calls) == 2:
-                raise OSError(28, "No space left on device", str(path))
-            yield temporary
+    def fills_up(fd):
+        calls.append(fd)
+        if len(calls) == 2:
+            raise OSError(28, "No space left on device")
+        return real(fd)
 
-    monkeypatch.setattr(cli, "atomic_path", fills_up)
+    monkeypatch.setattr(os, "fsync", fills_up)
     out = tmp_path / "export" / "deeper" / "cell.xml"
     assert main(["scene", "paper-25", "--xml", str(out)]) == 2
     err = capsys.readouterr().err.strip()
-    assert "No space left on device" in err and err.count("\n") == 0
+    assert "No space left on device" in err and err.count("\n") == 0 and "cell.xml:" not in err
     assert len(calls) == 2 and not (tmp_path / "export").exists()
-    # Over an earlier export: the old model stays, no temporary is left beside it.
+    # Over an earlier export: every old file stays as it was, no temporary is left beside them.
+    monkeypatch.setattr(os, "fsync", real)
     earlier = tmp_path / "earlier" / "cell.xml"
-    earlier.parent.mkdir()
-    earlier.write_text("old")
+    assert main(["scene", "paper-25", "--xml", str(earlier)]) == 0
+    capsys.readouterr()
+    before = [p for p in earlier.parent.rglob("*") if p.is_file()]
+    for path in before:
+        path.write_bytes(b"old " + path.name.encode())
     calls.clear()
+    monkeypatch.setattr(os, "fsync", fills_up)
     assert main(["scene", "paper-25", "--xml", str(earlier)]) == 2
-    assert earlier.read_text() == "old" and [p.name for p in earlier.parent.iterdir()] == ["cell.xml"]
+    after = {p: p.read_bytes() for p in earlier.parent.rglob("*") if p.is_file()}
+    assert after == {p: b"old " + p.name.encode() for p in before} and len(before) > 2

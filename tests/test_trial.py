@@ -213,19 +213,39 @@ def test_a_run_that_always_kills_its_worker_stops_the_sweep_by_name(tmp_path):
 
 
 def invalid_input_runner(spec, replay):
-    raise ValueError("planner 'x': parameters over budget")
+    from safpick.sim.replanning import PlannerError
+
+    raise PlannerError("planner 'x': parameters over budget")
 
 
 def buggy_runner(spec, replay):
     raise KeyError("a bug")
 
 
+def numpy_bug_runner(spec, replay):
+    raise ValueError("operands could not be broadcast together")  # numpy's: a bug, not the user's
+
+
 @pytest.mark.parametrize("workers", [1, 2])
 def test_a_run_raising_on_its_input_is_the_users_error_a_bug_is_not(tmp_path, workers):
-    with pytest.raises(sweep.SweepError, match="failed: ValueError: planner 'x'"):
+    with pytest.raises(sweep.SweepError, match="failed: PlannerError: planner 'x'"):
         sweep.run_sweep(_specs(seeds=(0,)), tmp_path / "a", workers=workers, runner=invalid_input_runner)
-    with pytest.raises(sweep.RunCrashed, match="failed: KeyError"):
-        sweep.run_sweep(_specs(seeds=(0,)), tmp_path / "b", workers=workers, runner=buggy_runner)
+    for runner, name in ((buggy_runner, "KeyError"), (numpy_bug_runner, "ValueError")):
+        with pytest.raises(sweep.RunCrashed, match=f"failed: {name}") as caught:
+            sweep.run_sweep(_specs(seeds=(0,)), tmp_path / name, workers=workers, runner=runner)
+        # The report keeps the run's own exception (from the worker, with its traceback).
+        assert type(caught.value.__cause__).__name__ == name
+
+
+def test_a_bug_in_a_run_is_an_internal_error_with_a_report(tmp_path, monkeypatch, capsys):
+    real = sweep.run_sweep
+    monkeypatch.setattr(sweep, "run_sweep", lambda *a, **k: real(*a, **{**k, "runner": buggy_runner}))
+    args = ["trial", rigid_file(), "--planners", "nearest-neighbour", "--n-seeds", "1", "--workers", "1"]
+    assert main([*args, "--row-length", "0.5", "--out", str(tmp_path / "t")]) == 1
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("safpick: internal error: RunCrashed: run ") and "KeyError" in err
+    report = Path(err.rsplit("full report in ", 1)[1].split()[0])
+    assert "KeyError: 'a bug'" in report.read_text()
 
 
 def test_runs_done_when_ctrl_c_arrives_are_kept(tmp_path, monkeypatch):
@@ -479,17 +499,20 @@ def test_ray_address_must_answer_grpc_handshake(reply, accepted, monkeypatch):
         server.close()
 
 
-def test_oversized_or_special_run_files_are_redone_not_read(tmp_path, monkeypatch):
+def test_oversized_run_files_are_redone_special_ones_refused(tmp_path, monkeypatch):
     runs = tmp_path / "runs"
     runs.mkdir()
     (runs / "big.json").write_text("[" + "0," * 100 + "0]")
-    os.mkfifo(runs / "pipe.json")  # read_text() would block on it for ever
     monkeypatch.setattr(sweep, "MAX_RUN_FILE_BYTES", 100)
     damaged = dict(sweep.read_run_files(tmp_path).damaged)
-    assert damaged == {
-        runs / "big.json": "203 bytes, more than a run file holds",
-        runs / "pipe.json": "not a regular file",
-    }
+    assert damaged == {runs / "big.json": "203 bytes, more than a run file holds"}
+    # A pipe (read_text() would block on it for ever) or a folder under a run file's name could not
+    # be replaced by the run's file either: refused before any run, naming it.
+    for name, make, remove in (("pipe.json", os.mkfifo, os.unlink), ("folder.json", os.mkdir, os.rmdir)):
+        make(runs / name)
+        with pytest.raises(sweep.SweepError, match=f"{name}: not a regular file, where a run file belongs"):
+            sweep.read_run_files(tmp_path)
+        remove(runs / name)
 
 
 @pytest.mark.parametrize(("errno", "why"), [(28, "No space left on device"), (13, "Permission denied")])

@@ -11,6 +11,7 @@ the cheapest under the instance's own objective; ``polish`` then runs 2-opt
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from functools import lru_cache
 from pathlib import Path
 
@@ -31,7 +32,7 @@ from safpick.planner.ptrnet.params import (  # noqa: F401  (re-exported: where c
     PtrNetParams,
 )
 from safpick.planner.ptrnet.train import load_checkpoint
-from safpick.planner.types import PickInstance, ProgressCallback, cycle_cost
+from safpick.planner.types import PickInstance, ProgressCallback
 
 
 def load_actor(path: str) -> PointerActor:
@@ -55,10 +56,6 @@ def _load_actor(path: str, stamp: int) -> PointerActor:
 
 SAMPLE_BATCH = 1024
 """Tours sampled in one forward pass: 1024 at 1000 nodes hold about 4 GB."""
-
-
-def _batch_sizes(total: int, batch: int) -> list[int]:
-    return [min(batch, total - start) for start in range(0, total, batch)]
 
 
 def unit_cube(coords: np.ndarray) -> np.ndarray:
@@ -90,40 +87,44 @@ class PtrNetPlanner(CyclePlanner):
     ) -> CycleAnswer:
         matrix = instance.cycle_matrix
         coords = instance.points if instance.home is None else np.vstack([instance.home, instance.points])
-        x = torch.from_numpy(unit_cube(coords)).float()[None]
-        k = self.params.samples if self.params.decode == "sample" else 1
-        generator = torch.Generator().manual_seed(int(rng.integers(0, 2**62)))
-        with torch.no_grad():
-            # In batches of SAMPLE_BATCH: memory stays bounded however many samples are asked for,
-            # and up to SAMPLE_BATCH samples draw exactly as one batch would.
-            tours = torch.cat(
-                [
-                    self.actor(x.expand(size, -1, -1), decode=self.params.decode, generator=generator)[0]
-                    for size in _batch_sizes(k, SAMPLE_BATCH)
-                ]
-            )
-        offset = instance.point_offset
-        best, best_cost = None, np.inf
-        for order in tours.numpy():
-            cycle = self._to_cycle(order, instance, matrix, offset)
-            cost = cycle_cost(matrix, cycle)
-            if cost < best_cost:
-                best, best_cost = cycle, cost
+        best, best_cost, k = None, np.inf, 0
+        for tours in self._candidate_batches(torch.from_numpy(unit_cube(coords)).float(), rng):
+            cycles = self._to_cycles(tours.numpy(), instance, matrix, instance.point_offset)
+            edges = matrix[cycles, np.roll(cycles, -1, axis=1)]
+            for cycle, row in zip(cycles, edges, strict=True):
+                cost = float(np.sum(row))  # as cycle_cost sums it: the same tour wins ties
+                if cost < best_cost:
+                    best, best_cost = cycle, cost
+            k += len(cycles)
         if self.params.polish:
             best, _ = local_search(matrix, best)
         return CycleAnswer(cycle=best, evaluations=k, iterations=len(coords))
 
+    def _candidate_batches(self, points: torch.Tensor, rng: np.random.Generator) -> Iterator[torch.Tensor]:
+        """The tours (B, M) to keep the best of, for unit-cube ``points`` (M, 3), SAMPLE_BATCH at a
+        time: memory stays bounded however many are asked for, and up to SAMPLE_BATCH samples draw
+        exactly as one batch would."""
+        k = self.params.samples if self.params.decode == "sample" else 1
+        generator = torch.Generator().manual_seed(int(rng.integers(0, 2**62)))
+        for start in range(0, k, SAMPLE_BATCH):
+            batch = points[None].expand(min(SAMPLE_BATCH, k - start), -1, -1)
+            with torch.no_grad():
+                yield self.actor(batch, decode=self.params.decode, generator=generator)[0]
+
     @staticmethod
-    def _to_cycle(order: np.ndarray, instance: PickInstance, matrix: np.ndarray, offset: int) -> np.ndarray:
-        if instance.home is not None or offset == 0:
-            cycle = order.astype(np.int64)  # coordinates are the cycle's nodes already
-            return np.roll(cycle, -int(np.flatnonzero(cycle == 0)[0]))
-        # Open path without home: cut the closed tour at its costliest edge.
-        nodes = order.astype(np.int64) + 1
-        edges = matrix[nodes, np.roll(nodes, -1)]
-        cut = int(np.argmax(edges))
-        path = np.roll(nodes, -(cut + 1))
-        return np.concatenate([[0], path])
+    def _to_cycles(orders: np.ndarray, instance: PickInstance, matrix: np.ndarray, offset: int) -> np.ndarray:
+        """Each order (B, M) of the network's nodes as a cycle over the matrix's nodes from node 0."""
+        orders = orders.astype(np.int64)
+        if instance.home is not None or offset == 0:  # coordinates are the cycle's nodes already
+            first = np.argmax(orders == 0, axis=1)
+        else:  # open path without home: cut the closed tour at its costliest edge, after a dummy 0
+            orders = orders + 1
+            first = np.argmax(matrix[orders, np.roll(orders, -1, axis=1)], axis=1) + 1
+        steps = np.arange(orders.shape[1])
+        cycles = np.take_along_axis(orders, (steps + first[:, None]) % orders.shape[1], axis=1)
+        if instance.home is None and offset != 0:
+            cycles = np.hstack([np.zeros((len(cycles), 1), dtype=np.int64), cycles])
+        return cycles
 
 
 class ACRLPtrNetPlanner(PtrNetPlanner):
