@@ -215,7 +215,7 @@ def test_shipped_models_are_registered_planners_that_import_torch_lazily():
     subprocess.run([sys.executable, "-c", code], check=True)
     from safpick import planner
 
-    with pytest.raises(ValueError, match="decode must be 'greedy' or 'sample'"):
+    with pytest.raises(ValueError, match="decode must be one of greedy, sample, multistart"):
         planner.get("ptrnet", decode="beam")
     with pytest.raises(ValueError, match="checkpoint not found"):
         planner.get("ptrnet", checkpoint="/nonexistent/model.pt")

@@ -4,9 +4,14 @@ Points are mapped into the unit cube the way the model was trained (shifted to
 the origin and scaled by the largest side, one scale for all axes so the
 shape is kept), whatever the scenario's units. With a home, the home is one
 more node of the tour; for an open path without home the closed tour is cut at
-its costliest edge. ``sample`` draws ``samples`` tours in one batch and keeps
-the cheapest under the instance's own objective; ``polish`` then runs 2-opt
-(and Or-opt) over the instance's cost matrix, so a time objective is honoured.
+its costliest edge. ``sample`` draws ``samples`` tours and keeps the cheapest
+under the instance's own objective; ``multistart`` decodes greedily from
+``starts`` first nodes (every node by default) on ``symmetries`` of the cube's 48
+symmetric copies of the instance (planner.ptrnet.symmetry), and keeps the
+cheapest likewise: a tour's length depends neither on where it starts nor on a
+rotation or reflection, but the network's choices do. ``polish`` then runs
+2-opt (and Or-opt) over the instance's cost matrix, so a time objective is
+honoured.
 """
 
 from __future__ import annotations
@@ -31,6 +36,7 @@ from safpick.planner.ptrnet.params import (  # noqa: F401  (re-exported: where c
     ACRLPtrNetParams,
     PtrNetParams,
 )
+from safpick.planner.ptrnet.symmetry import symmetric_copies
 from safpick.planner.ptrnet.train import load_checkpoint
 from safpick.planner.types import PickInstance, ProgressCallback
 
@@ -54,6 +60,14 @@ def _load_actor(path: str, stamp: int) -> PointerActor:
     return actor
 
 
+def start_nodes(nodes: int, starts: int | None) -> torch.Tensor:
+    """Multistart's first nodes: every node, or ``starts`` of them spread evenly (distinct, as
+    their spacing is at least one node)."""
+    if starts is None or starts >= nodes:
+        return torch.arange(nodes)
+    return torch.from_numpy(np.linspace(0, nodes - 1, starts).round().astype(np.int64))
+
+
 SAMPLE_BATCH = 1024
 """Tours sampled in one forward pass: 1024 at 1000 nodes hold about 4 GB."""
 
@@ -75,12 +89,14 @@ class PtrNetPlanner(CyclePlanner):
 
     def work(self, nodes: int) -> Work:
         # Measured 2.6-4.3e6 sample x node^2 steps per second and 3.1-3.3 kB per sampled node held.
-        k = self.params.samples if self.params.decode == "sample" else 1
-        return Work(
-            seconds=k * nodes**2 / 5e6,
-            bytes=4096.0 * min(k, SAMPLE_BATCH) * nodes,
-            what=f"decode = {self.params.decode!r}, samples = {k}",
-        )
+        p = self.params
+        if p.decode == "multistart":
+            k = len(start_nodes(nodes, p.starts)) * p.symmetries
+            what = f"decode = 'multistart', starts = {p.starts}, symmetries = {p.symmetries}"
+        else:
+            k = p.samples if p.decode == "sample" else 1
+            what = f"decode = {p.decode!r}, samples = {k}"
+        return Work(seconds=k * nodes**2 / 5e6, bytes=4096.0 * min(k, SAMPLE_BATCH) * nodes, what=what)
 
     def solve_cycle(
         self, instance: PickInstance, rng: np.random.Generator, callback: ProgressCallback | None
@@ -104,12 +120,23 @@ class PtrNetPlanner(CyclePlanner):
         """The tours (B, M) to keep the best of, for unit-cube ``points`` (M, 3), SAMPLE_BATCH at a
         time: memory stays bounded however many are asked for, and up to SAMPLE_BATCH samples draw
         exactly as one batch would."""
-        k = self.params.samples if self.params.decode == "sample" else 1
+        p = self.params
         generator = torch.Generator().manual_seed(int(rng.integers(0, 2**62)))
-        for start in range(0, k, SAMPLE_BATCH):
-            batch = points[None].expand(min(SAMPLE_BATCH, k - start), -1, -1)
+        first = None
+        decode = p.decode
+        if decode == "multistart":
+            starts = start_nodes(len(points), p.starts)
+            batch = symmetric_copies(points, p.symmetries).repeat_interleave(len(starts), dim=0)
+            first = starts.repeat(p.symmetries)  # every start on the first copy, then the next copy
+            decode = "greedy"
+        else:
+            batch = points[None].expand(p.samples if decode == "sample" else 1, -1, -1)
+        for lo in range(0, len(batch), SAMPLE_BATCH):
+            part = None if first is None else first[lo : lo + SAMPLE_BATCH]
             with torch.no_grad():
-                yield self.actor(batch, decode=self.params.decode, generator=generator)[0]
+                yield self.actor(
+                    batch[lo : lo + SAMPLE_BATCH], decode=decode, generator=generator, first=part
+                )[0]
 
     @staticmethod
     def _to_cycles(orders: np.ndarray, instance: PickInstance, matrix: np.ndarray, offset: int) -> np.ndarray:

@@ -143,12 +143,14 @@ class PointerActor(nn.Module):
         decode: str = "sample",
         generator: torch.Generator | None = None,
         return_logits: bool = False,
+        first: torch.Tensor | None = None,
     ) -> tuple[torch.Tensor, torch.Tensor] | tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """Tours (B, N) and their summed log-probabilities (B,) for points (B, N, 3).
 
         ``decode`` is ``"sample"`` (multinomial, for training and sampling
         inference) or ``"greedy"``. With ``return_logits`` also the per-step
-        log-probabilities (B, N, N).
+        log-probabilities (B, N, N). ``first`` (B,) forces each tour's first node
+        (multi-start decoding); the rest is decoded as ``decode`` says.
         """
         b, n, _ = points.shape
         enc, (hx, cx), emb = self.encode(points)
@@ -163,7 +165,7 @@ class PointerActor(nn.Module):
         rows = torch.arange(b, device=points.device)
         pair = torch.cdist(points, points) if dema else None
         v_block = self.head_projection()
-        for _ in range(n):
+        for step in range(n):
             hx, cx = self.decoder(decoder_in, (hx, cx))
             distance = (
                 pair[rows, current]
@@ -179,7 +181,9 @@ class PointerActor(nn.Module):
                 logp = torch.log(probs.clamp_min(1e-30)).masked_fill(visited, float("-inf"))
             else:
                 logp = torch.log_softmax(score[:, 0], dim=-1)
-            if decode == "greedy":
+            if step == 0 and first is not None:
+                choice = first
+            elif decode == "greedy":
                 choice = logp.argmax(dim=-1)
             else:
                 choice = torch.multinomial(logp.exp(), 1, generator=generator)[:, 0]

@@ -21,20 +21,33 @@ AC_RL_PTRNET_ABOUT = (
 )
 
 
+DECODES = ("greedy", "sample", "multistart")
+
+
 @dataclass(frozen=True)
 class PtrNetParams:
     checkpoint: str = str(SHIPPED_BASELINE)
     decode: str = "greedy"
+    """'greedy', 'sample' (``samples`` tours drawn) or 'multistart' (greedy from ``starts`` first
+    nodes on each of ``symmetries`` symmetric copies of the instance, in one batch)."""
     samples: int = 128
+    starts: int | None = None
+    """Multistart: how many first nodes, spread evenly over the nodes; None: every node (POMO's)."""
+    symmetries: int = 8
+    """Multistart: how many of the cube's 48 symmetries the instance is decoded under (1: as given)."""
     polish: bool = False
 
     def __post_init__(self) -> None:
         if not self.checkpoint:
             raise ValueError("ptrnet: checkpoint must name a trained model file")
-        if self.decode not in ("greedy", "sample"):
-            raise ValueError(f"ptrnet: decode must be 'greedy' or 'sample', got {self.decode!r}")
+        if self.decode not in DECODES:
+            raise ValueError(f"ptrnet: decode must be one of {', '.join(DECODES)}, got {self.decode!r}")
         if self.samples < 1:
             raise ValueError(f"ptrnet: samples must be >= 1, got {self.samples!r}")
+        if self.starts is not None and self.starts < 1:
+            raise ValueError(f"ptrnet: starts must be >= 1 (or None for every node), got {self.starts!r}")
+        if not 1 <= self.symmetries <= 48:
+            raise ValueError(f"ptrnet: symmetries must lie in 1..48, got {self.symmetries!r}")
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,33 @@
+"""The 48 symmetries of the cube: what leaves a tour's Euclidean length unchanged.
+
+Points normalised to the unit cube (``infer.unit_cube``) stay in it under every permutation of the
+three axes (6) combined with a reflection ``x -> 1 - x`` of any subset of them (8): the cube's full
+symmetry group, 48 elements, each an isometry, so a tour over the copied points is as long as over
+the originals. A learned planner sees each copy as a new instance: decoding several and keeping the
+best tour is the augmentation of Kwon et al. (POMO, 2020) in 3D, where the plane's 8 become 48.
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import torch
+
+CUBE_SYMMETRIES: tuple[tuple[tuple[int, int, int], tuple[bool, bool, bool]], ...] = tuple(
+    (axes, flips)
+    for axes in itertools.permutations(range(3))
+    for flips in itertools.product((False, True), repeat=3)
+)
+"""(axis order, reflected axes) of each symmetry; the identity first."""
+
+
+def symmetric_copies(points: torch.Tensor, count: int) -> torch.Tensor:
+    """The first ``count`` symmetric copies of unit-cube ``points`` (N, 3): (count, N, 3)."""
+    if not 1 <= count <= len(CUBE_SYMMETRIES):
+        raise ValueError(f"symmetries must lie in 1..{len(CUBE_SYMMETRIES)}, got {count!r}")
+    copies = []
+    for axes, flips in CUBE_SYMMETRIES[:count]:
+        copy = points[:, list(axes)]
+        reflect = torch.tensor(flips)
+        copies.append(torch.where(reflect, 1.0 - copy, copy))
+    return torch.stack(copies)

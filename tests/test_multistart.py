@@ -1,0 +1,64 @@
+"""Multistart decoding and the cube's symmetries (issue 18, item 2)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from safpick import planner
+from safpick.planner import PickInstance
+from safpick.planner.ptrnet import infer
+from safpick.planner.ptrnet.model import tour_lengths
+from safpick.planner.ptrnet.symmetry import CUBE_SYMMETRIES, symmetric_copies
+from safpick.planner.types import cycle_cost
+
+
+def test_the_48_copies_are_distinct_isometries_inside_the_cube():
+    points = torch.rand(30, 3, generator=torch.Generator().manual_seed(0))
+    copies = symmetric_copies(points, 48)
+    assert len(CUBE_SYMMETRIES) == 48 and torch.equal(copies[0], points)
+    assert copies.min() >= 0 and copies.max() <= 1
+    assert len({tuple(copy[0].tolist()) for copy in copies}) == 48  # a generic point goes 48 ways
+    tour = torch.randperm(30, generator=torch.Generator().manual_seed(1))
+    lengths = tour_lengths(copies, tour.expand(48, -1))
+    assert torch.allclose(lengths, lengths[0].expand(48), rtol=0, atol=1e-5)
+
+
+def test_symmetries_outside_one_to_48_are_refused():
+    with pytest.raises(ValueError, match=r"symmetries must lie in 1\.\.48"):
+        planner.get("ac-rl-ptrnet", decode="multistart", symmetries=49)
+
+
+@pytest.mark.parametrize("name", ["ptrnet", "ac-rl-ptrnet"])
+def test_multistart_returns_the_best_of_its_starts(name):
+    instance = PickInstance(np.random.default_rng(3).random((11, 3)), home=np.zeros(3))
+    solver = planner.get(name, decode="multistart", starts=5, symmetries=3)
+    result = solver.solve(instance, seed=0)
+    coords = torch.from_numpy(infer.unit_cube(np.vstack([instance.home, instance.points]))).float()
+    matrix = instance.cycle_matrix
+    alone = []
+    for copy in symmetric_copies(coords, 3):
+        for start in infer.start_nodes(12, 5):
+            with torch.no_grad():
+                tour = solver.actor(copy[None], decode="greedy", first=start[None])[0][0]
+            assert int(tour[0]) == int(start)
+            cycle = solver._to_cycles(tour.numpy()[None], instance, matrix, instance.point_offset)[0]
+            alone.append(cycle_cost(matrix, cycle))
+    assert result.evaluations == 15 and result.cost == pytest.approx(min(alone), rel=1e-12)
+
+
+def test_multistart_from_every_node_is_never_worse_than_greedy():
+    # Every start includes greedy's own first node, and from there greedy's own tour.
+    for seed in range(3):
+        instance = PickInstance(np.random.default_rng(seed).random((15, 3)), home=np.zeros(3))
+        greedy = planner.get("ac-rl-ptrnet").solve(instance, seed=0)
+        multi = planner.get("ac-rl-ptrnet", decode="multistart", symmetries=1).solve(instance, seed=0)
+        assert multi.cost <= greedy.cost + 1e-12 and multi.evaluations == 16
+
+
+def test_start_nodes_spread_evenly_and_distinct():
+    assert infer.start_nodes(10, None).tolist() == list(range(10))
+    assert infer.start_nodes(10, 40).tolist() == list(range(10))
+    assert infer.start_nodes(10, 4).tolist() == [0, 3, 6, 9]
+    assert len(set(infer.start_nodes(1000, 999).tolist())) == 999
