@@ -29,6 +29,12 @@ __all__ = [
     "write_json_atomically",
 ]
 
+MACHINE_ERRNOS = frozenset(
+    {errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EROFS, errno.EACCES, errno.EPERM, errno.EIO}
+)
+"""OSErrors of the machine, not of safpick: a full disk or quota, a read-only or unwritable folder, a
+failing device."""
+
 # Errors meaning "this platform or file system cannot fsync a folder", not "the disk failed".
 _NO_FOLDER_FSYNC = {errno.EINVAL, errno.ENOTSUP, errno.EOPNOTSUPP, errno.EBADF, errno.EISDIR}
 

@@ -23,7 +23,6 @@ if (
 
 import argparse
 import contextlib
-import errno
 import json
 import math
 import shlex
@@ -33,7 +32,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from safpick.sim import __version__
-from safpick.sim.atomic import write_all_atomically, write_atomically
+from safpick.sim.atomic import MACHINE_ERRNOS, write_all_atomically, write_atomically
 from safpick.sim.objectives import COST_UNITS, OBJECTIVES
 from safpick.sim.scenario import DEFAULT_SCENARIO, ScenarioError, is_csv_of_heads, shipped_names
 
@@ -1144,17 +1143,9 @@ def main(argv: list[str] | None = None) -> int:
         return 1
 
 
-_RESOURCE_ERRNOS = {
-    errno.ENOSPC,
-    errno.EDQUOT,
-    errno.EFBIG,
-    errno.EROFS,
-    errno.EACCES,
-    errno.EPERM,
-    errno.EIO,
-}
-"""OSErrors of the machine, not of safpick: a full disk or quota, a read-only or unwritable folder,
-a failing device. Any other OSError escaping a command is a bug, reported as one."""
+_RESOURCE_ERRNOS = MACHINE_ERRNOS
+"""OSErrors of the machine, not of safpick (sim.atomic.MACHINE_ERRNOS). Any other OSError escaping a
+command is a bug, reported as one."""
 
 
 def _internal_error(args: argparse.Namespace, exc: Exception) -> str:

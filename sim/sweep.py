@@ -40,7 +40,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from safpick.sim.atomic import write_atomically, write_json_atomically
+from safpick.sim.atomic import MACHINE_ERRNOS, write_atomically, write_json_atomically
 
 # A sweep names its planners as PlannerSpecs: sweep.PlannerSpec and sweep.parse_planner are its API too.
 from safpick.sim.planner_spec import PlannerSpec, parse_planner  # noqa: F401
@@ -63,10 +63,8 @@ class RunCrashed(RuntimeError):
     user's."""
 
 
-_RESOURCE_ERRNOS = frozenset(
-    {errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EROFS, errno.EACCES, errno.EPERM, errno.EIO, errno.ENOMEM}
-)
-"""OSErrors of the machine (a full disk or quota, an unwritable folder, a failing device), not bugs."""
+_RESOURCE_ERRNOS = MACHINE_ERRNOS | {errno.ENOMEM}
+"""A run's OSErrors that are the machine's (sim.atomic.MACHINE_ERRNOS, and memory), not bugs."""
 
 
 def _run_failure(spec: RunSpec, error: BaseException, where: str = "") -> RuntimeError:
@@ -247,10 +245,11 @@ def _check_planning_work(solver: CyclePlanner, largest: dict[str, int]) -> None:
     """Refuse, before any run, planner parameters whose work is over budget on a stop as large as
     the largest of a scenario's first row (planner.budget); a larger stop later is still checked
     when it comes."""
+    from safpick.planner.base import SMALLEST_SEARCHED
     from safpick.planner.budget import WorkTooLarge, check_work
 
     for scenario, nodes in sorted(largest.items()):
-        if nodes > 3:  # smaller stops are enumerated, whatever the planner
+        if nodes >= SMALLEST_SEARCHED:  # smaller stops are enumerated, whatever the planner
             try:
                 check_work(solver.name, solver.work(nodes), nodes)
             except WorkTooLarge as exc:

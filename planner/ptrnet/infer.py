@@ -142,14 +142,15 @@ class PtrNetPlanner(CyclePlanner):
     def _to_cycles(orders: np.ndarray, instance: PickInstance, matrix: np.ndarray, offset: int) -> np.ndarray:
         """Each order (B, M) of the network's nodes as a cycle over the matrix's nodes from node 0."""
         orders = orders.astype(np.int64)
-        if instance.home is not None or offset == 0:  # coordinates are the cycle's nodes already
-            first = np.argmax(orders == 0, axis=1)
-        else:  # open path without home: cut the closed tour at its costliest edge, after a dummy 0
+        dummy_start = instance.home is None and offset != 0  # an open path without home
+        if dummy_start:  # cut the closed tour at its costliest edge, after a dummy node 0
             orders = orders + 1
             first = np.argmax(matrix[orders, np.roll(orders, -1, axis=1)], axis=1) + 1
+        else:  # coordinates are the cycle's nodes already
+            first = np.argmax(orders == 0, axis=1)
         steps = np.arange(orders.shape[1])
         cycles = np.take_along_axis(orders, (steps + first[:, None]) % orders.shape[1], axis=1)
-        if instance.home is None and offset != 0:
+        if dummy_start:
             cycles = np.hstack([np.zeros((len(cycles), 1), dtype=np.int64), cycles])
         return cycles
 
