@@ -263,7 +263,7 @@ def checkpoint_payload(state: TrainState) -> dict:
     }
 
 
-def _write_whole(path: Path, write: Callable[[Path], object]) -> None:
+def write_whole(path: Path, write: Callable[[Path], object]) -> None:
     """``write(tmp)`` to a temporary file of the same name, then rename it onto ``path``, fsynced:
     a reader or a resume never sees half a checkpoint, log or plot (:func:`sim.atomic.atomic_path`)."""
     with atomic_path(path) as tmp:
@@ -272,7 +272,7 @@ def _write_whole(path: Path, write: Callable[[Path], object]) -> None:
 
 def save(state: TrainState, path: Path) -> None:
     payload = checkpoint_payload(state)
-    _write_whole(path, lambda tmp: torch.save(payload, tmp))
+    write_whole(path, lambda tmp: torch.save(payload, tmp))
 
 
 def load_checkpoint(path: Path | str) -> dict:
@@ -309,7 +309,7 @@ def export_weights(source: Path | str, target: Path | str) -> None:
     """
     payload = load_checkpoint(source)
     weights = {key: payload[key] for key in WEIGHT_KEYS}
-    _write_whole(Path(target), lambda tmp: torch.save(weights, tmp))
+    write_whole(Path(target), lambda tmp: torch.save(weights, tmp))
 
 
 @dataclass
@@ -423,7 +423,7 @@ def train(
     out.mkdir(parents=True, exist_ok=True)
     new_log = not log_path.exists() or not resume
     if not new_log:
-        _truncate_log(log_path, state.step)
+        truncate_log(log_path, state.step)
     with open(log_path, "w" if new_log else "a", newline="") as handle:
         writer = csv.writer(handle)
         if new_log:
@@ -469,7 +469,7 @@ def train(
     return state
 
 
-def _truncate_log(log_path: Path, step: int) -> None:
+def truncate_log(log_path: Path, step: int) -> None:
     """Drop rows logged after the checkpoint (a run stopped between checkpoints) before appending."""
     with open(log_path, newline="") as handle:
         rows = list(csv.reader(handle))
@@ -480,11 +480,11 @@ def _truncate_log(log_path: Path, step: int) -> None:
             with open(tmp, "w", newline="") as handle:
                 csv.writer(handle).writerows(kept)
 
-        _write_whole(log_path, write)
+        write_whole(log_path, write)
 
 
-def plot_log(log_path: Path, png: Path) -> None:
-    """Training reward and greedy validation gap against step, from the CSV log."""
+def plot_log(log_path: Path, png: Path, validation: str = "greedy") -> None:
+    """Training reward and the ``validation`` (decoding) gap against step, from the CSV log."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -507,13 +507,13 @@ def plot_log(log_path: Path, png: Path) -> None:
     if val:
         vs, vg = zip(*val, strict=True)
         bottom.plot(vs, 100 * np.array(vg), marker="o", markersize=3)
-    bottom.set_ylabel("greedy validation gap to LKH (%)")
+    bottom.set_ylabel(f"{validation} validation gap to LKH (%)")
     bottom.set_xlabel("step")
     for ax in (top, bottom):
         ax.grid(alpha=0.3)
     fig.tight_layout()
     try:
-        _write_whole(png, lambda tmp: fig.savefig(tmp, dpi=110, format=png.suffix.lstrip(".")))
+        write_whole(png, lambda tmp: fig.savefig(tmp, dpi=110, format=png.suffix.lstrip(".")))
     finally:
         plt.close(fig)
 

@@ -1,0 +1,294 @@
+"""POMO training of the attention model (Kwon et al. 2020) with rl4co's policy and loss.
+
+Each step draws a fresh batch of unit-cube instances from the run's own seeded generator,
+decodes every instance from each of its nodes as the first (multi-start sampling, rl4co's
+``multistart_sampling``), and takes one Adam step on REINFORCE with POMO's shared baseline: each
+rollout's advantage is its reward less the mean reward of the instance's rollouts (rl4co's
+``POMO.calculate_loss`` with its ``SharedBaseline``). No critic. The settings are POMO's for the
+TSP: batch 64, Adam at 1e-4 with weight decay 1e-6, no gradient clipping.
+
+The loop is this module's, not Lightning's: a resumed run continues bit for bit (the instance
+generator, torch's sampling state, the optimiser and the step are all in ``latest.pt``), which a
+Lightning resume mid-epoch does not promise. Validation decodes the pointer network's fixed
+validation set (planner.ptrnet.train.validation_set, n = 40) by multi-start greedy decoding, so the
+two models' validation gaps are against the same LKH tours.
+
+Checkpoints load with ``torch.load(weights_only=True)`` and carry their own format tag
+(:data:`FORMAT`): a pointer-network checkpoint is refused here, and this one there.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import time
+import typing
+import warnings
+from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
+
+import torch
+from rl4co.models import POMO
+from rl4co.utils.ops import unbatchify
+
+from safpick.planner.pomo.model import PolicyConfig, instances, make_env, make_policy
+from safpick.planner.ptrnet.train import plot_log, truncate_log, validation_set, write_whole
+
+FORMAT = "safpick-pomo/1"
+
+RANGES: dict[str, tuple[float, float]] = {
+    "n": (2, 1000),
+    "batch": (1, 65536),
+    "steps": (1, 10**8),
+    "lr": (0, 1),
+    "weight_decay": (0, 1),
+    "validation_size": (1, 100_000),
+    "validate_every": (1, 10**8),
+    "checkpoint_every": (1, 10**8),
+    "seed": (0, 2**63 - 1),
+}
+"""Valid range of each number of a POMO training configuration (both ends included)."""
+
+
+@dataclass(frozen=True)
+class PomoTrainConfig:
+    n: int = 40
+    batch: int = 64
+    steps: int = 20_000
+    lr: float = 1e-4
+    weight_decay: float = 1e-6
+    validation_size: int = 256
+    validate_every: int = 200
+    checkpoint_every: int = 100
+    seed: int = 0
+    embed_dim: int = 128
+    encoder_layers: int = 6
+    heads: int = 8
+    feedforward: int = 512
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value, kind = getattr(self, f.name), _FIELD_TYPES[f.name]
+            ok = isinstance(value, int | float) if kind is float else isinstance(value, kind)
+            if not ok or isinstance(value, bool):
+                raise ValueError(f"{f.name} must be {kind.__name__}, got {value!r}")
+        for key, (low, high) in RANGES.items():
+            value = getattr(self, key)
+            if not low <= value <= high:
+                raise ValueError(f"{key} must lie in [{low!r}, {high!r}], got {value!r}")
+        if self.lr <= 0:
+            raise ValueError(f"lr must be > 0, got {self.lr!r}")
+        self.policy_config()  # its own checks, named
+
+    def policy_config(self) -> PolicyConfig:
+        return PolicyConfig(self.embed_dim, self.encoder_layers, self.heads, self.feedforward)
+
+
+_FIELD_TYPES: dict[str, type] = typing.get_type_hints(PomoTrainConfig)
+
+
+@dataclass
+class PomoState:
+    config: PomoTrainConfig
+    model: POMO
+    """rl4co's POMO module: the policy, the environment and the shared baseline's loss."""
+    optimizer: torch.optim.Optimizer
+    generator: torch.Generator
+    """The training instances' generator; the rollouts sample from torch's global generator."""
+    step: int = 0
+    best_validation: float = math.inf
+    history: list[dict] = field(default_factory=list)
+
+    @property
+    def policy(self) -> torch.nn.Module:
+        return self.model.policy
+
+
+def new_state(config: PomoTrainConfig) -> PomoState:
+    torch.manual_seed(config.seed)  # the weights' initialisation, then the rollouts' sampling
+    env = make_env()
+    with warnings.catch_warnings():  # Lightning's advice on saving hyperparameters: no Lightning here
+        warnings.simplefilter("ignore")
+        model = POMO(env, make_policy(config.policy_config()))
+    optimizer = torch.optim.Adam(model.policy.parameters(), lr=config.lr, weight_decay=config.weight_decay)
+    generator = torch.Generator().manual_seed(config.seed)
+    return PomoState(config, model, optimizer, generator)
+
+
+def train_step(state: PomoState) -> dict[str, float]:
+    c = state.config
+    state.policy.train()
+    batch = instances(torch.rand(c.batch, c.n, 3, generator=state.generator))
+    td = state.model.env.reset(batch)
+    out = state.policy(td, state.model.env, phase="train", num_starts=c.n)
+    reward = unbatchify(out["reward"], c.n)  # (batch, starts)
+    log_likelihood = unbatchify(out["log_likelihood"], c.n)
+    state.model.calculate_loss(td, batch, out, reward, log_likelihood)
+    state.optimizer.zero_grad()
+    out["loss"].backward()
+    state.optimizer.step()
+    state.step += 1
+    return {"reward": float(reward.mean()), "best_of_starts": float(reward.max(dim=1).values.mean())}
+
+
+@torch.no_grad()
+def multistart_length(policy: torch.nn.Module, points: torch.Tensor) -> float:
+    """Mean over instances of the shortest greedy tour from every first node."""
+    policy.eval()
+    env = make_env()
+    n = points.shape[1]
+    out = policy(env.reset(instances(points)), env, phase="test", num_starts=n, return_actions=False)
+    return float(-unbatchify(out["reward"], n).max(dim=1).values.mean())
+
+
+def checkpoint_payload(state: PomoState, weights_only: bool = False) -> dict:
+    payload = {
+        "format": FORMAT,
+        "train_config": asdict(state.config),
+        "policy": state.policy.state_dict(),
+        "step": state.step,
+        "best_validation": state.best_validation,
+    }
+    if not weights_only:
+        payload |= {
+            "optimizer": state.optimizer.state_dict(),
+            "generator": state.generator.get_state(),
+            "torch_rng": torch.get_rng_state(),
+            "history": state.history,
+        }
+    return payload
+
+
+def save(state: PomoState, path: Path) -> None:
+    payload = checkpoint_payload(state)
+    write_whole(path, lambda tmp: torch.save(payload, tmp))
+
+
+def load_checkpoint(path: Path | str) -> dict:
+    """A POMO checkpoint's contents, refused with a one-line reason if it is not one."""
+    path = Path(path)
+    try:
+        payload = torch.load(path, map_location="cpu", weights_only=True)
+    except FileNotFoundError:
+        raise ValueError(f"{path}: checkpoint not found") from None
+    except Exception as exc:  # torch raises several types for a damaged file
+        raise ValueError(f"{path}: not a readable checkpoint ({type(exc).__name__})") from None
+    if not isinstance(payload, dict) or payload.get("format") != FORMAT:
+        what = (
+            f"a pointer-network checkpoint (variant {payload['train_config'].get('variant')!r})"
+            if isinstance(payload, dict)
+            and isinstance(payload.get("train_config"), dict)
+            and "variant" in payload["train_config"]
+            else "not one"
+        )
+        raise ValueError(f"{path}: not an attention-model (POMO) checkpoint ({FORMAT}): {what}")
+    return payload
+
+
+def config_of(payload: dict, path: Path | str) -> PomoTrainConfig:
+    try:
+        return PomoTrainConfig(**payload["train_config"])
+    except (KeyError, TypeError, ValueError) as exc:
+        raise ValueError(f"{path}: its training configuration does not match this code ({exc})") from None
+
+
+def load_policy(path: Path | str) -> tuple[PomoTrainConfig, torch.nn.Module, int]:
+    """The trained policy of a full or exported checkpoint, in eval mode, with its config and step."""
+    payload = load_checkpoint(path)
+    config = config_of(payload, path)
+    policy = make_policy(config.policy_config())
+    try:
+        policy.load_state_dict(payload["policy"])
+    except (RuntimeError, KeyError, TypeError) as exc:
+        first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise ValueError(f"{path}: weights do not match the model configuration ({first})") from None
+    policy.eval()
+    return config, policy, int(payload["step"])
+
+
+def export_weights(source: Path | str, target: Path | str) -> None:
+    """``source`` without optimiser, generator state and history: it serves inference, not resume."""
+    payload = load_checkpoint(source)
+    weights = {k: payload[k] for k in ("format", "train_config", "policy", "step", "best_validation")}
+    write_whole(Path(target), lambda tmp: torch.save(weights, tmp))
+
+
+def resume_state(path: Path) -> PomoState:
+    payload = load_checkpoint(path)
+    if "optimizer" not in payload:
+        raise ValueError(f"{path}: holds exported weights only and cannot be resumed")
+    state = new_state(config_of(payload, path))
+    try:
+        state.policy.load_state_dict(payload["policy"])
+        state.optimizer.load_state_dict(payload["optimizer"])
+        state.generator.set_state(payload["generator"])
+        torch.set_rng_state(payload["torch_rng"])
+        step, best, history = payload["step"], payload["best_validation"], payload["history"]
+        if not isinstance(step, int) or isinstance(step, bool) or not 0 <= step <= state.config.steps:
+            raise ValueError(f"step {step!r} is not a count within its own {state.config.steps} steps")
+        if not isinstance(history, list):
+            raise TypeError("history must be a list of rows")
+        state.step, state.best_validation, state.history = step, float(best), list(history)
+    except (KeyError, TypeError, ValueError, RuntimeError) as exc:
+        what = f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else 'missing entry'}"
+        raise ValueError(
+            f"{path}: a damaged checkpoint, its training state cannot be restored ({what})"
+        ) from None
+    return state
+
+
+LOG_COLUMNS = ["step", "reward", "best_of_starts", "validation_length", "validation_gap", "seconds_per_step"]
+
+
+def train(
+    config: PomoTrainConfig,
+    out: Path,
+    resume: bool = False,
+    reference_length: float | None = None,
+    progress: bool = True,
+    threads: int | None = None,
+) -> PomoState:
+    """Train to ``config.steps`` steps, checkpointing into ``out`` (``latest.pt``, ``best.pt`` on the
+    best validation length, ``log.csv``, ``curves.png``); returns the final state."""
+    if threads:
+        torch.set_num_threads(threads)
+    out = Path(out)
+    latest = out / "latest.pt"
+    state = resume_state(latest) if resume and latest.exists() else new_state(config)
+    if resume and state.config.steps != config.steps:
+        state.config = PomoTrainConfig(**{**asdict(state.config), "steps": config.steps})
+    validation = validation_set(state.config.validation_size, state.config.n)
+    from tqdm import tqdm
+
+    out.mkdir(parents=True, exist_ok=True)
+    log_path = out / "log.csv"
+    new_log = not log_path.exists() or not resume
+    if not new_log:
+        truncate_log(log_path, state.step)
+    bar = tqdm(total=state.config.steps, initial=state.step, disable=not progress, unit="step")
+    with open(log_path, "w" if new_log else "a", newline="") as handle:
+        writer = csv.writer(handle)
+        if new_log:
+            writer.writerow(LOG_COLUMNS)
+        while state.step < state.config.steps:
+            tic = time.perf_counter()
+            metrics = train_step(state)
+            row = {"step": state.step, **metrics, "seconds_per_step": time.perf_counter() - tic}
+            if state.step % state.config.validate_every == 0 or state.step == state.config.steps:
+                length = multistart_length(state.policy, validation)
+                row["validation_length"] = length
+                row["validation_gap"] = length / reference_length - 1 if reference_length else math.nan
+                if length < state.best_validation:
+                    state.best_validation = length
+                    save(state, out / "best.pt")
+            state.history.append(row)
+            writer.writerow([row.get(key, "") for key in LOG_COLUMNS])
+            handle.flush()
+            bar.update(1)
+            gap = state.best_validation / reference_length - 1 if reference_length else math.nan
+            bar.set_postfix(reward=f"{metrics['reward']:.3f}", val_gap=f"{100 * gap:.2f}%", refresh=False)
+            if state.step % state.config.checkpoint_every == 0 or state.step == state.config.steps:
+                save(state, latest)
+                plot_log(log_path, out / "curves.png", validation="multi-start greedy")
+    bar.close()
+    return state
