@@ -40,6 +40,7 @@ _PLANNERS: dict[str, type[CyclePlanner]] = {}
 _LAZY: dict[str, str] = {
     "ptrnet": "safpick.planner.ptrnet.infer:PtrNetPlanner",
     "ac-rl-ptrnet": "safpick.planner.ptrnet.infer:ACRLPtrNetPlanner",
+    "pomo-cube40": "safpick.planner.pomo.infer:PomoPlanner",
 }
 
 
@@ -48,9 +49,9 @@ LEARNED_EXTRA_HINT = "pip install 'safpick[learned]'"
 
 
 def learned_planners_installed() -> bool:
-    """Whether torch, which only the pointer networks need, can be imported."""
+    """Whether torch and rl4co, which only the learned planners need, can be imported."""
     try:
-        return importlib.util.find_spec("torch") is not None
+        return all(importlib.util.find_spec(name) is not None for name in ("torch", "rl4co"))
     except (ImportError, ValueError):  # a finder that refuses it, or a half-imported torch
         return False
 
@@ -58,7 +59,7 @@ def learned_planners_installed() -> bool:
 def missing_extra(name: str) -> str | None:
     """One line naming the extra a planner needs and how to install it, or None when it can load."""
     if name in _LAZY and name not in _PLANNERS and not learned_planners_installed():
-        return f"planner '{name}' needs torch, safpick's 'learned' extra: {LEARNED_EXTRA_HINT}"
+        return f"planner '{name}' needs torch and rl4co, safpick's 'learned' extra: {LEARNED_EXTRA_HINT}"
     return None
 
 
@@ -163,11 +164,13 @@ def _lazy_about(name: str) -> tuple[str, type] | None:
     """A pointer network's description and parameters, from a module that needs no torch."""
     if name not in _LAZY or name in _PLANNERS:
         return None
+    from safpick.planner.pomo import params as pomo
     from safpick.planner.ptrnet import params
 
     about = {
         "ptrnet": (params.PTRNET_ABOUT, params.PtrNetParams),
         "ac-rl-ptrnet": (params.AC_RL_PTRNET_ABOUT, params.ACRLPtrNetParams),
+        "pomo-cube40": (pomo.POMO_CUBE40_ABOUT, pomo.PomoParams),
     }
     return about[name]  # a lazy planner without an entry here is a KeyError, not another's text
 

@@ -407,15 +407,26 @@ def cmd_train(args: argparse.Namespace) -> int:
     from safpick import planner
 
     if not planner.learned_planners_installed():
-        raise UserError(f"train needs torch, safpick's 'learned' extra: {planner.LEARNED_EXTRA_HINT}")
+        raise UserError(
+            f"train needs torch and rl4co, safpick's 'learned' extra: {planner.LEARNED_EXTRA_HINT}"
+        )
     from safpick.planner.ptrnet import train as trainer
 
     if args.threads is not None and args.threads < 1:
         raise UserError(f"--threads must be >= 1, got {args.threads}")
     out = Path(args.out)
     overrides = {key: getattr(args, key) for key in trainer.OVERRIDABLE}
+    pomo = args.variant == "pomo"
+    if pomo:  # the attention model: its own configuration and checkpoints, the same options
+        from safpick.planner.pomo import train as pomo_trainer
+
+        kind = {"config_class": pomo_trainer.PomoTrainConfig, "load": pomo_trainer.load_checkpoint}
+    else:
+        kind = {}
     try:
-        config = trainer.resolve_config(args.config, overrides, out, resume=args.resume, device=args.device)
+        config = trainer.resolve_config(
+            args.config, overrides, out, resume=args.resume, device=args.device, **kind
+        )
     except ValueError as exc:
         raise UserError(str(exc)) from None
     if not args.out.strip():
@@ -427,8 +438,9 @@ def cmd_train(args: argparse.Namespace) -> int:
         raise UserError(f"--out {args.out}: cannot create it ({exc.strerror})") from None
     print(f"scoring the validation set ({config.validation_size} instances, n = {config.n}) with LKH ...")
     reference = trainer.validation_reference(config)
+    train = pomo_trainer.train if pomo else trainer.train
     try:
-        state = trainer.train(
+        state = train(
             config,
             out,
             resume=args.resume,
@@ -438,13 +450,20 @@ def cmd_train(args: argparse.Namespace) -> int:
         )
     except ValueError as exc:
         raise UserError(str(exc)) from None
-    rep = trainer.report(state)
-    print(
-        f"trained {state.step} steps ({config.variant}); best greedy validation length "
-        f"{state.best_validation:.4f} against LKH {reference:.4f} "
-        f"(gap {100 * (state.best_validation / reference - 1):.2f}%); parameters "
-        f"{rep['params_initial']:,} -> {rep['params_pruned']:,} (sparsity {rep['sparsity_pct']:.2f}%)"
-    )
+    best = state.best_validation
+    gap = f"{best:.4f} against LKH {reference:.4f} (gap {100 * (best / reference - 1):.2f}%)"
+    if pomo:
+        params = pomo_trainer.parameter_count(state.policy)
+        print(
+            f"trained {state.step} steps (pomo); best multi-start validation length {gap}; "
+            f"{params:,} parameters"
+        )
+    else:
+        rep = trainer.report(state)
+        print(
+            f"trained {state.step} steps ({config.variant}); best greedy validation length {gap}; parameters "
+            f"{rep['params_initial']:,} -> {rep['params_pruned']:,} (sparsity {rep['sparsity_pct']:.2f}%)"
+        )
     print(f"wrote     {out}/latest.pt, best.pt, log.csv, curves.png")
     return 0
 
@@ -702,7 +721,9 @@ def _trial_planners(option: str | None) -> list[str]:
         texts = _planner_names()
     kept = [t for t in texts if planner.missing_extra(t.split("[", 1)[0].strip()) is None]
     if left_out := [t for t in texts if t not in kept]:
-        print(f"note      left out {', '.join(left_out)}: needs torch ({planner.LEARNED_EXTRA_HINT})")
+        print(
+            f"note      left out {', '.join(left_out)}: needs torch and rl4co ({planner.LEARNED_EXTRA_HINT})"
+        )
     return kept
 
 
@@ -753,8 +774,9 @@ def cmd_planners(args: argparse.Namespace) -> int:
 
 
 OBJECTIVE_CHOICES = OBJECTIVES
-TRAIN_VARIANTS = ("baseline", "dema", "nodist-dema", "dema-prune", "full")
-"""planner.ptrnet.train.VARIANTS, spelt out: importing it would load torch for --help."""
+TRAIN_VARIANTS = ("baseline", "dema", "nodist-dema", "dema-prune", "full", "gat", "emsa", "sea", "pomo")
+"""planner.ptrnet.train.VARIANTS and the attention model (planner.pomo), spelt out: importing them
+would load torch for --help."""
 
 
 class _HelpFormatter(argparse.HelpFormatter):
@@ -976,18 +998,19 @@ def _add_run(sub) -> None:
 def _add_train(sub) -> None:
     train = sub.add_parser(
         "train",
-        help="train the seed paper's pointer network",
+        help="train a learned planner: the seed paper's pointer network or the attention model",
         description=(
-            "Train a pointer-network variant with actor-critic REINFORCE on random unit-cube "
-            "instances, with a progress bar, validation against LKH, checkpoints, a CSV log and a "
-            "PNG of the curves in OUT. Settings given as options override the --config file's."
+            "Train a pointer-network variant with actor-critic REINFORCE, or (--variant pomo) the "
+            "attention model POMO-style with rl4co, on random unit-cube instances, with a progress "
+            "bar, validation against LKH, checkpoints, a CSV log and a PNG of the curves in OUT. "
+            "Settings given as options override the --config file's (PomoTrainConfig keys for pomo)."
         ),
         epilog="Example: safpick train --variant baseline --steps 200 --out out/train",
     )
     train.add_argument("--config", metavar="FILE", help="TOML with training settings (TrainConfig keys)")
     train.add_argument("--variant", choices=TRAIN_VARIANTS, help="model variant (default: full)")
     train.add_argument("--steps", type=int, help="total training steps (default 20000)")
-    train.add_argument("--batch", type=int, help="instances per step (default 256)")
+    train.add_argument("--batch", type=int, help="instances per step (default 256; pomo 64)")
     train.add_argument("--n", type=int, help="points per training instance (default 40)")
     train.add_argument("--device", choices=["cpu", "cuda"], default="cpu", help="where torch trains")
     train.add_argument("--threads", type=int, help="torch CPU threads (default: torch's choice)")

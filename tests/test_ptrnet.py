@@ -39,7 +39,7 @@ def test_short_training_lowers_the_validation_length(variant):
     assert after < before
 
 
-@pytest.mark.parametrize("attention", ["bahdanau", "dema"])
+@pytest.mark.parametrize("attention", ["bahdanau", "dema", "gat", "emsa", "sea"])
 def test_decoding_gives_permutations_for_every_size(attention):
     torch.manual_seed(1)
     actor = PointerActor(ActorConfig(hidden=16, heads=2, attention=attention)).eval()
@@ -208,9 +208,12 @@ def test_shipped_models_are_registered_planners_that_import_torch_lazily():
     code = (
         "import sys; from safpick import planner; names = planner.available(); "
         "assert 'torch' not in sys.modules, 'torch imported by the registry'; "
-        "assert names[-2:] == ['ptrnet', 'ac-rl-ptrnet'], names; "
+        "assert names[-3:] == ['ptrnet', 'ac-rl-ptrnet', 'pomo-cube40'], names; "
+        "planner.parameters('pomo-cube40'); assert 'rl4co' not in sys.modules, 'rl4co for a listing'; "
         "p = planner.get('ac-rl-ptrnet', decode='sample', samples=4); "
-        "assert 'torch' in sys.modules and p.params.checkpoint.endswith('full/model.pt')"
+        "assert 'torch' in sys.modules and p.params.checkpoint.endswith('full/model.pt'); "
+        "assert 'rl4co' not in sys.modules, 'rl4co for a pointer network'; "
+        "q = planner.get('pomo-cube40'); assert q.params.checkpoint.endswith('cube40/model.pt')"
     )
     subprocess.run([sys.executable, "-c", code], check=True)
     from safpick import planner
@@ -225,7 +228,7 @@ def test_the_cli_offers_every_variant():
     from safpick.planner.ptrnet.train import VARIANTS
     from safpick.sim.cli import TRAIN_VARIANTS
 
-    assert TRAIN_VARIANTS == VARIANTS
+    assert TRAIN_VARIANTS == (*VARIANTS, "pomo")
 
 
 def test_a_config_file_and_overrides_resolve_with_one_line_refusals(tmp_path):

@@ -32,7 +32,13 @@ from rl4co.models import POMO
 from rl4co.utils.ops import unbatchify
 
 from safpick.planner.pomo.model import PolicyConfig, instances, make_env, make_policy
-from safpick.planner.ptrnet.train import plot_log, truncate_log, validation_set, write_whole
+from safpick.planner.ptrnet.train import (
+    plot_log,
+    resolve_device,
+    truncate_log,
+    validation_set,
+    write_whole,
+)
 
 FORMAT = "safpick-pomo/1"
 
@@ -94,7 +100,9 @@ class PomoState:
     """rl4co's POMO module: the policy, the environment and the shared baseline's loss."""
     optimizer: torch.optim.Optimizer
     generator: torch.Generator
-    """The training instances' generator; the rollouts sample from torch's global generator."""
+    """The training instances' generator (CPU: the same batches on any device); the rollouts sample
+    from torch's global generator on the model's device."""
+    device: torch.device = field(default_factory=lambda: torch.device("cpu"))
     step: int = 0
     best_validation: float = math.inf
     history: list[dict] = field(default_factory=list)
@@ -104,21 +112,23 @@ class PomoState:
         return self.model.policy
 
 
-def new_state(config: PomoTrainConfig) -> PomoState:
+def new_state(config: PomoTrainConfig, device: str = "cpu") -> PomoState:
+    dev = resolve_device(device)
     torch.manual_seed(config.seed)  # the weights' initialisation, then the rollouts' sampling
     env = make_env()
     with warnings.catch_warnings():  # Lightning's advice on saving hyperparameters: no Lightning here
         warnings.simplefilter("ignore")
         model = POMO(env, make_policy(config.policy_config()))
+    model.policy.to(dev)
     optimizer = torch.optim.Adam(model.policy.parameters(), lr=config.lr, weight_decay=config.weight_decay)
     generator = torch.Generator().manual_seed(config.seed)
-    return PomoState(config, model, optimizer, generator)
+    return PomoState(config, model, optimizer, generator, dev)
 
 
 def train_step(state: PomoState) -> dict[str, float]:
     c = state.config
     state.policy.train()
-    batch = instances(torch.rand(c.batch, c.n, 3, generator=state.generator))
+    batch = instances(torch.rand(c.batch, c.n, 3, generator=state.generator).to(state.device))
     td = state.model.env.reset(batch)
     out = state.policy(td, state.model.env, phase="train", num_starts=c.n)
     reward = unbatchify(out["reward"], c.n)  # (batch, starts)
@@ -137,6 +147,7 @@ def multistart_length(policy: torch.nn.Module, points: torch.Tensor) -> float:
     policy.eval()
     env = make_env()
     n = points.shape[1]
+    points = points.to(next(policy.parameters()).device)
     out = policy(env.reset(instances(points)), env, phase="test", num_starts=n, return_actions=False)
     return float(-unbatchify(out["reward"], n).max(dim=1).values.mean())
 
@@ -153,10 +164,15 @@ def checkpoint_payload(state: PomoState, weights_only: bool = False) -> dict:
         payload |= {
             "optimizer": state.optimizer.state_dict(),
             "generator": state.generator.get_state(),
-            "torch_rng": torch.get_rng_state(),
+            "torch_rng": _sampling_state(state.device),
             "history": state.history,
         }
     return payload
+
+
+def _sampling_state(device: torch.device) -> torch.Tensor:
+    """The state of the generator the rollouts sample from: torch's on the model's device."""
+    return torch.cuda.get_rng_state(device) if device.type == "cuda" else torch.get_rng_state()
 
 
 def save(state: PomoState, path: Path) -> None:
@@ -192,6 +208,10 @@ def config_of(payload: dict, path: Path | str) -> PomoTrainConfig:
         raise ValueError(f"{path}: its training configuration does not match this code ({exc})") from None
 
 
+def parameter_count(policy: torch.nn.Module) -> int:
+    return sum(p.numel() for p in policy.parameters())
+
+
 def load_policy(path: Path | str) -> tuple[PomoTrainConfig, torch.nn.Module, int]:
     """The trained policy of a full or exported checkpoint, in eval mode, with its config and step."""
     payload = load_checkpoint(path)
@@ -213,16 +233,19 @@ def export_weights(source: Path | str, target: Path | str) -> None:
     write_whole(Path(target), lambda tmp: torch.save(weights, tmp))
 
 
-def resume_state(path: Path) -> PomoState:
+def resume_state(path: Path, device: str = "cpu") -> PomoState:
     payload = load_checkpoint(path)
     if "optimizer" not in payload:
         raise ValueError(f"{path}: holds exported weights only and cannot be resumed")
-    state = new_state(config_of(payload, path))
+    state = new_state(config_of(payload, path), device)
     try:
         state.policy.load_state_dict(payload["policy"])
         state.optimizer.load_state_dict(payload["optimizer"])
         state.generator.set_state(payload["generator"])
-        torch.set_rng_state(payload["torch_rng"])
+        if state.device.type == "cuda":
+            torch.cuda.set_rng_state(payload["torch_rng"], state.device)
+        else:
+            torch.set_rng_state(payload["torch_rng"])
         step, best, history = payload["step"], payload["best_validation"], payload["history"]
         if not isinstance(step, int) or isinstance(step, bool) or not 0 <= step <= state.config.steps:
             raise ValueError(f"step {step!r} is not a count within its own {state.config.steps} steps")
@@ -247,6 +270,7 @@ def train(
     reference_length: float | None = None,
     progress: bool = True,
     threads: int | None = None,
+    device: str = "cpu",
 ) -> PomoState:
     """Train to ``config.steps`` steps, checkpointing into ``out`` (``latest.pt``, ``best.pt`` on the
     best validation length, ``log.csv``, ``curves.png``); returns the final state."""
@@ -254,7 +278,7 @@ def train(
         torch.set_num_threads(threads)
     out = Path(out)
     latest = out / "latest.pt"
-    state = resume_state(latest) if resume and latest.exists() else new_state(config)
+    state = resume_state(latest, device) if resume and latest.exists() else new_state(config, device)
     if resume and state.config.steps != config.steps:
         state.config = PomoTrainConfig(**{**asdict(state.config), "steps": config.steps})
     validation = validation_set(state.config.validation_size, state.config.n)

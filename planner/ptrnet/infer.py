@@ -78,17 +78,16 @@ def unit_cube(coords: np.ndarray) -> np.ndarray:
     return (coords - low) / (side if side > 0 else 1.0)
 
 
-class PtrNetPlanner(CyclePlanner):
-    __doc__ = PTRNET_ABOUT
-    name = "ptrnet"
-    Params = PtrNetParams
+class NeuralTourPlanner(CyclePlanner):
+    """A planner that keeps the cheapest of the tours a network proposes (:meth:`_candidate_batches`,
+    over the unit-cube nodes), cut into the instance's cycle, then optionally polished."""
 
-    def __init__(self, **params) -> None:
-        super().__init__(**params)
-        self.actor = load_actor(self.params.checkpoint)
+    def _candidate_batches(self, points: torch.Tensor, rng: np.random.Generator) -> Iterator[torch.Tensor]:
+        raise NotImplementedError
 
     def work(self, nodes: int) -> Work:
-        # Measured 2.6-4.3e6 sample x node^2 steps per second and 3.1-3.3 kB per sampled node held.
+        # Measured 2.6-4.3e6 sample x node^2 steps per second and 3.1-3.3 kB per sampled node held by
+        # the pointer networks; the attention model about 4.6e6 (x8 from every node at n = 40: 0.11 s).
         p = self.params
         if p.decode == "multistart":
             k = len(start_nodes(nodes, p.starts)) * p.symmetries
@@ -116,6 +115,32 @@ class PtrNetPlanner(CyclePlanner):
             best, _ = local_search(matrix, best)
         return CycleAnswer(cycle=best, evaluations=k, iterations=len(coords))
 
+    @staticmethod
+    def _to_cycles(orders: np.ndarray, instance: PickInstance, matrix: np.ndarray, offset: int) -> np.ndarray:
+        """Each order (B, M) of the network's nodes as a cycle over the matrix's nodes from node 0."""
+        orders = orders.astype(np.int64)
+        dummy_start = instance.home is None and offset != 0  # an open path without home
+        if dummy_start:  # cut the closed tour at its costliest edge, after a dummy node 0
+            orders = orders + 1
+            first = np.argmax(matrix[orders, np.roll(orders, -1, axis=1)], axis=1) + 1
+        else:  # coordinates are the cycle's nodes already
+            first = np.argmax(orders == 0, axis=1)
+        steps = np.arange(orders.shape[1])
+        cycles = np.take_along_axis(orders, (steps + first[:, None]) % orders.shape[1], axis=1)
+        if dummy_start:
+            cycles = np.hstack([np.zeros((len(cycles), 1), dtype=np.int64), cycles])
+        return cycles
+
+
+class PtrNetPlanner(NeuralTourPlanner):
+    __doc__ = PTRNET_ABOUT
+    name = "ptrnet"
+    Params = PtrNetParams
+
+    def __init__(self, **params) -> None:
+        super().__init__(**params)
+        self.actor = load_actor(self.params.checkpoint)
+
     def _candidate_batches(self, points: torch.Tensor, rng: np.random.Generator) -> Iterator[torch.Tensor]:
         """The tours (B, M) to keep the best of, for unit-cube ``points`` (M, 3), SAMPLE_BATCH at a
         time: memory stays bounded however many are asked for, and up to SAMPLE_BATCH samples draw
@@ -137,22 +162,6 @@ class PtrNetPlanner(CyclePlanner):
                 yield self.actor(
                     batch[lo : lo + SAMPLE_BATCH], decode=decode, generator=generator, first=part
                 )[0]
-
-    @staticmethod
-    def _to_cycles(orders: np.ndarray, instance: PickInstance, matrix: np.ndarray, offset: int) -> np.ndarray:
-        """Each order (B, M) of the network's nodes as a cycle over the matrix's nodes from node 0."""
-        orders = orders.astype(np.int64)
-        dummy_start = instance.home is None and offset != 0  # an open path without home
-        if dummy_start:  # cut the closed tour at its costliest edge, after a dummy node 0
-            orders = orders + 1
-            first = np.argmax(matrix[orders, np.roll(orders, -1, axis=1)], axis=1) + 1
-        else:  # coordinates are the cycle's nodes already
-            first = np.argmax(orders == 0, axis=1)
-        steps = np.arange(orders.shape[1])
-        cycles = np.take_along_axis(orders, (steps + first[:, None]) % orders.shape[1], axis=1)
-        if dummy_start:
-            cycles = np.hstack([np.zeros((len(cycles), 1), dtype=np.int64), cycles])
-        return cycles
 
 
 class ACRLPtrNetPlanner(PtrNetPlanner):

@@ -40,6 +40,37 @@ so the two networks differ beyond the attention):
   decision.
 
 ``distance_encoding = False`` gives the paper's NoDist-DEMA.
+
+The paper's Table 5 compares three more attention mechanisms in DEMA's place: graph attention
+(GAT), efficient multi-scale attention (EMSA) and seer attention (SeA). It describes none of them
+and cites no source for them, so each is built here after the paper that introduced it, in DEMA's
+frame so that only the attention differs: ``heads`` subspaces scored from the decoder state
+against the encoder outputs, the pointer the mean of the heads' distributions over the unvisited
+nodes, and the same context ``c_t`` through ``Linear -> ReLU -> Linear`` into the next decoder
+input; none has DEMA's EMA or distance encoding.
+
+* ``attention = "gat"``, Velickovic et al. 2018 (ICLR), "Graph Attention Networks": the decoder
+  state is one more node attending to the encoder's nodes, one shared projection ``W`` for both,
+  ``e_hi = LeakyReLU_0.2(a_h^T [W_h d_t || W_h h_i])`` per head. GAT's score is a sum of a query
+  term and a key term under a monotone function, so within a head the order of the candidates
+  never depends on the query (Brody et al. 2022, "How attentive are graph attention networks?"):
+  only the mean over heads can change which node wins.
+* ``attention = "emsa"``, after Ouyang et al. 2023 (ICASSP), "Efficient Multi-Scale Attention
+  Module with Cross-Spatial Learning": channels are split into groups that look at different
+  receptive fields, a point-wise branch fused with a wider one. On a point set the receptive
+  field of node i at scale s is its s nearest nodes (itself included), so head h's key for node
+  i is its own projection plus the mean of a second projection over that neighbourhood,
+  ``k_hi = (W1 h_i)_h + mean_{j in N_s(i)} (W_c h_j)_h``, with scales (1, 4, 8, 16) cycled over
+  the heads and each neighbourhood mean computed once per instance; scores are scaled dot
+  products ``q_h . k_hi / sqrt(d_head)``. (Keys of the neighbourhood mean alone make the coarse
+  heads' distributions nearly flat, and a mean of heads with them barely learns.)
+* ``attention = "sea"``, after Gao et al. 2024, "SeerAttention: Learning Intrinsic Sparse
+  Attention in Your LLMs": a learned gate scores pooled blocks of keys and attention is computed
+  only over the blocks it keeps. The nodes have no order to cut into blocks, so node i's block is
+  its 8 nearest nodes; per head the gate ``g_hi = q^g_h . mean_block(i) K^g_h / sqrt(d_head)``
+  keeps the best-gated half of the unvisited nodes (at least one), and the kept nodes' scores are
+  ``q_h . k_hi / sqrt(d_head) + log sigmoid(g_hi)`` (the gate trains through that term; the paper
+  distils its gate from the dense attention, which a policy trained by reward does not have).
 """
 
 from __future__ import annotations
@@ -49,7 +80,15 @@ from dataclasses import asdict, dataclass
 import torch
 from torch import nn
 
-ATTENTIONS = ("bahdanau", "dema")
+ATTENTIONS = ("bahdanau", "dema", "gat", "emsa", "sea")
+CONTEXT_ATTENTIONS = ("dema", "gat", "emsa", "sea")
+"""The attentions whose context output joins the decoder's next input (all but the baseline's)."""
+EMSA_SCALES = (1, 4, 8, 16)
+"""EMSA's neighbourhood sizes, cycled over the heads."""
+SEA_BLOCK = 8
+"""SeA's block: each node's nearest nodes, itself included, whose keys the gate pools."""
+SEA_KEEP = 0.5
+"""SeA's share of the unvisited nodes the gate keeps."""
 
 
 @dataclass(frozen=True)
@@ -82,24 +121,37 @@ class PointerActor(nn.Module):
         self.embed = nn.Linear(3, h)
         self.encoder = nn.LSTM(h, h, batch_first=True)
         dema = config.attention == "dema"
-        self.decoder = nn.LSTMCell(2 * h if dema else h, h)
-        self.start = nn.Parameter(torch.zeros(2 * h if dema else h))
+        contextual = config.attention in CONTEXT_ATTENTIONS
+        self.decoder = nn.LSTMCell(2 * h if contextual else h, h)
+        self.start = nn.Parameter(torch.zeros(2 * h if contextual else h))
         nn.init.uniform_(self.start, -0.1, 0.1)
-        heads = config.heads if dema else 1
+        heads = config.heads if contextual else 1
         self.heads = heads
-        self.w_ref = nn.Linear(h, h, bias=False)  # W1
-        self.w_query = nn.Linear(h, h, bias=False)  # W2
-        self.v = nn.Parameter(torch.empty(heads, h // heads))
-        nn.init.uniform_(self.v, -(h**-0.5), h**-0.5)
+        self.w_ref = nn.Linear(h, h, bias=False)  # W1 (GAT's shared W; the keys' projection)
+        self.w_query = nn.Linear(h, h, bias=False)  # W2 (the query's projection)
+        if config.attention in ("bahdanau", "dema"):
+            self.v = nn.Parameter(torch.empty(heads, h // heads))
+            nn.init.uniform_(self.v, -(h**-0.5), h**-0.5)
+        if contextual:
+            self.value = nn.Linear(h, h, bias=False)
+            self.out1 = nn.Linear(h, h)
+            self.out2 = nn.Linear(h, h)
+        if config.attention == "gat":
+            self.a_query = nn.Parameter(torch.empty(heads, h // heads))
+            self.a_key = nn.Parameter(torch.empty(heads, h // heads))
+            for a in (self.a_query, self.a_key):
+                nn.init.uniform_(a, -((h // heads) ** -0.5), (h // heads) ** -0.5)
+        if config.attention == "emsa":
+            self.w_context = nn.Linear(h, h, bias=False)
+        if config.attention == "sea":
+            self.gate_key = nn.Linear(h, h, bias=False)
+            self.gate_query = nn.Linear(h, h, bias=False)
         if dema:
             if config.distance_encoding:
                 self.psi = nn.Linear(1, h)  # Eq. 17, one d_head slice per head
             self.gamma_raw = nn.Parameter(
                 torch.tensor(float(torch.log(torch.expm1(torch.tensor(config.gamma_init)))))
             )
-            self.value = nn.Linear(h, h, bias=False)
-            self.out1 = nn.Linear(h, h)
-            self.out2 = nn.Linear(h, h)
 
     @property
     def gamma(self) -> torch.Tensor:
@@ -156,7 +208,9 @@ class PointerActor(nn.Module):
         enc, (hx, cx), emb = self.encode(points)
         ref = self.w_ref(enc)
         dema = self.config.attention == "dema"
-        values = self.value(enc) if dema else None
+        contextual = self.config.attention in CONTEXT_ATTENTIONS
+        values = self.value(enc) if contextual else None
+        keys = self._variant_keys(enc, ref, points) if contextual and not dema else None
         visited = torch.zeros(b, n, dtype=torch.bool, device=points.device)
         decoder_in = self.start.expand(b, -1)
         smoothed = None
@@ -164,7 +218,7 @@ class PointerActor(nn.Module):
         tours, logps, all_logp = [], [], []
         rows = torch.arange(b, device=points.device)
         pair = torch.cdist(points, points) if dema else None
-        v_block = self.head_projection()
+        v_block = self.head_projection() if keys is None else None
         for step in range(n):
             hx, cx = self.decoder(decoder_in, (hx, cx))
             distance = (
@@ -172,15 +226,21 @@ class PointerActor(nn.Module):
                 if (dema and current is not None)
                 else (torch.zeros(b, n, device=points.device) if dema else None)
             )
-            score = self.scores(ref, self.w_query(hx), distance, v_block)
-            score = score.masked_fill(visited[:, None, :], float("-inf"))
-            if dema:
+            if keys is not None:  # GAT, EMSA, SeA: the mean of the heads' distributions
+                score = self._variant_scores(keys, hx, visited)
+                score = score.masked_fill(visited[:, None, :], float("-inf"))
+                probs = torch.softmax(score, dim=-1).mean(dim=1)
+                logp = torch.log(probs.clamp_min(1e-30)).masked_fill(visited, float("-inf"))
+            elif dema:
+                score = self.scores(ref, self.w_query(hx), distance, v_block)
+                score = score.masked_fill(visited[:, None, :], float("-inf"))
                 beta = self._beta(distance, visited, current)
                 smoothed = ema_weights(torch.softmax(score, dim=-1), smoothed, visited, beta)
                 probs = smoothed.mean(dim=1)
                 logp = torch.log(probs.clamp_min(1e-30)).masked_fill(visited, float("-inf"))
             else:
-                logp = torch.log_softmax(score[:, 0], dim=-1)
+                score = self.scores(ref, self.w_query(hx), distance, v_block)
+                logp = torch.log_softmax(score[:, 0].masked_fill(visited, float("-inf")), dim=-1)
             if step == 0 and first is not None:
                 choice = first
             elif decode == "greedy":
@@ -194,7 +254,7 @@ class PointerActor(nn.Module):
             visited = visited.clone()
             visited[rows, choice] = True
             chosen = emb[rows, choice]
-            if dema:
+            if contextual:
                 context = torch.einsum("bn,bnh->bh", probs, values)
                 out = self.out2(torch.relu(self.out1(context)))
                 decoder_in = torch.cat([chosen, out], dim=-1)
@@ -206,6 +266,49 @@ class PointerActor(nn.Module):
         if return_logits:
             return tour, total, torch.stack(all_logp, dim=1)
         return tour, total
+
+    def _split(self, x: torch.Tensor) -> torch.Tensor:
+        """(B, ..., h) as (B, heads, ..., h / heads)."""
+        *lead, h = x.shape
+        return x.view(*lead, self.heads, h // self.heads).movedim(-2, 1)
+
+    def _variant_keys(self, enc: torch.Tensor, ref: torch.Tensor, points: torch.Tensor) -> dict:
+        """What GAT, EMSA or SeA computes once per instance from the encoder outputs (B, N, h)."""
+        attention, n = self.config.attention, points.shape[1]
+        if attention == "gat":  # a_key^T W h_i per head: (B, heads, N)
+            return {"key_term": (self._split(ref) * self.a_key[None, :, None, :]).sum(-1)}
+        near = torch.cdist(points, points).argsort(dim=-1)  # (B, N, N): each node's nodes by distance
+        if attention == "emsa":
+            scales = [min(EMSA_SCALES[h % len(EMSA_SCALES)], n) for h in range(self.heads)]
+            context = self.w_context(enc)
+            means = {s: neighbourhood_mean(context, near[..., :s]) for s in set(scales)}
+            per_head = [self._split(means[s])[:, h] for h, s in enumerate(scales)]  # (B, N, d_head) each
+            return {"keys": self._split(ref) + torch.stack(per_head, dim=1)}
+        block = near[..., : min(SEA_BLOCK, n)]
+        return {
+            "keys": self._split(ref),
+            "gate_keys": self._split(neighbourhood_mean(self.gate_key(enc), block)),
+        }
+
+    def _variant_scores(self, keys: dict, hx: torch.Tensor, visited: torch.Tensor) -> torch.Tensor:
+        """Per-head scores (B, heads, N) of GAT, EMSA or SeA for the decoder state ``hx`` (B, h)."""
+        attention = self.config.attention
+        if attention == "gat":  # the decoder state through GAT's shared W, then a_query
+            query_term = (self._split(self.w_ref(hx)) * self.a_query).sum(-1)  # (B, heads)
+            return nn.functional.leaky_relu(query_term[..., None] + keys["key_term"], 0.2)
+        query = self._split(self.w_query(hx))  # (B, heads, d_head)
+        scale = query.shape[-1] ** -0.5
+        score = torch.einsum("bhd,bhnd->bhn", query, keys["keys"]) * scale
+        if attention == "emsa":
+            return score
+        gate = torch.einsum("bhd,bhnd->bhn", self._split(self.gate_query(hx)), keys["gate_keys"]) * scale
+        gate = gate.masked_fill(visited[:, None, :], float("-inf"))
+        left = (~visited).sum(-1)  # (B,)
+        keep = torch.clamp((left.float() * SEA_KEEP).ceil().long(), min=1)
+        # Each node's rank by gate within its head (ties by index: nodes with one block tie).
+        rank = gate.argsort(dim=-1, descending=True, stable=True).argsort(dim=-1)
+        kept = rank < keep[:, None, None]
+        return (score + nn.functional.logsigmoid(gate)).masked_fill(~kept, float("-inf"))
 
     def _beta(
         self, distance: torch.Tensor, visited: torch.Tensor, current: torch.Tensor | None
@@ -219,6 +322,13 @@ class PointerActor(nn.Module):
         near = (distance <= self.config.density_radius) & unvisited
         rho = near.sum(-1).float() / unvisited.sum(-1).clamp_min(1).float()
         return 1.0 / (1.0 + self.gamma * rho)
+
+
+def neighbourhood_mean(features: torch.Tensor, neighbours: torch.Tensor) -> torch.Tensor:
+    """Each node's mean feature over its ``neighbours`` (B, N, s) indices: (B, N, h)."""
+    b, n, s = neighbours.shape
+    gathered = torch.gather(features, 1, neighbours.reshape(b, n * s, 1).expand(-1, -1, features.shape[-1]))
+    return gathered.view(b, n, s, -1).mean(dim=2)
 
 
 def ema_weights(

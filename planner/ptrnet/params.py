@@ -9,6 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from importlib.resources import files
 from pathlib import Path
+from typing import ClassVar
 
 # Shipped as package data: the exported weights of the best validation checkpoint of each training run.
 CHECKPOINTS = Path(str(files("safpick.planner.ptrnet") / "checkpoints"))
@@ -25,8 +26,12 @@ DECODES = ("greedy", "sample", "multistart")
 
 
 @dataclass(frozen=True)
-class PtrNetParams:
-    checkpoint: str = str(SHIPPED_BASELINE)
+class LearnedPlannerParams:
+    """What every learned planner takes: its model file and how its tours are decoded."""
+
+    label: ClassVar[str] = "learned planner"
+    """How refusals name the planner."""
+    checkpoint: str = ""
     decode: str = "greedy"
     """'greedy', 'sample' (``samples`` tours drawn) or 'multistart' (greedy from ``starts`` first
     nodes on each of ``symmetries`` symmetric copies of the instance, in one batch)."""
@@ -38,16 +43,23 @@ class PtrNetParams:
     polish: bool = False
 
     def __post_init__(self) -> None:
+        who = self.label
         if not self.checkpoint:
-            raise ValueError("ptrnet: checkpoint must name a trained model file")
+            raise ValueError(f"{who}: checkpoint must name a trained model file")
         if self.decode not in DECODES:
-            raise ValueError(f"ptrnet: decode must be one of {', '.join(DECODES)}, got {self.decode!r}")
+            raise ValueError(f"{who}: decode must be one of {', '.join(DECODES)}, got {self.decode!r}")
         if self.samples < 1:
-            raise ValueError(f"ptrnet: samples must be >= 1, got {self.samples!r}")
+            raise ValueError(f"{who}: samples must be >= 1, got {self.samples!r}")
         if self.starts is not None and self.starts < 1:
-            raise ValueError(f"ptrnet: starts must be >= 1 (or None for every node), got {self.starts!r}")
+            raise ValueError(f"{who}: starts must be >= 1 (or None for every node), got {self.starts!r}")
         if not 1 <= self.symmetries <= 48:
-            raise ValueError(f"ptrnet: symmetries must lie in 1..48, got {self.symmetries!r}")
+            raise ValueError(f"{who}: symmetries must lie in 1..48, got {self.symmetries!r}")
+
+
+@dataclass(frozen=True)
+class PtrNetParams(LearnedPlannerParams):
+    label: ClassVar[str] = "ptrnet"
+    checkpoint: str = str(SHIPPED_BASELINE)
 
 
 @dataclass(frozen=True)

@@ -16,7 +16,9 @@ zeroed again after every actor step.
 
 Variants (the paper's Table 7 ablation): ``baseline`` (Bahdanau attention,
 LSTM critic), ``dema``, ``nodist-dema``, ``dema-prune`` (DEMA + Group C
-pruning) and ``full`` (DEMA + pruning + the enhanced critic).
+pruning) and ``full`` (DEMA + pruning + the enhanced critic); and the
+attentions of its Table 5 in DEMA's place (``gat``, ``emsa``, ``sea``; LSTM
+critic, no pruning, as ``dema``).
 
 Checkpoints (``latest.pt``, and ``best.pt`` on the best validation length)
 hold the configuration, all weights and optimiser state, the pruning masks
@@ -43,7 +45,9 @@ from safpick.planner.ptrnet.model import ActorConfig, PointerActor, tour_lengths
 from safpick.planner.ptrnet.prune import PruneConfig, Pruner, parameter_report
 from safpick.sim.atomic import atomic_path, read_user_text
 
-VARIANTS = ("baseline", "dema", "nodist-dema", "dema-prune", "full")
+VARIANTS = ("baseline", "dema", "nodist-dema", "dema-prune", "full", "gat", "emsa", "sea")
+ATTENTION_VARIANTS = ("gat", "emsa", "sea")
+"""The paper's Table 5 alternatives to DEMA (planner.ptrnet.model): baseline critic, no pruning."""
 FORMAT_VERSION = 1
 
 
@@ -110,6 +114,8 @@ class TrainConfig:
     def actor_config(self) -> ActorConfig:
         if self.variant == "baseline":
             return ActorConfig(hidden=self.hidden, attention="bahdanau")
+        if self.variant in ATTENTION_VARIANTS:
+            return ActorConfig(hidden=self.hidden, attention=self.variant, heads=self.heads)
         return ActorConfig(
             hidden=self.hidden,
             attention="dema",
@@ -284,6 +290,11 @@ def load_checkpoint(path: Path | str) -> dict:
         raise ValueError(f"{path}: checkpoint not found") from None
     except Exception as exc:  # torch raises several types for a damaged file
         raise ValueError(f"{path}: not a readable checkpoint ({type(exc).__name__})") from None
+    if isinstance(payload, dict) and str(payload.get("format", "")).startswith("safpick-pomo/"):
+        raise ValueError(
+            f"{path}: an attention-model (POMO) checkpoint, not a pointer network's "
+            "(planner pomo-cube40, safpick train --variant pomo)"
+        )
     if not isinstance(payload, dict) or payload.get("format") != FORMAT_VERSION:
         raise ValueError(f"{path}: not a safpick pointer-network checkpoint (format {FORMAT_VERSION})")
     return payload
@@ -541,14 +552,14 @@ OVERRIDABLE = ("variant", "steps", "seed", "batch", "n")
 """Settings a resumed run takes from its checkpoint; only ``steps`` may change."""
 
 
-def read_config_file(path: Path | str) -> dict[str, object]:
-    """A TOML file of :class:`TrainConfig` keys; a missing, malformed or misspelt one is refused."""
+def read_config_file(path: Path | str, config_class: type = TrainConfig) -> dict[str, object]:
+    """A TOML file of ``config_class`` keys; a missing, malformed or misspelt one is refused."""
     text = read_user_text(Path(path), "training configuration")  # bounded: /dev/zero is refused
     try:
         values = tomllib.loads(text)
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise ValueError(f"{path}: malformed TOML: {exc}") from None
-    known = {f.name for f in fields(TrainConfig)}
+    known = {f.name for f in fields(config_class)}
     for key in values:
         if key not in known:
             raise ValueError(f"{path}: unknown key '{key}' (known: {', '.join(sorted(known))})")
@@ -561,20 +572,25 @@ def resolve_config(
     out: Path | str,
     resume: bool = False,
     device: str = "cpu",
+    config_class: type = TrainConfig,
+    load: Callable[[Path], dict] = load_checkpoint,
 ) -> TrainConfig:
     """The run's configuration: the file's settings, then the ``overrides`` that are not None; on
     ``resume`` the checkpoint's own settings, of which only ``steps`` may be changed.
+    ``config_class`` and ``load`` are another model's (planner.pomo.train) configuration and
+    checkpoint reader.
 
     Refuses, with a one-line ``ValueError`` naming the file or the option, a bad setting or device,
     and a resume without ``out/latest.pt`` or one whose settings contradict the checkpoint's.
     """
-    from_file = read_config_file(config_file) if config_file else {}
-    given = {k: v for k, v in overrides.items() if k in OVERRIDABLE and v is not None}
+    from_file = read_config_file(config_file, config_class) if config_file else {}
+    known = {f.name for f in fields(config_class)}
+    given = {k: v for k, v in overrides.items() if k in OVERRIDABLE and k in known and v is not None}
     values = {**from_file, **given}
     if resume:
-        values = _resumed_values(Path(out) / "latest.pt", values)
+        values = _resumed_values(Path(out) / "latest.pt", values, config_class, load)
     try:
-        config = TrainConfig(**values)
+        config = config_class(**values)
     except ValueError as exc:
         key = str(exc).split(" ", 1)[0]
         where = f"--{key} {given[key]}" if key in given else (str(config_file) if key in from_file else "")
@@ -584,13 +600,18 @@ def resolve_config(
     return config
 
 
-def _resumed_values(latest: Path, values: Mapping[str, object]) -> dict[str, object]:
+def _resumed_values(
+    latest: Path,
+    values: Mapping[str, object],
+    config_class: type = TrainConfig,
+    load: Callable[[Path], dict] = load_checkpoint,
+) -> dict[str, object]:
     """A resumed run's settings: its checkpoint's, with only ``steps`` taken from ``values`` (the
     file's and the options'); any other setting given must agree with the checkpoint's."""
     if not latest.exists():
         raise ValueError(f"--resume: {latest} does not exist")
-    saved = load_checkpoint(latest).get("train_config")
-    known = {f.name for f in fields(TrainConfig)}
+    saved = load(latest).get("train_config")
+    known = {f.name for f in fields(config_class)}
     if not isinstance(saved, dict) or set(saved) != known:
         raise ValueError(f"{latest}: its train_config is not a training configuration of this version")
     for key, value in values.items():

@@ -1,0 +1,90 @@
+"""Sequencing with the attention model trained POMO-style: multi-start x symmetries, greedy, sampling.
+
+The instance is mapped into the unit cube as for the pointer networks (planner.ptrnet.infer), the
+home being one more node; ``multistart`` (the default, POMO's inference) decodes greedily from
+``starts`` first nodes (every node by default) on each of ``symmetries`` of the cube's 48
+symmetric copies, and the cheapest tour under the instance's own objective is kept; ``polish``
+adds 2-opt and Or-opt over the instance's cost matrix.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from safpick.planner.pomo.model import instances, make_env
+from safpick.planner.pomo.params import POMO_CUBE40_ABOUT, PomoParams
+from safpick.planner.pomo.train import load_policy
+from safpick.planner.ptrnet.infer import SAMPLE_BATCH, NeuralTourPlanner, start_nodes
+from safpick.planner.ptrnet.symmetry import symmetric_copies
+
+
+def cached_policy(path: str) -> torch.nn.Module:
+    """The policy of a checkpoint, in eval mode; cached per file and modification time."""
+    resolved = Path(path).resolve()
+    stamp = resolved.stat().st_mtime_ns if resolved.exists() else 0
+    return _cached_policy(str(resolved), stamp)
+
+
+@lru_cache(maxsize=8)
+def _cached_policy(path: str, stamp: int) -> torch.nn.Module:
+    return load_policy(path)[1]
+
+
+class PomoPlanner(NeuralTourPlanner):
+    __doc__ = POMO_CUBE40_ABOUT
+    name = "pomo-cube40"
+    Params = PomoParams
+
+    def __init__(self, **params) -> None:
+        super().__init__(**params)
+        self.policy = cached_policy(self.params.checkpoint)
+
+    def _candidate_batches(self, points: torch.Tensor, rng: np.random.Generator) -> Iterator[torch.Tensor]:
+        """Tours (B, M) for unit-cube ``points`` (M, 3), about SAMPLE_BATCH rollouts at a time."""
+        p, env, n = self.params, make_env(), len(points)
+        if n == 1:  # nothing to decide; rl4co's decoders need a choice to make
+            yield torch.zeros((1, 1), dtype=torch.int64)
+            return
+        with torch.no_grad(), torch.random.fork_rng():
+            torch.manual_seed(int(rng.integers(0, 2**62)))  # rl4co samples from torch's generator
+            if p.decode == "greedy":
+                yield self._decode(env, points[None], "greedy")
+            elif p.decode == "sample":
+                for lo in range(0, p.samples, SAMPLE_BATCH):
+                    k = min(SAMPLE_BATCH, p.samples - lo)
+                    yield self._decode(env, points[None].expand(k, -1, -1), "sampling")
+            else:
+                starts = start_nodes(n, p.starts)
+                copies = symmetric_copies(points, p.symmetries)
+                per_pass = max(1, SAMPLE_BATCH // len(starts))
+                for lo in range(0, len(copies), per_pass):
+                    yield self._decode(env, copies[lo : lo + per_pass], "multistart_greedy", starts)
+
+    def _decode(
+        self, env, batch: torch.Tensor, decode_type: str, starts: torch.Tensor | None = None
+    ) -> torch.Tensor:
+        kwargs, keep = {}, None
+        if starts is not None:
+            if len(starts) == 1:  # rl4co decodes one start as no multi-start: ask for it twice
+                keep, starts = batch.shape[0], starts.repeat(2)
+            first = starts.repeat_interleave(batch.shape[0])
+
+            def select(td, env, num_starts):  # rl4co's layout: start-major, (starts x copies)
+                return first
+
+            kwargs = {"num_starts": len(starts), "select_start_nodes_fn": select}
+        out = self.policy(
+            env.reset(instances(batch)),
+            env,
+            phase="test",
+            decode_type=decode_type,
+            calc_reward=False,
+            return_actions=True,
+            **kwargs,
+        )
+        return out["actions"][:keep]

@@ -1,0 +1,138 @@
+"""The attention model trained POMO-style on rl4co (issue 18, item 4): training, resume, planner."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from safpick import planner
+from safpick.planner import PickInstance
+from safpick.planner.pomo import infer
+from safpick.planner.pomo.train import (
+    PomoTrainConfig,
+    export_weights,
+    load_checkpoint,
+    load_policy,
+    multistart_length,
+    new_state,
+    resume_state,
+    save,
+    train,
+    train_step,
+)
+from safpick.planner.ptrnet import infer as ptr_infer
+from safpick.planner.ptrnet.symmetry import symmetric_copies
+from safpick.planner.ptrnet.train import TrainConfig, validation_set
+from safpick.planner.ptrnet.train import load_checkpoint as load_ptrnet_checkpoint
+from safpick.planner.ptrnet.train import new_state as new_ptrnet_state
+from safpick.planner.ptrnet.train import save as save_ptrnet
+from safpick.planner.types import cycle_cost
+from safpick.sim.cli import main
+
+TINY = {
+    "n": 10,
+    "batch": 16,
+    "lr": 1e-3,
+    "embed_dim": 32,
+    "encoder_layers": 2,
+    "heads": 4,
+    "feedforward": 64,
+    "validation_size": 32,
+}
+
+
+def test_a_few_steps_lower_the_multistart_validation_length():
+    state = new_state(PomoTrainConfig(seed=0, **TINY))
+    validation = validation_set(32, 10)
+    before = multistart_length(state.policy, validation)
+    for _ in range(30):
+        train_step(state)
+    assert multistart_length(state.policy, validation) < before
+
+
+def test_a_resumed_run_continues_bit_for_bit(tmp_path):
+    config = {**TINY, "validate_every": 3, "checkpoint_every": 3}
+    whole = train(PomoTrainConfig(steps=6, **config), tmp_path / "whole", progress=False)
+    train(PomoTrainConfig(steps=3, **config), tmp_path / "split", progress=False)
+    resumed = train(PomoTrainConfig(steps=6, **config), tmp_path / "split", resume=True, progress=False)
+    assert [r.get("validation_length") for r in whole.history] == [
+        r.get("validation_length") for r in resumed.history
+    ]
+    for a, b in zip(whole.policy.state_dict().values(), resumed.policy.state_dict().values(), strict=True):
+        assert torch.equal(a, b)
+    log = (tmp_path / "split" / "log.csv").read_text().splitlines()
+    assert len(log) == 7 and log[0].startswith("step,reward,best_of_starts")
+    assert (tmp_path / "split" / "curves.png").stat().st_size > 0
+
+
+def test_exported_weights_decode_the_same_but_do_not_resume(tmp_path):
+    state = new_state(PomoTrainConfig(**TINY))
+    train_step(state)
+    save(state, tmp_path / "latest.pt")
+    export_weights(tmp_path / "latest.pt", tmp_path / "model.pt")
+    assert "optimizer" not in load_checkpoint(tmp_path / "model.pt")
+    points = validation_set(8, 10)
+    lengths = [multistart_length(load_policy(tmp_path / f)[1], points) for f in ("latest.pt", "model.pt")]
+    assert lengths[0] == lengths[1] == multistart_length(state.policy, points)
+    with pytest.raises(ValueError, match="exported weights only and cannot be resumed"):
+        resume_state(tmp_path / "model.pt")
+
+
+def test_a_pointer_network_checkpoint_and_this_one_refuse_each_other(tmp_path):
+    save_ptrnet(new_ptrnet_state(TrainConfig(variant="gat", hidden=32, heads=4, n=10)), tmp_path / "gat.pt")
+    save(new_state(PomoTrainConfig(**TINY)), tmp_path / "pomo.pt")
+    with pytest.raises(
+        ValueError, match=r"gat\.pt: not an attention-model \(POMO\) checkpoint .*variant 'gat'"
+    ):
+        planner.get("pomo-cube40", checkpoint=str(tmp_path / "gat.pt"))
+    with pytest.raises(ValueError, match=r"pomo\.pt: an attention-model \(POMO\) checkpoint, not a pointer"):
+        load_ptrnet_checkpoint(tmp_path / "pomo.pt")
+    with pytest.raises(ValueError, match="an attention-model"):
+        planner.get("ac-rl-ptrnet", checkpoint=str(tmp_path / "pomo.pt"))
+
+
+def test_the_train_command_refuses_to_resume_another_models_run(tmp_path, capsys):
+    save_ptrnet(
+        new_ptrnet_state(TrainConfig(variant="full", hidden=32, heads=4, n=10)), tmp_path / "latest.pt"
+    )
+    code = main(["train", "--variant", "pomo", "--resume", "--out", str(tmp_path), "--steps", "5"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "not an attention-model (POMO) checkpoint" in err[0]
+
+
+def _tiny_model(tmp_path) -> str:
+    state = new_state(PomoTrainConfig(**TINY))
+    for _ in range(3):
+        train_step(state)
+    save(state, tmp_path / "model.pt")
+    return str(tmp_path / "model.pt")
+
+
+def test_multistart_returns_the_best_of_its_starts(tmp_path):
+    path = _tiny_model(tmp_path)
+    instance = PickInstance(np.random.default_rng(3).random((11, 3)), home=np.zeros(3))
+    solver = planner.get("pomo-cube40", checkpoint=path, starts=5, symmetries=3)
+    result = solver.solve(instance, seed=0)
+    coords = torch.from_numpy(ptr_infer.unit_cube(np.vstack([instance.home, instance.points]))).float()
+    matrix, env = instance.cycle_matrix, infer.make_env()
+    alone = []
+    for copy in symmetric_copies(coords, 3):
+        for start in ptr_infer.start_nodes(12, 5):
+            with torch.no_grad():
+                tour = solver._decode(env, copy[None], "multistart_greedy", start[None])[0]
+            assert int(tour[0]) == int(start)
+            cycle = solver._to_cycles(tour.numpy()[None], instance, matrix, instance.point_offset)[0]
+            alone.append(cycle_cost(matrix, cycle))
+    assert result.evaluations == 15 and result.cost == pytest.approx(min(alone), rel=1e-12)
+
+
+@pytest.mark.parametrize("decode", ["greedy", "sample", "multistart"])
+def test_every_decoding_gives_a_tour_for_every_size_and_the_same_one_per_seed(tmp_path, decode):
+    path = _tiny_model(tmp_path)
+    for n in (1, 2, 3, 7, 25):
+        instance = PickInstance(np.random.default_rng(n).random((n, 3)), home=np.zeros(3))
+        solver = planner.get("pomo-cube40", checkpoint=path, decode=decode, samples=20, symmetries=2)
+        first, again = solver.solve(instance, seed=4), solver.solve(instance, seed=4)
+        assert sorted(first.tour.tolist()) == list(range(n))
+        assert first.tour.tolist() == again.tour.tolist()
