@@ -403,6 +403,26 @@ def _write_run_replay(path: str, result: StopRun) -> float | None:
     return time.perf_counter() - start
 
 
+def _field_training_data(config, out: Path) -> tuple[float, dict]:
+    """A field run's training stops (cached in OUT/pool.npz), held-out stops and LKH's mean cost
+    on them under the run's objective."""
+    from safpick.planner.pomo.stops import TrainingStops
+    from safpick.planner.pomo.train import ValidationStops
+    from safpick.sim import stop_pool
+
+    print(f"drawing the training stops ({config.pool_fields} fields of each field scenario) ...")
+    pool = stop_pool.training_pool(config.pool_fields, out / "pool.npz")
+    held_out = stop_pool.held_out_pool(config.validation_size)
+    print(
+        f"{pool.stops} training stops; scoring {held_out.stops} held-out stops with LKH "
+        f"({config.objective}) ..."
+    )
+    reference = stop_pool.reference_cost(held_out, config.objective)
+    seen = TrainingStops.of(held_out.coords, held_out.time)
+    validation = ValidationStops(seen.points, seen.time if config.objective == "time" else None)
+    return reference, {"stops": TrainingStops.of(pool.coords, pool.time), "validation": validation}
+
+
 def cmd_train(args: argparse.Namespace) -> int:
     from safpick import planner
 
@@ -417,6 +437,9 @@ def cmd_train(args: argparse.Namespace) -> int:
     out = Path(args.out)
     overrides = {key: getattr(args, key) for key in trainer.OVERRIDABLE}
     pomo = args.variant == "pomo"
+    for option in ("distribution", "objective"):
+        if getattr(args, option) is not None and not pomo:
+            raise UserError(f"--{option}: a setting of the attention model (--variant pomo) only")
     if pomo:  # the attention model: its own configuration and checkpoints, the same options
         from safpick.planner.pomo import train as pomo_trainer
 
@@ -436,8 +459,12 @@ def cmd_train(args: argparse.Namespace) -> int:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise UserError(f"--out {args.out}: cannot create it ({exc.strerror})") from None
-    print(f"scoring the validation set ({config.validation_size} instances, n = {config.n}) with LKH ...")
-    reference = trainer.validation_reference(config)
+    field_data = {}
+    if pomo and config.distribution == "field":
+        reference, field_data = _field_training_data(config, out)
+    else:
+        print(f"scoring the validation set ({config.validation_size} instances, n = {config.n}) with LKH ...")
+        reference = trainer.validation_reference(config)
     train = pomo_trainer.train if pomo else trainer.train
     try:
         state = train(
@@ -447,6 +474,7 @@ def cmd_train(args: argparse.Namespace) -> int:
             reference_length=reference,
             device=args.device,
             threads=args.threads,
+            **field_data,
         )
     except ValueError as exc:
         raise UserError(str(exc)) from None
@@ -1012,6 +1040,12 @@ def _add_train(sub) -> None:
     train.add_argument("--steps", type=int, help="total training steps (default 20000)")
     train.add_argument("--batch", type=int, help="instances per step (default 256; pomo 64)")
     train.add_argument("--n", type=int, help="points per training instance (default 40)")
+    train.add_argument(
+        "--distribution",
+        choices=["uniform", "field"],
+        help="pomo: unit-cube points or the bench's field stops",
+    )
+    train.add_argument("--objective", choices=["length", "time"], help="pomo: reward on length or on time")
     train.add_argument("--device", choices=["cpu", "cuda"], default="cpu", help="where torch trains")
     train.add_argument("--threads", type=int, help="torch CPU threads (default: torch's choice)")
     train.add_argument("--seed", type=int, help="training seed (default 0)")

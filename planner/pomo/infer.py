@@ -18,21 +18,26 @@ import torch
 
 from safpick.planner.pomo.model import instances, make_env
 from safpick.planner.pomo.params import POMO_CUBE40_ABOUT, PomoParams
+from safpick.planner.pomo.stops import UPRIGHT_SYMMETRIES
 from safpick.planner.pomo.train import load_policy
 from safpick.planner.ptrnet.infer import SAMPLE_BATCH, NeuralTourPlanner, start_nodes
 from safpick.planner.ptrnet.symmetry import symmetric_copies
 
 
-def cached_policy(path: str) -> torch.nn.Module:
-    """The policy of a checkpoint, in eval mode; cached per file and modification time."""
+def cached_policy(path: str) -> tuple[torch.nn.Module, tuple[int, ...] | None]:
+    """The policy of a checkpoint, in eval mode, and its symmetry group; cached per file and
+    modification time."""
     resolved = Path(path).resolve()
     stamp = resolved.stat().st_mtime_ns if resolved.exists() else 0
     return _cached_policy(str(resolved), stamp)
 
 
 @lru_cache(maxsize=8)
-def _cached_policy(path: str, stamp: int) -> torch.nn.Module:
-    return load_policy(path)[1]
+def _cached_policy(path: str, stamp: int) -> tuple[torch.nn.Module, tuple[int, ...] | None]:
+    """The policy and the symmetries it was trained under: all 48 for unit-cube points (None), the
+    8 upright ones for field stops (their vertical is not a symmetry)."""
+    config, policy, _ = load_policy(path)
+    return policy, (UPRIGHT_SYMMETRIES if config.distribution == "field" else None)
 
 
 class PomoPlanner(NeuralTourPlanner):
@@ -42,7 +47,12 @@ class PomoPlanner(NeuralTourPlanner):
 
     def __init__(self, **params) -> None:
         super().__init__(**params)
-        self.policy = cached_policy(self.params.checkpoint)
+        self.policy, self.symmetry_group = cached_policy(self.params.checkpoint)
+        if self.symmetry_group is not None and self.params.symmetries > len(self.symmetry_group):
+            raise ValueError(
+                f"{self.name}: symmetries must lie in 1..{len(self.symmetry_group)} for a model trained on "
+                f"field stops (the upright symmetries), got {self.params.symmetries}"
+            )
 
     def _candidate_batches(self, points: torch.Tensor, rng: np.random.Generator) -> Iterator[torch.Tensor]:
         """Tours (B, M) for unit-cube ``points`` (M, 3), about SAMPLE_BATCH rollouts at a time."""
@@ -60,7 +70,7 @@ class PomoPlanner(NeuralTourPlanner):
                     yield self._decode(env, points[None].expand(k, -1, -1), "sampling")
             else:
                 starts = start_nodes(n, p.starts)
-                copies = symmetric_copies(points, p.symmetries)
+                copies = symmetric_copies(points, p.symmetries, self.symmetry_group)
                 per_pass = max(1, SAMPLE_BATCH // len(starts))
                 for lo in range(0, len(copies), per_pass):
                     yield self._decode(env, copies[lo : lo + per_pass], "multistart_greedy", starts)

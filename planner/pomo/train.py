@@ -29,9 +29,10 @@ from pathlib import Path
 
 import torch
 from rl4co.models import POMO
-from rl4co.utils.ops import unbatchify
+from rl4co.utils.ops import batchify, unbatchify
 
 from safpick.planner.pomo.model import PolicyConfig, instances, make_env, make_policy
+from safpick.planner.pomo.stops import TrainingStops, matrix_tour_cost
 from safpick.planner.ptrnet.train import (
     plot_log,
     resolve_device,
@@ -41,6 +42,7 @@ from safpick.planner.ptrnet.train import (
 )
 
 FORMAT = "safpick-pomo/1"
+DISTRIBUTIONS = ("uniform", "field")
 
 RANGES: dict[str, tuple[float, float]] = {
     "n": (2, 1000),
@@ -52,6 +54,7 @@ RANGES: dict[str, tuple[float, float]] = {
     "validate_every": (1, 10**8),
     "checkpoint_every": (1, 10**8),
     "seed": (0, 2**63 - 1),
+    "pool_fields": (1, 100_000),
 }
 """Valid range of each number of a POMO training configuration (both ends included)."""
 
@@ -71,6 +74,12 @@ class PomoTrainConfig:
     encoder_layers: int = 6
     heads: int = 8
     feedforward: int = 512
+    distribution: str = "uniform"
+    """'uniform' (unit-cube points, n each) or 'field' (the bench's field stops, planner.pomo.stops)."""
+    objective: str = "length"
+    """'length' (tour length) or 'time' (the time objective's matrix; field stops only)."""
+    pool_fields: int = 2000
+    """Field distribution: seeded fields of each field scenario the training stops come from."""
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -84,6 +93,12 @@ class PomoTrainConfig:
                 raise ValueError(f"{key} must lie in [{low!r}, {high!r}], got {value!r}")
         if self.lr <= 0:
             raise ValueError(f"lr must be > 0, got {self.lr!r}")
+        if self.distribution not in DISTRIBUTIONS:
+            raise ValueError(f"distribution must be one of {DISTRIBUTIONS}, got {self.distribution!r}")
+        if self.objective not in ("length", "time"):
+            raise ValueError(f"objective must be 'length' or 'time', got {self.objective!r}")
+        if self.objective == "time" and self.distribution != "field":
+            raise ValueError("objective 'time' needs distribution = 'field' (a time matrix for each stop)")
         self.policy_config()  # its own checks, named
 
     def policy_config(self) -> PolicyConfig:
@@ -103,6 +118,8 @@ class PomoState:
     """The training instances' generator (CPU: the same batches on any device); the rollouts sample
     from torch's global generator on the model's device."""
     device: torch.device = field(default_factory=lambda: torch.device("cpu"))
+    stops: TrainingStops | None = None
+    """The field stops a ``distribution = 'field'`` run draws from."""
     step: int = 0
     best_validation: float = math.inf
     history: list[dict] = field(default_factory=list)
@@ -112,7 +129,7 @@ class PomoState:
         return self.model.policy
 
 
-def new_state(config: PomoTrainConfig, device: str = "cpu") -> PomoState:
+def new_state(config: PomoTrainConfig, device: str = "cpu", stops: TrainingStops | None = None) -> PomoState:
     dev = resolve_device(device)
     torch.manual_seed(config.seed)  # the weights' initialisation, then the rollouts' sampling
     env = make_env()
@@ -122,17 +139,28 @@ def new_state(config: PomoTrainConfig, device: str = "cpu") -> PomoState:
     model.policy.to(dev)
     optimizer = torch.optim.Adam(model.policy.parameters(), lr=config.lr, weight_decay=config.weight_decay)
     generator = torch.Generator().manual_seed(config.seed)
-    return PomoState(config, model, optimizer, generator, dev)
+    if (config.distribution == "field") != (stops is not None):
+        raise ValueError(
+            f"distribution {config.distribution!r} with{'out' if stops is None else ''} field stops"
+        )
+    return PomoState(config, model, optimizer, generator, dev, stops)
 
 
 def train_step(state: PomoState) -> dict[str, float]:
     c = state.config
     state.policy.train()
-    batch = instances(torch.rand(c.batch, c.n, 3, generator=state.generator).to(state.device))
+    if state.stops is None:
+        points, matrices = torch.rand(c.batch, c.n, 3, generator=state.generator), None
+    else:
+        points, matrices = state.stops.draw(c.batch, state.generator)
+    n = points.shape[1]
+    batch = instances(points.to(state.device))
     td = state.model.env.reset(batch)
-    out = state.policy(td, state.model.env, phase="train", num_starts=c.n)
-    reward = unbatchify(out["reward"], c.n)  # (batch, starts)
-    log_likelihood = unbatchify(out["log_likelihood"], c.n)
+    out = state.policy(td, state.model.env, phase="train", num_starts=n)
+    if c.objective == "time":  # the stop's own time matrix prices each rollout
+        out["reward"] = -matrix_tour_cost(batchify(matrices.to(state.device), n), out["actions"])
+    reward = unbatchify(out["reward"], n)  # (batch, starts)
+    log_likelihood = unbatchify(out["log_likelihood"], n)
     state.model.calculate_loss(td, batch, out, reward, log_likelihood)
     state.optimizer.zero_grad()
     out["loss"].backward()
@@ -142,14 +170,46 @@ def train_step(state: PomoState) -> dict[str, float]:
 
 
 @torch.no_grad()
-def multistart_length(policy: torch.nn.Module, points: torch.Tensor) -> float:
-    """Mean over instances of the shortest greedy tour from every first node."""
+def multistart_cost(
+    policy: torch.nn.Module, points: torch.Tensor, matrices: torch.Tensor | None = None
+) -> torch.Tensor:
+    """Each instance's cheapest greedy tour from every first node (B,): its length over ``points``
+    (B, n, 3), or its cost over ``matrices`` (B, n, n) when given."""
     policy.eval()
     env = make_env()
     n = points.shape[1]
-    points = points.to(next(policy.parameters()).device)
-    out = policy(env.reset(instances(points)), env, phase="test", num_starts=n, return_actions=False)
-    return float(-unbatchify(out["reward"], n).max(dim=1).values.mean())
+    device = next(policy.parameters()).device
+    if n == 1:
+        return torch.zeros(len(points))
+    out = policy(
+        env.reset(instances(points.to(device))), env, phase="test", num_starts=n, return_actions=True
+    )
+    reward = (
+        out["reward"]
+        if matrices is None
+        else -matrix_tour_cost(batchify(matrices.to(device), n), out["actions"])
+    )
+    return -unbatchify(reward, n).max(dim=1).values.cpu()
+
+
+def multistart_length(policy: torch.nn.Module, points: torch.Tensor) -> float:
+    """Mean over instances of the shortest greedy tour from every first node."""
+    return float(multistart_cost(policy, points).mean())
+
+
+@dataclass
+class ValidationStops:
+    """Held-out field stops by node count: points (k, n, 3) and, for the time objective, matrices."""
+
+    points: dict[int, torch.Tensor]
+    matrices: dict[int, torch.Tensor] | None
+
+    def mean_cost(self, policy: torch.nn.Module) -> float:
+        costs = [
+            multistart_cost(policy, p, None if self.matrices is None else self.matrices[n])
+            for n, p in self.points.items()
+        ]
+        return float(torch.cat(costs).mean())
 
 
 def checkpoint_payload(state: PomoState, weights_only: bool = False) -> dict:
@@ -233,11 +293,11 @@ def export_weights(source: Path | str, target: Path | str) -> None:
     write_whole(Path(target), lambda tmp: torch.save(weights, tmp))
 
 
-def resume_state(path: Path, device: str = "cpu") -> PomoState:
+def resume_state(path: Path, device: str = "cpu", stops: TrainingStops | None = None) -> PomoState:
     payload = load_checkpoint(path)
     if "optimizer" not in payload:
         raise ValueError(f"{path}: holds exported weights only and cannot be resumed")
-    state = new_state(config_of(payload, path), device)
+    state = new_state(config_of(payload, path), device, stops)
     try:
         state.policy.load_state_dict(payload["policy"])
         state.optimizer.load_state_dict(payload["optimizer"])
@@ -271,17 +331,24 @@ def train(
     progress: bool = True,
     threads: int | None = None,
     device: str = "cpu",
+    stops: TrainingStops | None = None,
+    validation: ValidationStops | None = None,
 ) -> PomoState:
     """Train to ``config.steps`` steps, checkpointing into ``out`` (``latest.pt``, ``best.pt`` on the
-    best validation length, ``log.csv``, ``curves.png``); returns the final state."""
+    best validation length, ``log.csv``, ``curves.png``); returns the final state. A field run
+    takes its training ``stops`` and held-out ``validation`` stops from the caller (sim.stop_pool);
+    a uniform one validates on the pointer networks' validation set."""
     if threads:
         torch.set_num_threads(threads)
     out = Path(out)
     latest = out / "latest.pt"
-    state = resume_state(latest, device) if resume and latest.exists() else new_state(config, device)
+    fresh = not (resume and latest.exists())
+    state = new_state(config, device, stops) if fresh else resume_state(latest, device, stops)
     if resume and state.config.steps != config.steps:
         state.config = PomoTrainConfig(**{**asdict(state.config), "steps": config.steps})
-    validation = validation_set(state.config.validation_size, state.config.n)
+    if validation is None:
+        points = validation_set(state.config.validation_size, state.config.n)
+        validation = ValidationStops({state.config.n: points}, None)
     from tqdm import tqdm
 
     out.mkdir(parents=True, exist_ok=True)
@@ -299,7 +366,7 @@ def train(
             metrics = train_step(state)
             row = {"step": state.step, **metrics, "seconds_per_step": time.perf_counter() - tic}
             if state.step % state.config.validate_every == 0 or state.step == state.config.steps:
-                length = multistart_length(state.policy, validation)
+                length = validation.mean_cost(state.policy)
                 row["validation_length"] = length
                 row["validation_gap"] = length / reference_length - 1 if reference_length else math.nan
                 if length < state.best_validation:

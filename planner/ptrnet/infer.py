@@ -26,6 +26,7 @@ import torch
 from safpick.planner.base import CycleAnswer, CyclePlanner
 from safpick.planner.budget import Work
 from safpick.planner.local_search import local_search
+from safpick.planner.normalise import unit_cube
 from safpick.planner.ptrnet.model import ActorConfig, PointerActor
 from safpick.planner.ptrnet.params import (  # noqa: F401  (re-exported: where callers found them)
     AC_RL_PTRNET_ABOUT,
@@ -70,12 +71,6 @@ def start_nodes(nodes: int, starts: int | None) -> torch.Tensor:
 
 SAMPLE_BATCH = 1024
 """Tours sampled in one forward pass: 1024 at 1000 nodes hold about 4 GB."""
-
-
-def unit_cube(coords: np.ndarray) -> np.ndarray:
-    low = coords.min(axis=0)
-    side = float((coords.max(axis=0) - low).max())
-    return (coords - low) / (side if side > 0 else 1.0)
 
 
 class NeuralTourPlanner(CyclePlanner):

@@ -21,12 +21,15 @@ CUBE_SYMMETRIES: tuple[tuple[tuple[int, int, int], tuple[bool, bool, bool]], ...
 """(axis order, reflected axes) of each symmetry; the identity first."""
 
 
-def symmetric_copies(points: torch.Tensor, count: int) -> torch.Tensor:
-    """The first ``count`` symmetric copies of unit-cube ``points`` (N, 3): (count, N, 3)."""
-    if not 1 <= count <= len(CUBE_SYMMETRIES):
-        raise ValueError(f"symmetries must lie in 1..{len(CUBE_SYMMETRIES)}, got {count!r}")
+def symmetric_copies(points: torch.Tensor, count: int, group: tuple[int, ...] | None = None) -> torch.Tensor:
+    """The first ``count`` symmetric copies of unit-cube ``points`` (N, 3): (count, N, 3), of the
+    cube's 48 in order, or of ``group`` (indices into CUBE_SYMMETRIES, the identity first)."""
+    group = tuple(range(len(CUBE_SYMMETRIES))) if group is None else group
+    if not 1 <= count <= len(group):
+        raise ValueError(f"symmetries must lie in 1..{len(group)}, got {count!r}")
     copies = []
-    for axes, flips in CUBE_SYMMETRIES[:count]:
+    for index in group[:count]:
+        axes, flips = CUBE_SYMMETRIES[index]
         copy = points[:, list(axes)]
         reflect = torch.tensor(flips)
         copies.append(torch.where(reflect, 1.0 - copy, copy))

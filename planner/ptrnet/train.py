@@ -547,9 +547,9 @@ def validation_reference(config: TrainConfig) -> float:
     return lkh_reference(validation_set(config.validation_size, config.n))
 
 
-OVERRIDABLE = ("variant", "steps", "seed", "batch", "n")
-"""Settings given on the command line (``safpick train --steps`` ...) over the config file's."""
-"""Settings a resumed run takes from its checkpoint; only ``steps`` may change."""
+OVERRIDABLE = ("variant", "steps", "seed", "batch", "n", "distribution", "objective")
+"""Settings given on the command line (``safpick train --steps`` ...) over the config file's; a
+model without one of them (the pointer networks have no ``distribution``) is refused by the CLI."""
 
 
 def read_config_file(path: Path | str, config_class: type = TrainConfig) -> dict[str, object]:
@@ -612,7 +612,8 @@ def _resumed_values(
         raise ValueError(f"--resume: {latest} does not exist")
     saved = load(latest).get("train_config")
     known = {f.name for f in fields(config_class)}
-    if not isinstance(saved, dict) or set(saved) != known:
+    # A setting added since the run began is absent from its checkpoint: the class default holds.
+    if not isinstance(saved, dict) or not set(saved) <= known:
         raise ValueError(f"{latest}: its train_config is not a training configuration of this version")
     for key, value in values.items():
         if key != "steps" and value != saved[key]:

@@ -1,0 +1,114 @@
+"""Training on the bench's own field stops and on time (issue 18, item 3)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+import torch
+
+from safpick.planner.normalise import unit_cube, unit_cube_batch
+from safpick.planner.pomo.stops import UPRIGHT_SYMMETRIES, TrainingStops, matrix_tour_cost, upright_turn
+from safpick.planner.pomo.train import PomoTrainConfig, ValidationStops, new_state, train_step
+from safpick.planner.ptrnet.symmetry import CUBE_SYMMETRIES
+from safpick.planner.types import cycle_cost
+from safpick.sim import scenario as scenario_files
+from safpick.sim.cell import make_field, make_stops
+from safpick.sim.cli import main
+from safpick.sim.instance import stop_problem
+from safpick.sim.motion import planning_time_matrix
+from safpick.sim.stop_pool import POOL_SCENARIOS, TRAINING_SEED_BASE, StopPool, build_pool, reference_cost
+
+
+@pytest.fixture(scope="module")
+def pool():
+    return build_pool([scenario_files.load(n) for n in POOL_SCENARIOS], 3, TRAINING_SEED_BASE)
+
+
+def _cartesian(name: str):
+    s = scenario_files.load(name)
+    return dataclasses.replace(s, motion=dataclasses.replace(s.motion, timing="cartesian"))
+
+
+def test_a_pool_holds_each_stop_as_the_planner_sees_it(pool, tmp_path):
+    first = _cartesian(POOL_SCENARIOS[0]).with_seed(TRAINING_SEED_BASE)
+    field_ = make_field(first)
+    stops = [s for s in make_stops(first, field_) if len(s.reachable) >= 2]
+    assert pool.stops == sum(len(c) for c in pool.coords.values()) and pool.stops > len(stops)
+    for stop in stops:
+        instance = stop_problem(first, field_, stop, objective="time").instance
+        n = len(instance.points) + 1
+        row = np.flatnonzero((pool.source[n] == [0, TRAINING_SEED_BASE, stop.index]).all(axis=1))
+        assert len(row) == 1
+        assert np.allclose(pool.coords[n][row[0]], np.vstack([instance.home, instance.points]), atol=1e-6)
+        assert np.allclose(pool.time[n][row[0]], instance.cost_matrix, atol=1e-5)
+    pool.save(tmp_path / "pool.npz")
+    again = StopPool.load(tmp_path / "pool.npz")
+    assert again.stops == pool.stops and again.fields == 3 and again.seed_base == TRAINING_SEED_BASE
+    assert all(np.array_equal(again.time[n], pool.time[n]) for n in pool.time)
+    (tmp_path / "bad.npz").write_bytes(b"not a pool")
+    with pytest.raises(ValueError, match=r"bad\.npz: not a stop pool"):
+        StopPool.load(tmp_path / "bad.npz")
+
+
+def test_the_upright_symmetries_keep_a_stops_time_matrix(pool):
+    assert len(UPRIGHT_SYMMETRIES) == 8 and UPRIGHT_SYMMETRIES[0] == 0
+    assert all(CUBE_SYMMETRIES[i][0][2] == 2 and not CUBE_SYMMETRIES[i][1][2] for i in UPRIGHT_SYMMETRIES)
+    motion = _cartesian(POOL_SCENARIOS[0]).motion
+    n = max(pool.coords, key=lambda k: len(pool.coords[k]))
+    metres = pool.coords[n][0].astype(np.float64)
+    low, side = metres.min(axis=0), (metres.max(axis=0) - metres.min(axis=0)).max()
+    unit = torch.from_numpy(unit_cube(metres)).float()
+    for k in range(8):
+        turned = upright_turn(unit[None], torch.tensor([k]))[0].double().numpy() * side + low
+        again = planning_time_matrix(turned[1:], turned[0], motion)
+        assert np.allclose(again, pool.time[n][0], atol=1e-5), k
+
+
+def test_batches_share_a_size_and_price_tours_by_their_own_matrix(pool):
+    stops = TrainingStops.of(pool.coords, pool.time)
+    assert stops.count == pool.stops
+    points, matrices = stops.draw(16, torch.Generator().manual_seed(0))
+    again, _ = stops.draw(16, torch.Generator().manual_seed(0))
+    assert (
+        torch.equal(points, again) and points.shape[0] == 16 and matrices.shape[1:] == (points.shape[1],) * 2
+    )
+    assert points.min() >= 0 and points.max() <= 1
+    tours = torch.stack(
+        [torch.randperm(points.shape[1], generator=torch.Generator().manual_seed(k)) for k in range(16)]
+    )
+    costs = matrix_tour_cost(matrices, tours)
+    for m, t, c in zip(matrices, tours, costs, strict=True):
+        assert float(c) == pytest.approx(cycle_cost(m.double().numpy(), t.numpy()), rel=1e-5)
+
+
+def test_unit_cube_batch_maps_each_stop_as_the_planner_does(pool):
+    n = next(iter(pool.coords))
+    coords = pool.coords[n].astype(np.float64)
+    assert np.allclose(unit_cube_batch(coords), np.stack([unit_cube(c) for c in coords]))
+
+
+@pytest.mark.parametrize("objective", ["length", "time"])
+def test_a_few_steps_on_field_stops_lower_the_held_out_cost(pool, objective):
+    tiny = {"embed_dim": 32, "encoder_layers": 2, "heads": 4, "feedforward": 64, "batch": 8, "lr": 1e-3}
+    config = PomoTrainConfig(distribution="field", objective=objective, seed=0, **tiny)
+    stops = TrainingStops.of(pool.coords, pool.time)
+    state = new_state(config, stops=stops)
+    held_out = ValidationStops(stops.points, stops.time if objective == "time" else None)
+    before = held_out.mean_cost(state.policy)
+    for _ in range(15):
+        train_step(state)
+    after = held_out.mean_cost(state.policy)
+    assert after < before
+    assert reference_cost(pool, objective) < after  # LKH, on the same stops and objective
+
+
+def test_field_settings_are_refused_where_they_do_not_apply(tmp_path, capsys):
+    with pytest.raises(ValueError, match="objective 'time' needs distribution = 'field'"):
+        PomoTrainConfig(objective="time")
+    with pytest.raises(ValueError, match="distribution 'field' without field stops"):
+        new_state(PomoTrainConfig(distribution="field"))
+    code = main(["train", "--variant", "full", "--distribution", "field", "--out", str(tmp_path / "x")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "--distribution: a setting of the attention model" in err[0]
