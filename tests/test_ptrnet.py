@@ -39,6 +39,22 @@ def test_short_training_lowers_the_validation_length(variant):
     assert after < before
 
 
+def test_the_shared_baseline_trains_without_its_critic():
+    # Kool et al. 2019's leave-one-out baseline over 8 tours per instance, as a documented option.
+    state = new_state(TrainConfig(variant="full", seed=3, baseline="shared", shared_rollouts=8, **TINY))
+    critic_before = [p.clone() for p in state.critic.parameters()]
+    validation = validation_set(64, 10)
+    before = greedy_length(state.actor, validation)
+    for _ in range(40):
+        metrics = train_step(state)
+    assert greedy_length(state.actor, validation) < before and np.isnan(metrics["critic_loss"])
+    assert all(torch.equal(a, b) for a, b in zip(critic_before, state.critic.parameters(), strict=True))
+    with pytest.raises(ValueError, match=r"batch \(60\) must be a multiple of shared_rollouts \(8\)"):
+        TrainConfig(baseline="shared", batch=60)
+    with pytest.raises(ValueError, match="baseline must be 'critic' or 'shared'"):
+        TrainConfig(baseline="rollout")
+
+
 @pytest.mark.parametrize("attention", ["bahdanau", "dema", "gat", "emsa", "sea"])
 def test_decoding_gives_permutations_for_every_size(attention):
     torch.manual_seed(1)

@@ -66,6 +66,7 @@ TRAIN_RANGES: dict[str, tuple[float, float]] = {
     "validate_every": (1, 10**8),
     "checkpoint_every": (1, 10**8),
     "seed": (0, 2**63 - 1),
+    "shared_rollouts": (2, 65536),
 }
 """Valid range of each number of a training configuration (both ends included)."""
 
@@ -84,6 +85,12 @@ class TrainConfig:
     hidden: int = 128
     heads: int = 8
     prune_group: str = "C"
+    baseline: str = "critic"
+    """The REINFORCE baseline: 'critic' (the paper's, Eq. 13-16) or 'shared' (Kool et al. 2019's
+    leave-one-out mean of ``shared_rollouts`` tours sampled per instance; no critic step)."""
+    shared_rollouts: int = 8
+    """With the shared baseline: tours sampled per instance (``batch`` counts tours, so a step
+    costs the same as the critic's; batch / shared_rollouts instances)."""
     validation_size: int = 256
     validate_every: int = 200
     checkpoint_every: int = 200
@@ -101,6 +108,13 @@ class TrainConfig:
             raise ValueError(f"variant must be one of {VARIANTS}, got {self.variant!r}")
         if self.reward not in ("euclidean", "squared"):
             raise ValueError(f"reward must be 'euclidean' or 'squared', got {self.reward!r}")
+        if self.baseline not in ("critic", "shared"):
+            raise ValueError(f"baseline must be 'critic' or 'shared', got {self.baseline!r}")
+        if self.baseline == "shared" and self.batch % self.shared_rollouts:
+            raise ValueError(
+                f"batch ({self.batch}) must be a multiple of shared_rollouts ({self.shared_rollouts}) "
+                "with the shared baseline"
+            )
         for key, (low, high) in TRAIN_RANGES.items():
             value = getattr(self, key)
             if not low <= value <= high:  # NaN fails; a huge int compares where isfinite overflows
@@ -213,30 +227,40 @@ def train_step(state: TrainState) -> dict[str, float]:
     c = state.config
     state.actor.train()
     state.critic.train()
-    points = torch.rand(c.batch, c.n, 3, generator=state.generator).to(state.device)
+    shared = c.baseline == "shared"
+    count = c.batch // c.shared_rollouts if shared else c.batch
+    points = torch.rand(count, c.n, 3, generator=state.generator).to(state.device)
+    if shared:  # each instance's rollouts side by side: (instance, rollout) flattened
+        points = points.repeat_interleave(c.shared_rollouts, dim=0)
     tours, logp = state.actor(points, decode="sample", generator=state.sample_generator)
     cost = tour_lengths(points, tours, squared=c.reward == "squared")
-    value = state.critic(points)
-    advantage = (cost - value).detach()  # cost = -R, so this is -(R - V)
+    if shared:
+        per = cost.view(count, c.shared_rollouts)
+        others = (per.sum(dim=1, keepdim=True) - per) / (c.shared_rollouts - 1)  # leave-one-out mean
+        advantage, critic_loss = (per - others).reshape(-1).detach(), None
+    else:
+        value = state.critic(points)
+        advantage = (cost - value).detach()  # cost = -R, so this is -(R - V)
+        critic_loss = torch.nn.functional.mse_loss(value, cost)
     actor_loss = (advantage * logp).mean()
-    critic_loss = torch.nn.functional.mse_loss(value, cost)
     state.actor_opt.zero_grad()
     actor_loss.backward()
     torch.nn.utils.clip_grad_norm_(state.actor.parameters(), c.grad_clip)
     state.actor_opt.step()
     if state.pruner is not None:
         state.pruner.apply()
-    state.critic_opt.zero_grad()
-    critic_loss.backward()
-    torch.nn.utils.clip_grad_norm_(state.critic.parameters(), c.grad_clip)
-    state.critic_opt.step()
+    if critic_loss is not None:
+        state.critic_opt.zero_grad()
+        critic_loss.backward()
+        torch.nn.utils.clip_grad_norm_(state.critic.parameters(), c.grad_clip)
+        state.critic_opt.step()
+        state.critic_sched.step()  # an untrained critic's schedule stays where it is
     state.actor_sched.step()
-    state.critic_sched.step()
     state.step += 1
     euclid = tour_lengths(points, tours) if c.reward == "squared" else cost
     return {
         "reward": -float(euclid.detach().mean()),
-        "critic_loss": float(critic_loss.detach()),
+        "critic_loss": float(critic_loss.detach()) if critic_loss is not None else math.nan,
         "actor_loss": float(actor_loss.detach()),
     }
 
