@@ -39,7 +39,7 @@ MODES: dict[str, dict[str, object]] = {
     "multistart x48": {"decode": "multistart", "symmetries": 48},
     "sample 128": {"decode": "sample", "samples": 128},
 }
-MODELS = ("ac-rl-ptrnet", "ptrnet")
+MODELS = ("ac-rl-ptrnet", "ptrnet", "pomo-cube40")
 
 
 def _solve(name: str, params: dict, points: np.ndarray) -> tuple[float, float, float, float]:

@@ -41,6 +41,8 @@ _LAZY: dict[str, str] = {
     "ptrnet": "safpick.planner.ptrnet.infer:PtrNetPlanner",
     "ac-rl-ptrnet": "safpick.planner.ptrnet.infer:ACRLPtrNetPlanner",
     "pomo-cube40": "safpick.planner.pomo.infer:PomoPlanner",
+    "pomo-field": "safpick.planner.pomo.infer:PomoFieldPlanner",
+    "pomo-field-time": "safpick.planner.pomo.infer:PomoFieldTimePlanner",
 }
 
 
@@ -171,6 +173,8 @@ def _lazy_about(name: str) -> tuple[str, type] | None:
         "ptrnet": (params.PTRNET_ABOUT, params.PtrNetParams),
         "ac-rl-ptrnet": (params.AC_RL_PTRNET_ABOUT, params.ACRLPtrNetParams),
         "pomo-cube40": (pomo.POMO_CUBE40_ABOUT, pomo.PomoParams),
+        "pomo-field": (pomo.POMO_FIELD_ABOUT, pomo.PomoFieldParams),
+        "pomo-field-time": (pomo.POMO_FIELD_TIME_ABOUT, pomo.PomoFieldTimeParams),
     }
     return about[name]  # a lazy planner without an entry here is a KeyError, not another's text
 

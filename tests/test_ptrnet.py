@@ -224,7 +224,7 @@ def test_shipped_models_are_registered_planners_that_import_torch_lazily():
     code = (
         "import sys; from safpick import planner; names = planner.available(); "
         "assert 'torch' not in sys.modules, 'torch imported by the registry'; "
-        "assert names[-3:] == ['ptrnet', 'ac-rl-ptrnet', 'pomo-cube40'], names; "
+        "assert names[-5:] == ['ptrnet', 'ac-rl-ptrnet', 'pomo-cube40', 'pomo-field', 'pomo-field-time'], names; "
         "planner.parameters('pomo-cube40'); assert 'rl4co' not in sys.modules, 'rl4co for a listing'; "
         "p = planner.get('ac-rl-ptrnet', decode='sample', samples=4); "
         "assert 'torch' in sys.modules and p.params.checkpoint.endswith('full/model.pt'); "

@@ -17,7 +17,14 @@ import numpy as np
 import torch
 
 from safpick.planner.pomo.model import instances, make_env
-from safpick.planner.pomo.params import POMO_CUBE40_ABOUT, PomoParams
+from safpick.planner.pomo.params import (
+    POMO_CUBE40_ABOUT,
+    POMO_FIELD_ABOUT,
+    POMO_FIELD_TIME_ABOUT,
+    PomoFieldParams,
+    PomoFieldTimeParams,
+    PomoParams,
+)
 from safpick.planner.pomo.stops import UPRIGHT_SYMMETRIES
 from safpick.planner.pomo.train import load_policy
 from safpick.planner.ptrnet.infer import SAMPLE_BATCH, NeuralTourPlanner, start_nodes
@@ -98,3 +105,15 @@ class PomoPlanner(NeuralTourPlanner):
             **kwargs,
         )
         return out["actions"][:keep]
+
+
+class PomoFieldPlanner(PomoPlanner):
+    __doc__ = POMO_FIELD_ABOUT
+    name = "pomo-field"
+    Params = PomoFieldParams
+
+
+class PomoFieldTimePlanner(PomoPlanner):
+    __doc__ = POMO_FIELD_TIME_ABOUT
+    name = "pomo-field-time"
+    Params = PomoFieldTimeParams

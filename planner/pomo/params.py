@@ -15,9 +15,17 @@ from safpick.planner.ptrnet.params import LearnedPlannerParams
 
 CHECKPOINTS = Path(str(files("safpick.planner.pomo") / "checkpoints"))
 SHIPPED_CUBE40 = CHECKPOINTS / "cube40" / "model.pt"
+SHIPPED_FIELD = CHECKPOINTS / "field" / "model.pt"
+SHIPPED_FIELD_TIME = CHECKPOINTS / "field-time" / "model.pt"
 
 POMO_CUBE40_ABOUT = (
     "Attention model trained POMO-style (rl4co) on uniform unit-cube n = 40; multi-start x8; shipped."
+)
+POMO_FIELD_ABOUT = (
+    "Attention model trained POMO-style (rl4co) on the bench's field stops, reward tour length; shipped."
+)
+POMO_FIELD_TIME_ABOUT = (
+    "Attention model trained POMO-style (rl4co) on the bench's field stops, reward the time objective."
 )
 
 
@@ -28,3 +36,15 @@ class PomoParams(LearnedPlannerParams):
     decode: str = "multistart"
     """'multistart' (POMO's inference, the default), 'greedy' (one tour from the network's own first
     node) or 'sample'; as for the pointer networks otherwise."""
+
+
+@dataclass(frozen=True)
+class PomoFieldParams(PomoParams):
+    label: ClassVar[str] = "pomo-field"
+    checkpoint: str = str(SHIPPED_FIELD)
+
+
+@dataclass(frozen=True)
+class PomoFieldTimeParams(PomoParams):
+    label: ClassVar[str] = "pomo-field-time"
+    checkpoint: str = str(SHIPPED_FIELD_TIME)
