@@ -44,24 +44,32 @@ _LAZY: dict[str, str] = {
     "pomo-field": "safpick.planner.pomo.infer:PomoFieldPlanner",
     "pomo-field-time": "safpick.planner.pomo.infer:PomoFieldTimePlanner",
 }
+_NEEDS: dict[str, tuple[str, ...]] = {
+    name: ("torch", "rl4co") for name in ("pomo-cube40", "pomo-field", "pomo-field-time")
+}
+"""What each learned planner imports beyond torch (the pointer networks need torch only)."""
 
 
 LEARNED_EXTRA_HINT = "pip install 'safpick[learned]'"
 """How to get torch for the pointer networks: the CPU build of the version the models were made with."""
 
 
-def learned_planners_installed() -> bool:
-    """Whether torch and rl4co, which only the learned planners need, can be imported."""
+def learned_planners_installed(needs: tuple[str, ...] = ("torch",)) -> bool:
+    """Whether the packages a learned planner ``needs`` can be imported: torch for the pointer
+    networks, torch and rl4co for the attention model (:data:`_NEEDS`)."""
     try:
-        return all(importlib.util.find_spec(name) is not None for name in ("torch", "rl4co"))
+        return all(importlib.util.find_spec(name) is not None for name in needs)
     except (ImportError, ValueError):  # a finder that refuses it, or a half-imported torch
         return False
 
 
 def missing_extra(name: str) -> str | None:
     """One line naming the extra a planner needs and how to install it, or None when it can load."""
-    if name in _LAZY and name not in _PLANNERS and not learned_planners_installed():
-        return f"planner '{name}' needs torch and rl4co, safpick's 'learned' extra: {LEARNED_EXTRA_HINT}"
+    needs = _NEEDS.get(name, ("torch",))
+    if name in _LAZY and name not in _PLANNERS and not learned_planners_installed(needs):
+        return (
+            f"planner '{name}' needs {' and '.join(needs)}, safpick's 'learned' extra: {LEARNED_EXTRA_HINT}"
+        )
     return None
 
 

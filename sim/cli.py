@@ -426,9 +426,11 @@ def _field_training_data(config, out: Path) -> tuple[float, dict]:
 def cmd_train(args: argparse.Namespace) -> int:
     from safpick import planner
 
-    if not planner.learned_planners_installed():
+    needs = ("torch", "rl4co") if args.variant == "pomo" else ("torch",)
+    if not planner.learned_planners_installed(needs):
         raise UserError(
-            f"train needs torch and rl4co, safpick's 'learned' extra: {planner.LEARNED_EXTRA_HINT}"
+            f"train --variant {args.variant or 'full'} needs {' and '.join(needs)}, safpick's 'learned' "
+            f"extra: {planner.LEARNED_EXTRA_HINT}"
         )
     from safpick.planner.ptrnet import train as trainer
 
@@ -460,6 +462,8 @@ def cmd_train(args: argparse.Namespace) -> int:
     except OSError as exc:
         raise UserError(f"--out {args.out}: cannot create it ({exc.strerror})") from None
     field_data = {}
+    if pomo and config.distribution == "field" and args.n is not None:
+        raise UserError("--n: a field run's instances are the stops' own sizes (13 to 68 nodes), not n")
     if pomo and config.distribution == "field":
         reference, field_data = _field_training_data(config, out)
     else:
@@ -750,7 +754,8 @@ def _trial_planners(option: str | None) -> list[str]:
     kept = [t for t in texts if planner.missing_extra(t.split("[", 1)[0].strip()) is None]
     if left_out := [t for t in texts if t not in kept]:
         print(
-            f"note      left out {', '.join(left_out)}: needs torch and rl4co ({planner.LEARNED_EXTRA_HINT})"
+            f"note      left out {', '.join(left_out)}: needs torch, and rl4co for pomo-* "
+            f"({planner.LEARNED_EXTRA_HINT})"
         )
     return kept
 

@@ -18,6 +18,7 @@ seeds a trial runs (0, 1, ...), so no trial field is trained on.
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -35,6 +36,7 @@ from safpick.sim.scenario import Scenario
 TRAINING_SEED_BASE = 1_000_000
 HELD_OUT_SEED_BASE = 2_000_000
 POOL_SCENARIOS = ("field-yuhong1", "field-yunhong5")
+POOL_FORMAT = "safpick-stop-pool/1"
 """The shipped field scenarios a pool is drawn from by default."""
 
 
@@ -51,6 +53,8 @@ class StopPool:
     fields: int = 0
     """Fields of each scenario it was drawn from, seeds ``seed_base`` on."""
     seed_base: int = 0
+    key: str = ""
+    """:func:`pool_key` of what it was drawn from ("" for scenarios other than the shipped pair)."""
 
     @property
     def stops(self) -> int:
@@ -64,6 +68,7 @@ class StopPool:
         }
         arrays["scenarios"] = np.array(self.scenarios)
         arrays["fields"] = np.array([self.fields, self.seed_base])
+        arrays["key"] = np.array(self.key)
         with atomic_path(Path(path)) as tmp, open(tmp, "wb") as handle:
             np.savez_compressed(handle, **arrays)
 
@@ -72,15 +77,16 @@ class StopPool:
         try:
             with np.load(Path(path), allow_pickle=False) as data:
                 fields, seed_base = (int(v) for v in data["fields"])
-                pool = cls(
-                    scenarios=tuple(str(s) for s in data["scenarios"]), fields=fields, seed_base=seed_base
-                )
-                for key in data.files:
-                    kind, _, n = key.rpartition("_")
+                names = tuple(str(s) for s in data["scenarios"])
+                pool = cls(scenarios=names, fields=fields, seed_base=seed_base, key=str(data["key"]))
+                for name in data.files:
+                    kind, _, n = name.rpartition("_")
                     if kind in ("coords", "time", "source"):
-                        getattr(pool, kind)[int(n)] = data[key]
-        except (OSError, ValueError, KeyError) as exc:
+                        getattr(pool, kind)[int(n)] = data[name]
+        except (OSError, ValueError, KeyError, EOFError) as exc:
             raise ValueError(f"{path}: not a stop pool ({type(exc).__name__})") from None
+        if not (set(pool.coords) == set(pool.time) == set(pool.source)):
+            raise ValueError(f"{path}: not a stop pool (sizes without their matrices or sources)")
         return pool
 
 
@@ -106,7 +112,9 @@ def build_pool(scenarios: list[Scenario], fields: int, seed_base: int, progress=
                 )
             if progress is not None:
                 progress(which * fields + k + 1, total)
-    pool = StopPool(scenarios=tuple(s.name for s in scenarios), fields=fields, seed_base=seed_base)
+    shipped = [s.name for s in scenarios] == list(POOL_SCENARIOS)
+    key = pool_key(fields, seed_base) if shipped else ""
+    pool = StopPool(scenarios=tuple(s.name for s in scenarios), fields=fields, seed_base=seed_base, key=key)
     for n in sorted(groups):
         coords, time, source = zip(*groups[n], strict=True)
         pool.coords[n] = np.stack(coords).astype(np.float32)
@@ -119,14 +127,27 @@ def pool_scenarios() -> list[Scenario]:
     return [scenario_files.load(name) for name in POOL_SCENARIOS]
 
 
+def pool_key(fields: int, seed_base: int) -> str:
+    """What a pool is drawn from: the format, the scenario files' text (a changed scenario is a
+    different pool), the number of fields and the first seed."""
+    digest = hashlib.sha256(POOL_FORMAT.encode())
+    for name in POOL_SCENARIOS:
+        digest.update(scenario_files.read(name)[1].encode())
+    return f"{POOL_FORMAT}:{digest.hexdigest()[:16]}:{fields}:{seed_base}"
+
+
 def training_pool(fields: int, cache: Path, progress=None) -> StopPool:
     """The training stops of ``fields`` fields of each field scenario, read from ``cache`` when it
-    holds that pool (it is deterministic: the same seeds give the same stops), else built there."""
-    names = tuple(POOL_SCENARIOS)
+    holds that pool (it is deterministic: the same seeds and scenario files give the same stops),
+    else built there; a cache that is damaged or of another pool is rebuilt."""
+    key = pool_key(fields, TRAINING_SEED_BASE)
     if cache.exists():
-        pool = StopPool.load(cache)
-        if (pool.scenarios, pool.fields, pool.seed_base) == (names, fields, TRAINING_SEED_BASE):
-            return pool
+        try:
+            pool = StopPool.load(cache)
+            if pool.key == key:
+                return pool
+        except ValueError:
+            pass
     pool = build_pool(pool_scenarios(), fields, TRAINING_SEED_BASE, progress)
     pool.save(cache)
     return pool

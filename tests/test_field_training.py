@@ -9,7 +9,13 @@ import pytest
 import torch
 
 from safpick.planner.normalise import unit_cube, unit_cube_batch
-from safpick.planner.pomo.stops import UPRIGHT_SYMMETRIES, TrainingStops, matrix_tour_cost, upright_turn
+from safpick.planner.pomo.stops import (
+    UPRIGHT_SYMMETRIES,
+    TrainingStops,
+    matrix_tour_cost,
+    rollout_costs,
+    upright_turn,
+)
 from safpick.planner.pomo.train import PomoTrainConfig, ValidationStops, new_state, train_step
 from safpick.planner.ptrnet.symmetry import CUBE_SYMMETRIES
 from safpick.planner.types import cycle_cost
@@ -18,7 +24,14 @@ from safpick.sim.cell import make_field, make_stops
 from safpick.sim.cli import main
 from safpick.sim.instance import stop_problem
 from safpick.sim.motion import planning_time_matrix
-from safpick.sim.stop_pool import POOL_SCENARIOS, TRAINING_SEED_BASE, StopPool, build_pool, reference_cost
+from safpick.sim.stop_pool import (
+    HELD_OUT_SEED_BASE,
+    POOL_SCENARIOS,
+    TRAINING_SEED_BASE,
+    StopPool,
+    build_pool,
+    reference_cost,
+)
 
 
 @pytest.fixture(scope="module")
@@ -83,6 +96,47 @@ def test_batches_share_a_size_and_price_tours_by_their_own_matrix(pool):
         assert float(c) == pytest.approx(cycle_cost(m.double().numpy(), t.numpy()), rel=1e-5)
 
 
+def test_each_rollout_is_priced_by_its_own_instances_matrix():
+    # Multi-start rollouts come start-major: rollout s * B + b is instance b's, whatever s.
+    generator = torch.Generator().manual_seed(1)
+    matrices = torch.rand(3, 6, 6, generator=generator)  # three distinct instances
+    actions = torch.stack([torch.randperm(6, generator=generator) for _ in range(4 * 3)])
+    costs = rollout_costs(matrices, actions)
+    for r in range(12):
+        expected = cycle_cost(matrices[r % 3].double().numpy(), actions[r].numpy())
+        assert float(costs[r]) == pytest.approx(expected, rel=1e-6)
+
+
+def test_the_reference_is_lkhs_mean_cost_over_the_stops_in_their_unit_cube(pool):
+    # LKH is optimal on stops this small (proven by the exact solver on the first few).
+    from safpick import planner
+
+    n = min(pool.coords)
+    nodes = unit_cube_batch(pool.coords[n].astype(np.float64))[0]
+    single = StopPool(
+        coords={n: pool.coords[n][:1]}, time={n: pool.time[n][:1]}, source={n: pool.source[n][:1]}
+    )
+    exact = planner.get("exact")
+    length = exact.solve(planner.PickInstance(nodes[1:], home=nodes[0])).cost
+    time = exact.solve(
+        planner.PickInstance(
+            nodes[1:], home=nodes[0], objective="matrix", cost_matrix=pool.time[n][0].astype(float)
+        )
+    ).cost
+    assert reference_cost(single, "length") == pytest.approx(length, rel=1e-9)
+    assert reference_cost(single, "time") == pytest.approx(time, rel=1e-9)
+
+
+def test_a_damaged_or_stale_pool_cache_is_rebuilt(tmp_path):
+    from safpick.sim import stop_pool
+
+    cache = tmp_path / "pool.npz"
+    cache.write_bytes(b"half a file")
+    pool = stop_pool.training_pool(1, cache)
+    assert pool.key == stop_pool.pool_key(1, TRAINING_SEED_BASE) and StopPool.load(cache).key == pool.key
+    assert stop_pool.training_pool(2, cache).fields == 2  # another pool's cache is not reused
+
+
 def test_unit_cube_batch_maps_each_stop_as_the_planner_does(pool):
     n = next(iter(pool.coords))
     coords = pool.coords[n].astype(np.float64)
@@ -93,15 +147,14 @@ def test_unit_cube_batch_maps_each_stop_as_the_planner_does(pool):
 def test_a_few_steps_on_field_stops_lower_the_held_out_cost(pool, objective):
     tiny = {"embed_dim": 32, "encoder_layers": 2, "heads": 4, "feedforward": 64, "batch": 8, "lr": 1e-3}
     config = PomoTrainConfig(distribution="field", objective=objective, seed=0, **tiny)
-    stops = TrainingStops.of(pool.coords, pool.time)
-    state = new_state(config, stops=stops)
-    held_out = ValidationStops(stops.points, stops.time if objective == "time" else None)
+    state = new_state(config, stops=TrainingStops.of(pool.coords, pool.time))
+    unseen = build_pool([scenario_files.load(n) for n in POOL_SCENARIOS], 1, HELD_OUT_SEED_BASE)
+    seen = TrainingStops.of(unseen.coords, unseen.time)
+    held_out = ValidationStops(seen.points, seen.time if objective == "time" else None)
     before = held_out.mean_cost(state.policy)
     for _ in range(15):
         train_step(state)
-    after = held_out.mean_cost(state.policy)
-    assert after < before
-    assert reference_cost(pool, objective) < after  # LKH, on the same stops and objective
+    assert held_out.mean_cost(state.policy) < before
 
 
 def test_field_settings_are_refused_where_they_do_not_apply(tmp_path, capsys):

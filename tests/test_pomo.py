@@ -136,3 +136,42 @@ def test_every_decoding_gives_a_tour_for_every_size_and_the_same_one_per_seed(tm
         first, again = solver.solve(instance, seed=4), solver.solve(instance, seed=4)
         assert sorted(first.tour.tolist()) == list(range(n))
         assert first.tour.tolist() == again.tour.tolist()
+
+
+def _first_nodes_of_rollouts(policy, call) -> list[torch.Tensor]:
+    """The first node of every rollout the policy decodes while ``call()`` runs."""
+    seen = []
+    hook = policy.register_forward_hook(
+        lambda module, args, kwargs_out: seen.append(kwargs_out["actions"][:, 0])
+    )
+    try:
+        call()
+    finally:
+        hook.remove()
+    return seen
+
+
+def test_training_and_validation_start_every_instance_from_every_node():
+    # rl4co's own start nodes wrap at its generator's 20 locations; past 20 nodes every node must
+    # still be a first node once, in rl4co's start-major layout (rollout s * B + b from node s).
+    config = PomoTrainConfig(**{**TINY, "n": 25, "batch": 3})
+    state = new_state(config)
+    for call in (lambda: train_step(state), lambda: multistart_length(state.policy, validation_set(3, 25))):
+        (first,) = _first_nodes_of_rollouts(state.policy, call)
+        assert torch.equal(first.view(25, 3), torch.arange(25)[:, None].expand(25, 3))
+
+
+def test_resume_refuses_another_device_and_field_refusals_are_one_line(tmp_path, capsys):
+    save(new_state(PomoTrainConfig(**TINY)), tmp_path / "latest.pt")
+    payload = torch.load(tmp_path / "latest.pt", weights_only=True)
+    payload["device"] = "cuda"
+    torch.save(payload, tmp_path / "gpu.pt")
+    with pytest.raises(ValueError, match=r"gpu\.pt: trained on cuda, .* resume it with --device cuda"):
+        resume_state(tmp_path / "gpu.pt")
+    with pytest.raises(ValueError, match=r"pomo-field: symmetries must lie in 1\.\.8"):
+        planner.get("pomo-field", symmetries=9)  # refused by the parameters, before any model loads
+    code = main(
+        ["train", "--variant", "pomo", "--distribution", "field", "--n", "30", "--out", str(tmp_path / "f")]
+    )
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "--n: a field run's instances are the stops' own sizes" in err[0]

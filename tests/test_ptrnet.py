@@ -39,6 +39,24 @@ def test_short_training_lowers_the_validation_length(variant):
     assert after < before
 
 
+def test_a_run_from_before_a_setting_existed_resumes_with_its_default(tmp_path):
+    from safpick.planner.ptrnet.train import resolve_config
+
+    save(new_state(TrainConfig(variant="baseline", steps=5, **TINY)), tmp_path / "latest.pt")
+    payload = torch.load(tmp_path / "latest.pt", weights_only=True)
+    del payload["train_config"]["baseline"], payload["train_config"]["shared_rollouts"]
+    torch.save(payload, tmp_path / "latest.pt")
+    critic = tmp_path / "critic.toml"
+    critic.write_text('baseline = "critic"\n')
+    assert resolve_config(critic, {"steps": 9}, tmp_path, resume=True).baseline == "critic"
+    shared = tmp_path / "shared.toml"
+    shared.write_text('baseline = "shared"\n')
+    with pytest.raises(ValueError, match="was trained with baseline = 'critic'"):
+        resolve_config(shared, {}, tmp_path, resume=True)
+    with pytest.raises(ValueError, match=r"shared_rollouts must lie in \[2, 65536\], got 0"):
+        TrainConfig(baseline="shared", shared_rollouts=0)
+
+
 def test_the_shared_baseline_trains_without_its_critic():
     # Kool et al. 2019's leave-one-out baseline over 8 tours per instance, as a documented option.
     state = new_state(TrainConfig(variant="full", seed=3, baseline="shared", shared_rollouts=8, **TINY))
@@ -224,7 +242,8 @@ def test_shipped_models_are_registered_planners_that_import_torch_lazily():
     code = (
         "import sys; from safpick import planner; names = planner.available(); "
         "assert 'torch' not in sys.modules, 'torch imported by the registry'; "
-        "assert names[-5:] == ['ptrnet', 'ac-rl-ptrnet', 'pomo-cube40', 'pomo-field', 'pomo-field-time'], names; "
+        "learned = ['ptrnet', 'ac-rl-ptrnet', 'pomo-cube40', 'pomo-field', 'pomo-field-time']; "
+        "assert names[-5:] == learned, names; "
         "planner.parameters('pomo-cube40'); assert 'rl4co' not in sys.modules, 'rl4co for a listing'; "
         "p = planner.get('ac-rl-ptrnet', decode='sample', samples=4); "
         "assert 'torch' in sys.modules and p.params.checkpoint.endswith('full/model.pt'); "

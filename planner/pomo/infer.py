@@ -2,8 +2,9 @@
 
 The instance is mapped into the unit cube as for the pointer networks (planner.ptrnet.infer), the
 home being one more node; ``multistart`` (the default, POMO's inference) decodes greedily from
-``starts`` first nodes (every node by default) on each of ``symmetries`` of the cube's 48
-symmetric copies, and the cheapest tour under the instance's own objective is kept; ``polish``
+``starts`` first nodes (every node by default) on each of ``symmetries`` symmetric copies (of
+the cube's 48 for a model trained on unit-cube points, of the 8 upright ones for a model trained
+on field stops), and the cheapest tour under the instance's own objective is kept; ``polish``
 adds 2-opt and Or-opt over the instance's cost matrix.
 """
 

@@ -53,8 +53,17 @@ class PointEmbedding(nn.Module):
 
 
 def make_env() -> TSPEnv:
-    """rl4co's TSP environment; its instances are always passed in (``reset(td)``)."""
+    """rl4co's TSP environment; its instances are always passed in (``reset(td)``). Its generator's
+    size (20) is never used: multi-start decoding takes its first nodes from :func:`every_node_first`
+    (rl4co's own choice, ``arange(starts) % 20``, would start an instance of 40 twice from each of
+    its first 20 nodes and never from the rest)."""
     return TSPEnv()
+
+
+def every_node_first(td: TensorDict, env: TSPEnv, num_starts: int) -> torch.Tensor:
+    """POMO's first nodes: node s for start s of every instance, in rl4co's start-major layout
+    (rollout ``s * B + b`` is instance b from node s)."""
+    return torch.arange(num_starts, device=td.device).repeat_interleave(td.shape[0])
 
 
 def make_policy(config: PolicyConfig) -> AttentionModelPolicy:

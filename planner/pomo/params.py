@@ -19,14 +19,15 @@ SHIPPED_FIELD = CHECKPOINTS / "field" / "model.pt"
 SHIPPED_FIELD_TIME = CHECKPOINTS / "field-time" / "model.pt"
 
 POMO_CUBE40_ABOUT = (
-    "Attention model trained POMO-style (rl4co) on uniform unit-cube n = 40; multi-start x8; shipped."
+    "Attention model trained POMO-style (rl4co) on uniform unit-cube n = 40; multi-start x8; interim."
 )
 POMO_FIELD_ABOUT = (
-    "Attention model trained POMO-style (rl4co) on the bench's field stops, reward tour length; shipped."
+    "Attention model trained POMO-style (rl4co) on the bench's field stops, reward tour length; interim."
 )
 POMO_FIELD_TIME_ABOUT = (
-    "Attention model trained POMO-style (rl4co) on the bench's field stops, reward the time objective."
+    "Attention model trained POMO-style (rl4co) on the bench's field stops, reward the time; interim."
 )
+"""'interim': the shipped weights are early exports of runs still training (docs/learned-planner.md)."""
 
 
 @dataclass(frozen=True)
@@ -38,13 +39,25 @@ class PomoParams(LearnedPlannerParams):
     node) or 'sample'; as for the pointer networks otherwise."""
 
 
+UPRIGHT_COUNT = 8
+"""The symmetries that keep the vertical (planner.pomo.stops.UPRIGHT_SYMMETRIES), how many."""
+
+
 @dataclass(frozen=True)
 class PomoFieldParams(PomoParams):
     label: ClassVar[str] = "pomo-field"
     checkpoint: str = str(SHIPPED_FIELD)
 
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.symmetries > UPRIGHT_COUNT:  # checked here too, so a trial spec fails before it runs
+            raise ValueError(
+                f"{self.label}: symmetries must lie in 1..{UPRIGHT_COUNT} for a model trained on field "
+                f"stops (the upright symmetries), got {self.symmetries!r}"
+            )
+
 
 @dataclass(frozen=True)
-class PomoFieldTimeParams(PomoParams):
+class PomoFieldTimeParams(PomoFieldParams):
     label: ClassVar[str] = "pomo-field-time"
     checkpoint: str = str(SHIPPED_FIELD_TIME)

@@ -80,8 +80,19 @@ def upright_turn(points: torch.Tensor, turn: torch.Tensor) -> torch.Tensor:
     return out
 
 
-def matrix_tour_cost(matrices: torch.Tensor, tours: torch.Tensor) -> torch.Tensor:
-    """Closed-tour cost (B,) of tours (B, n) over per-instance matrices (B, n, n)."""
+def matrix_tour_cost(
+    matrices: torch.Tensor, tours: torch.Tensor, which: torch.Tensor | None = None
+) -> torch.Tensor:
+    """Closed-tour cost (R,) of tours (R, n), tour r over matrix ``which[r]`` of (B, n, n) (default:
+    tour r over matrix r)."""
     following = torch.roll(tours, -1, dims=1)
-    rows = torch.arange(len(tours), device=tours.device)[:, None]
-    return matrices[rows, tours, following].sum(dim=1)
+    which = torch.arange(len(tours), device=tours.device) if which is None else which
+    return matrices[which[:, None], tours, following].sum(dim=1)
+
+
+def rollout_costs(matrices: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
+    """Cost of each multi-start rollout (S * B, n) over its instance's matrix (B, n, n): rl4co lays
+    rollouts out start-major, rollout ``s * B + b`` being instance b's (no copy of the matrices)."""
+    instances = len(matrices)
+    which = torch.arange(instances, device=actions.device).repeat(len(actions) // instances)
+    return matrix_tour_cost(matrices, actions, which)

@@ -7,11 +7,14 @@ rollout's advantage is its reward less the mean reward of the instance's rollout
 ``POMO.calculate_loss`` with its ``SharedBaseline``). No critic. The settings are POMO's for the
 TSP: batch 64, Adam at 1e-4 with weight decay 1e-6, no gradient clipping.
 
-The loop is this module's, not Lightning's: a resumed run continues bit for bit (the instance
-generator, torch's sampling state, the optimiser and the step are all in ``latest.pt``), which a
-Lightning resume mid-epoch does not promise. Validation decodes the pointer network's fixed
-validation set (planner.ptrnet.train.validation_set, n = 40) by multi-start greedy decoding, so the
-two models' validation gaps are against the same LKH tours.
+The loop is this module's, not Lightning's: on the CPU a resumed run continues bit for bit (the
+instance generator, torch's sampling state, the optimiser and the step are all in ``latest.pt``),
+which a Lightning resume mid-epoch does not promise; on a GPU some of torch's kernels are not
+deterministic, so a resumed run continues the same way but not to the bit, and it must resume on
+the kind of device it started on (the sampling state is that device's). Validation decodes the
+pointer network's fixed validation set (planner.ptrnet.train.validation_set, n = 40) by
+multi-start greedy decoding, so the two models' validation gaps are against the same LKH tours;
+a field run validates on held-out field stops (sim.stop_pool).
 
 Checkpoints load with ``torch.load(weights_only=True)`` and carry their own format tag
 (:data:`FORMAT`): a pointer-network checkpoint is refused here, and this one there.
@@ -29,10 +32,10 @@ from pathlib import Path
 
 import torch
 from rl4co.models import POMO
-from rl4co.utils.ops import batchify, unbatchify
+from rl4co.utils.ops import unbatchify
 
-from safpick.planner.pomo.model import PolicyConfig, instances, make_env, make_policy
-from safpick.planner.pomo.stops import TrainingStops, matrix_tour_cost
+from safpick.planner.pomo.model import PolicyConfig, every_node_first, instances, make_env, make_policy
+from safpick.planner.pomo.stops import TrainingStops, rollout_costs
 from safpick.planner.ptrnet.train import (
     plot_log,
     resolve_device,
@@ -156,9 +159,10 @@ def train_step(state: PomoState) -> dict[str, float]:
     n = points.shape[1]
     batch = instances(points.to(state.device))
     td = state.model.env.reset(batch)
-    out = state.policy(td, state.model.env, phase="train", num_starts=n)
+    env = state.model.env
+    out = state.policy(td, env, phase="train", num_starts=n, select_start_nodes_fn=every_node_first)
     if c.objective == "time":  # the stop's own time matrix prices each rollout
-        out["reward"] = -matrix_tour_cost(batchify(matrices.to(state.device), n), out["actions"])
+        out["reward"] = -rollout_costs(matrices.to(state.device), out["actions"])
     reward = unbatchify(out["reward"], n)  # (batch, starts)
     log_likelihood = unbatchify(out["log_likelihood"], n)
     state.model.calculate_loss(td, batch, out, reward, log_likelihood)
@@ -182,13 +186,14 @@ def multistart_cost(
     if n == 1:
         return torch.zeros(len(points))
     out = policy(
-        env.reset(instances(points.to(device))), env, phase="test", num_starts=n, return_actions=True
+        env.reset(instances(points.to(device))),
+        env,
+        phase="test",
+        num_starts=n,
+        return_actions=True,
+        select_start_nodes_fn=every_node_first,
     )
-    reward = (
-        out["reward"]
-        if matrices is None
-        else -matrix_tour_cost(batchify(matrices.to(device), n), out["actions"])
-    )
+    reward = out["reward"] if matrices is None else -rollout_costs(matrices.to(device), out["actions"])
     return -unbatchify(reward, n).max(dim=1).values.cpu()
 
 
@@ -215,6 +220,7 @@ class ValidationStops:
 def checkpoint_payload(state: PomoState, weights_only: bool = False) -> dict:
     payload = {
         "format": FORMAT,
+        "device": state.device.type,
         "train_config": asdict(state.config),
         "policy": state.policy.state_dict(),
         "step": state.step,
@@ -297,6 +303,12 @@ def resume_state(path: Path, device: str = "cpu", stops: TrainingStops | None = 
     payload = load_checkpoint(path)
     if "optimizer" not in payload:
         raise ValueError(f"{path}: holds exported weights only and cannot be resumed")
+    trained_on = payload.get("device", "cpu")
+    if trained_on != resolve_device(device).type:
+        raise ValueError(
+            f"{path}: trained on {trained_on}, so its sampling state is that device's; resume it with "
+            f"--device {trained_on}"
+        )
     state = new_state(config_of(payload, path), device, stops)
     try:
         state.policy.load_state_dict(payload["policy"])

@@ -54,7 +54,8 @@ input; none has DEMA's EMA or distance encoding.
   ``e_hi = LeakyReLU_0.2(a_h^T [W_h d_t || W_h h_i])`` per head. GAT's score is a sum of a query
   term and a key term under a monotone function, so within a head the order of the candidates
   never depends on the query (Brody et al. 2022, "How attentive are graph attention networks?"):
-  only the mean over heads can change which node wins.
+  only the mean over heads can change which node wins. GAT aggregates ``W h_j``; here the context
+  is the frame's common value projection, as for every variant, so that only the scoring differs.
 * ``attention = "emsa"``, after Ouyang et al. 2023 (ICASSP), "Efficient Multi-Scale Attention
   Module with Cross-Spatial Learning": channels are split into groups that look at different
   receptive fields, a point-wise branch fused with a wider one. On a point set the receptive
@@ -63,7 +64,10 @@ input; none has DEMA's EMA or distance encoding.
   ``k_hi = (W1 h_i)_h + mean_{j in N_s(i)} (W_c h_j)_h``, with scales (1, 4, 8, 16) cycled over
   the heads and each neighbourhood mean computed once per instance; scores are scaled dot
   products ``q_h . k_hi / sqrt(d_head)``. (Keys of the neighbourhood mean alone make the coarse
-  heads' distributions nearly flat, and a mean of heads with them barely learns.)
+  heads' distributions nearly flat, and a mean of heads with them barely learns.) Only the
+  multi-scale grouping is modelled: the module's cross-spatial learning (each branch's pooled,
+  softmaxed output multiplied into the other's, then a sigmoid reweighting of the features) has
+  no counterpart here.
 * ``attention = "sea"``, after Gao et al. 2024, "SeerAttention: Learning Intrinsic Sparse
   Attention in Your LLMs": a learned gate scores pooled blocks of keys and attention is computed
   only over the blocks it keeps. The nodes have no order to cut into blocks, so node i's block is
@@ -71,6 +75,8 @@ input; none has DEMA's EMA or distance encoding.
   keeps the best-gated half of the unvisited nodes (at least one), and the kept nodes' scores are
   ``q_h . k_hi / sqrt(d_head) + log sigmoid(g_hi)`` (the gate trains through that term; the paper
   distils its gate from the dense attention, which a policy trained by reward does not have).
+  SeerAttention keeps whole blocks; here the gate scores node i by its block's pooled keys but
+  keeps node i alone (blocks overlap on a point set), a node-level top-k with smoothed gate keys.
 """
 
 from __future__ import annotations
@@ -277,7 +283,9 @@ class PointerActor(nn.Module):
         attention, n = self.config.attention, points.shape[1]
         if attention == "gat":  # a_key^T W h_i per head: (B, heads, N)
             return {"key_term": (self._split(ref) * self.a_key[None, :, None, :]).sum(-1)}
-        near = torch.cdist(points, points).argsort(dim=-1)  # (B, N, N): each node's nodes by distance
+        near = torch.cdist(points, points).argsort(
+            dim=-1, stable=True
+        )  # (B, N, N): nearest first, ties by index
         if attention == "emsa":
             scales = [min(EMSA_SCALES[h % len(EMSA_SCALES)], n) for h in range(self.heads)]
             context = self.w_context(enc)

@@ -110,15 +110,15 @@ class TrainConfig:
             raise ValueError(f"reward must be 'euclidean' or 'squared', got {self.reward!r}")
         if self.baseline not in ("critic", "shared"):
             raise ValueError(f"baseline must be 'critic' or 'shared', got {self.baseline!r}")
+        for key, (low, high) in TRAIN_RANGES.items():
+            value = getattr(self, key)
+            if not low <= value <= high:  # NaN fails; a huge int compares where isfinite overflows
+                raise ValueError(f"{key} must lie in [{low!r}, {high!r}], got {value!r}")
         if self.baseline == "shared" and self.batch % self.shared_rollouts:
             raise ValueError(
                 f"batch ({self.batch}) must be a multiple of shared_rollouts ({self.shared_rollouts}) "
                 "with the shared baseline"
             )
-        for key, (low, high) in TRAIN_RANGES.items():
-            value = getattr(self, key)
-            if not low <= value <= high:  # NaN fails; a huge int compares where isfinite overflows
-                raise ValueError(f"{key} must lie in [{low!r}, {high!r}], got {value!r}")
         for key in ("lr", "lr_decay", "grad_clip"):  # open at 0: a zero rate or clip trains nothing
             if getattr(self, key) <= 0:
                 raise ValueError(f"{key} must be > 0, got {getattr(self, key)!r}")
@@ -598,7 +598,7 @@ def resolve_config(
     device: str = "cpu",
     config_class: type = TrainConfig,
     load: Callable[[Path], dict] = load_checkpoint,
-) -> TrainConfig:
+) -> typing.Any:
     """The run's configuration: the file's settings, then the ``overrides`` that are not None; on
     ``resume`` the checkpoint's own settings, of which only ``steps`` may be changed.
     ``config_class`` and ``load`` are another model's (planner.pomo.train) configuration and
@@ -639,11 +639,13 @@ def _resumed_values(
     # A setting added since the run began is absent from its checkpoint: the class default holds.
     if not isinstance(saved, dict) or not set(saved) <= known:
         raise ValueError(f"{latest}: its train_config is not a training configuration of this version")
+    defaults = {f.name: f.default for f in fields(config_class)}
+    trained = {**defaults, **saved}  # a setting added since the run began: the default it trained with
     for key, value in values.items():
-        if key != "steps" and value != saved[key]:
+        if key != "steps" and value != trained[key]:
             option = f"--{key} {value}" if key in OVERRIDABLE else f"{key} = {value!r}"
             raise ValueError(
-                f"{option}: {latest} was trained with {key} = {saved[key]!r}; a resumed run keeps its "
+                f"{option}: {latest} was trained with {key} = {trained[key]!r}; a resumed run keeps its "
                 "configuration"
             )
     return {**saved, **({"steps": values["steps"]} if "steps" in values else {})}
