@@ -332,6 +332,13 @@ def resume_state(path: Path, device: str = "cpu", stops: TrainingStops | None = 
     return state
 
 
+def _cost_label(config: PomoTrainConfig) -> str:
+    if config.distribution == "uniform":
+        return "training tour length (mean)"
+    what = "time objective (s)" if config.objective == "time" else "tour length (unit cube)"
+    return f"training {what},\nmean of a batch of one stop size"
+
+
 LOG_COLUMNS = ["step", "reward", "best_of_starts", "validation_length", "validation_gap", "seconds_per_step"]
 
 
@@ -392,6 +399,11 @@ def train(
             bar.set_postfix(reward=f"{metrics['reward']:.3f}", val_gap=f"{100 * gap:.2f}%", refresh=False)
             if state.step % state.config.checkpoint_every == 0 or state.step == state.config.steps:
                 save(state, latest)
-                plot_log(log_path, out / "curves.png", validation="multi-start greedy")
+                plot_log(
+                    log_path,
+                    out / "curves.png",
+                    validation="multi-start greedy",
+                    cost=_cost_label(state.config),
+                )
     bar.close()
     return state

@@ -518,8 +518,11 @@ def truncate_log(log_path: Path, step: int) -> None:
         write_whole(log_path, write)
 
 
-def plot_log(log_path: Path, png: Path, validation: str = "greedy") -> None:
-    """Training reward and the ``validation`` (decoding) gap against step, from the CSV log."""
+def plot_log(
+    log_path: Path, png: Path, validation: str = "greedy", cost: str = "training tour length (mean)"
+) -> None:
+    """Training ``cost`` (minus the logged reward) and the ``validation`` (decoding) gap against
+    step, from the CSV log."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -538,7 +541,7 @@ def plot_log(log_path: Path, png: Path, validation: str = "greedy") -> None:
     window = max(1, len(reward) // 100)
     smooth = np.convolve(reward, np.ones(window) / window, mode="valid")
     top.plot(steps[window - 1 :], -smooth)
-    top.set_ylabel("training tour length (mean)")
+    top.set_ylabel(cost)
     if val:
         vs, vg = zip(*val, strict=True)
         bottom.plot(vs, 100 * np.array(vg), marker="o", markersize=3)
