@@ -1034,13 +1034,18 @@ def _add_train(sub) -> None:
         help="train a learned planner: the seed paper's pointer network or the attention model",
         description=(
             "Train a pointer-network variant with actor-critic REINFORCE, or (--variant pomo) the "
-            "attention model POMO-style with rl4co, on random unit-cube instances, with a progress "
-            "bar, validation against LKH, checkpoints, a CSV log and a PNG of the curves in OUT. "
+            "attention model POMO-style with rl4co, on random unit-cube instances (or, for pomo, the "
+            "bench's own field stops), with a progress bar, validation against LKH, checkpoints, a "
+            "CSV log and a PNG of the curves in OUT. "
             "Settings given as options override the --config file's (PomoTrainConfig keys for pomo)."
         ),
         epilog="Example: safpick train --variant baseline --steps 200 --out out/train",
     )
-    train.add_argument("--config", metavar="FILE", help="TOML with training settings (TrainConfig keys)")
+    train.add_argument(
+        "--config",
+        metavar="FILE",
+        help="TOML with training settings (TrainConfig keys; PomoTrainConfig's for pomo)",
+    )
     train.add_argument("--variant", choices=TRAIN_VARIANTS, help="model variant (default: full)")
     train.add_argument("--steps", type=int, help="total training steps (default 20000)")
     train.add_argument("--batch", type=int, help="instances per step (default 256; pomo 64)")
