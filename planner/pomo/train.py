@@ -27,7 +27,7 @@ import math
 import time
 import typing
 import warnings
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import torch
@@ -37,6 +37,8 @@ from rl4co.utils.ops import unbatchify
 from safpick.planner.pomo.model import PolicyConfig, every_node_first, instances, make_env, make_policy
 from safpick.planner.pomo.stops import TrainingStops, rollout_costs
 from safpick.planner.ptrnet.train import (
+    check_ranges,
+    check_types,
     plot_log,
     resolve_device,
     truncate_log,
@@ -85,15 +87,8 @@ class PomoTrainConfig:
     """Field distribution: seeded fields of each field scenario the training stops come from."""
 
     def __post_init__(self) -> None:
-        for f in fields(self):
-            value, kind = getattr(self, f.name), _FIELD_TYPES[f.name]
-            ok = isinstance(value, int | float) if kind is float else isinstance(value, kind)
-            if not ok or isinstance(value, bool):
-                raise ValueError(f"{f.name} must be {kind.__name__}, got {value!r}")
-        for key, (low, high) in RANGES.items():
-            value = getattr(self, key)
-            if not low <= value <= high:
-                raise ValueError(f"{key} must lie in [{low!r}, {high!r}], got {value!r}")
+        check_types(self, _FIELD_TYPES)
+        check_ranges(self, RANGES)
         if self.lr <= 0:
             raise ValueError(f"lr must be > 0, got {self.lr!r}")
         if self.distribution not in DISTRIBUTIONS:

@@ -97,23 +97,14 @@ class TrainConfig:
     seed: int = 0
 
     def __post_init__(self) -> None:
-        for f in fields(self):  # the type first: a string learning rate is named, not compared
-            value, kind = getattr(self, f.name), _FIELD_TYPES[f.name]
-            ok = isinstance(value, kind) and not isinstance(value, bool)
-            if kind is float:
-                ok = isinstance(value, int | float) and not isinstance(value, bool)
-            if not ok:
-                raise ValueError(f"{f.name} must be {kind.__name__}, got {value!r}")
+        check_types(self, _FIELD_TYPES)  # the type first: a string learning rate is named, not compared
         if self.variant not in VARIANTS:
             raise ValueError(f"variant must be one of {VARIANTS}, got {self.variant!r}")
         if self.reward not in ("euclidean", "squared"):
             raise ValueError(f"reward must be 'euclidean' or 'squared', got {self.reward!r}")
         if self.baseline not in ("critic", "shared"):
             raise ValueError(f"baseline must be 'critic' or 'shared', got {self.baseline!r}")
-        for key, (low, high) in TRAIN_RANGES.items():
-            value = getattr(self, key)
-            if not low <= value <= high:  # NaN fails; a huge int compares where isfinite overflows
-                raise ValueError(f"{key} must lie in [{low!r}, {high!r}], got {value!r}")
+        check_ranges(self, TRAIN_RANGES)
         if self.baseline == "shared" and self.batch % self.shared_rollouts:
             raise ValueError(
                 f"batch ({self.batch}) must be a multiple of shared_rollouts ({self.shared_rollouts}) "
@@ -144,6 +135,24 @@ class TrainConfig:
     @property
     def enhanced_critic(self) -> bool:
         return self.variant == "full"
+
+
+def check_types(config: object, types: Mapping[str, type]) -> None:
+    """Refuse a setting of a training configuration dataclass that is not of its type, in one line
+    naming it (an int passes for a float; a bool for nothing)."""
+    for f in fields(config):
+        value, kind = getattr(config, f.name), types[f.name]
+        ok = isinstance(value, int | float) if kind is float else isinstance(value, kind)
+        if not ok or isinstance(value, bool):
+            raise ValueError(f"{f.name} must be {kind.__name__}, got {value!r}")
+
+
+def check_ranges(config: object, ranges: Mapping[str, tuple[float, float]]) -> None:
+    """Refuse a number of a training configuration outside its range (both ends included)."""
+    for key, (low, high) in ranges.items():
+        value = getattr(config, key)
+        if not low <= value <= high:  # NaN fails; a huge int compares where isfinite overflows
+            raise ValueError(f"{key} must lie in [{low!r}, {high!r}], got {value!r}")
 
 
 _FIELD_TYPES: dict[str, type] = typing.get_type_hints(TrainConfig)
