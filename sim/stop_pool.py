@@ -9,7 +9,7 @@ a training batch shares one size.
 The time matrices use the Cartesian timing (closed form, about a millisecond a stop) whatever the
 scenario's ``motion.timing``: the drive timing takes about a second a stop, too slow for the tens
 of thousands a training run draws from. The two rank the transfers alike (Spearman 0.94-0.95 over
-the entries of a stop of each field scenario, measured here), and a planner trained on one is
+the entries of a stop of each field scenario, a one-off check while choosing), and a planner trained on one is
 judged on the scenario's own timing (benchmarks/bench_learned_field.py). Field seeds for training
 start at :data:`TRAINING_SEED_BASE`, held-out ones at :data:`HELD_OUT_SEED_BASE`, both far from the
 seeds a trial runs (0, 1, ...), so no trial field is trained on.
