@@ -423,6 +423,19 @@ def _field_training_data(config, out: Path) -> tuple[float, dict]:
     return reference, {"stops": TrainingStops.of(pool.coords, pool.time), "validation": validation}
 
 
+def _pomo_kind(args: argparse.Namespace) -> dict:
+    """The attention model's configuration class and checkpoint reader for resolve_config; its own
+    options refused for the pointer networks, and an unreadable --init refused before any work."""
+    from safpick.planner.pomo import train as pomo_trainer
+
+    if args.init is not None:
+        try:
+            pomo_trainer.load_checkpoint(args.init)
+        except ValueError as exc:
+            raise UserError(f"--init {exc}") from None
+    return {"config_class": pomo_trainer.PomoTrainConfig, "load": pomo_trainer.load_checkpoint}
+
+
 def cmd_train(args: argparse.Namespace) -> int:
     from safpick import planner
 
@@ -434,20 +447,15 @@ def cmd_train(args: argparse.Namespace) -> int:
         )
     from safpick.planner.ptrnet import train as trainer
 
+    for option in ("distribution", "objective", "init"):
+        if getattr(args, option) is not None and args.variant != "pomo":
+            raise UserError(f"--{option}: a setting of the attention model (--variant pomo) only")
     if args.threads is not None and args.threads < 1:
         raise UserError(f"--threads must be >= 1, got {args.threads}")
     out = Path(args.out)
     overrides = {key: getattr(args, key) for key in trainer.OVERRIDABLE}
     pomo = args.variant == "pomo"
-    for option in ("distribution", "objective"):
-        if getattr(args, option) is not None and not pomo:
-            raise UserError(f"--{option}: a setting of the attention model (--variant pomo) only")
-    if pomo:  # the attention model: its own configuration and checkpoints, the same options
-        from safpick.planner.pomo import train as pomo_trainer
-
-        kind = {"config_class": pomo_trainer.PomoTrainConfig, "load": pomo_trainer.load_checkpoint}
-    else:
-        kind = {}
+    kind = _pomo_kind(args) if pomo else {}
     try:
         config = trainer.resolve_config(
             args.config, overrides, out, resume=args.resume, device=args.device, **kind
@@ -461,14 +469,18 @@ def cmd_train(args: argparse.Namespace) -> int:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise UserError(f"--out {args.out}: cannot create it ({exc.strerror})") from None
-    field_data = {}
+    pomo_inputs = {}
     if pomo and config.distribution == "field" and args.n is not None:
         raise UserError("--n: a field run's instances are the stops' own sizes (13 to 68 nodes), not n")
     if pomo and config.distribution == "field":
-        reference, field_data = _field_training_data(config, out)
+        reference, pomo_inputs = _field_training_data(config, out)
     else:
         print(f"scoring the validation set ({config.validation_size} instances, n = {config.n}) with LKH ...")
         reference = trainer.validation_reference(config)
+    if pomo:
+        from safpick.planner.pomo import train as pomo_trainer
+
+        pomo_inputs["init"] = args.init
     train = pomo_trainer.train if pomo else trainer.train
     try:
         state = train(
@@ -478,7 +490,7 @@ def cmd_train(args: argparse.Namespace) -> int:
             reference_length=reference,
             device=args.device,
             threads=args.threads,
-            **field_data,
+            **pomo_inputs,
         )
     except ValueError as exc:
         raise UserError(str(exc)) from None
@@ -1060,6 +1072,11 @@ def _add_train(sub) -> None:
     train.add_argument("--threads", type=int, help="torch CPU threads (default: torch's choice)")
     train.add_argument("--seed", type=int, help="training seed (default 0)")
     train.add_argument("--resume", action="store_true", help="continue from OUT/latest.pt")
+    train.add_argument(
+        "--init",
+        metavar="WEIGHTS",
+        help="pomo: start a new run from these weights (a shipped model.pt, say); the optimiser starts anew",
+    )
     train.add_argument("--out", required=True, metavar="DIR", help="folder for checkpoints, log and plot")
     train.set_defaults(func=cmd_train)
 

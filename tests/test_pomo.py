@@ -20,6 +20,7 @@ from safpick.planner.pomo.train import (
     save,
     train,
     train_step,
+    warm_start,
 )
 from safpick.planner.ptrnet import infer as ptr_infer
 from safpick.planner.ptrnet.symmetry import symmetric_copies
@@ -64,6 +65,53 @@ def test_a_resumed_run_continues_bit_for_bit(tmp_path):
     log = (tmp_path / "split" / "log.csv").read_text().splitlines()
     assert len(log) == 7 and log[0].startswith("step,reward,best_of_starts")
     assert (tmp_path / "split" / "curves.png").stat().st_size > 0
+
+
+def test_a_warm_start_takes_the_weights_and_their_step_but_not_their_batches(tmp_path):
+    config = {**TINY, "validate_every": 2, "checkpoint_every": 2}
+    first = train(PomoTrainConfig(steps=4, **config), tmp_path / "first", progress=False)
+    export_weights(tmp_path / "first" / "latest.pt", tmp_path / "first" / "model.pt")
+    warm = new_state(PomoTrainConfig(steps=8, **config))
+    warm_start(warm, tmp_path / "first" / "model.pt")
+    assert warm.step == 4 and warm.init == {"weights": "model.pt", "folder": "first", "step": 4}
+    for a, b in zip(first.policy.state_dict().values(), warm.policy.state_dict().values(), strict=True):
+        assert torch.equal(a, b)
+    # the generator is reseeded from (seed, step): not the batches the first run began with
+    fresh = new_state(PomoTrainConfig(steps=8, **config))
+    assert not torch.equal(torch.rand(4, generator=warm.generator), torch.rand(4, generator=fresh.generator))
+    # through train(): the log carries the first run's rows on, then steps 5-8, and resumes as usual
+    out = tmp_path / "second"
+    second = train(
+        PomoTrainConfig(steps=8, **config), out, progress=False, init=tmp_path / "first" / "model.pt"
+    )
+    steps = [int(line.split(",")[0]) for line in (out / "log.csv").read_text().splitlines()[1:]]
+    assert steps == list(range(1, 9)) and second.step == 8
+    assert load_checkpoint(out / "latest.pt")["init"]["step"] == 4
+    with pytest.raises(ValueError, match="the run resumes; a warm start begins a new --out"):
+        train(PomoTrainConfig(steps=9, **config), out, resume=True, progress=False, init=out / "latest.pt")
+
+
+def test_a_warm_start_refuses_another_architecture_or_no_steps_left(tmp_path):
+    save(new_state(PomoTrainConfig(**TINY)), tmp_path / "tiny.pt")
+    wider = new_state(PomoTrainConfig(**{**TINY, "embed_dim": 64}))
+    with pytest.raises(ValueError, match=r"tiny\.pt: its model .* is not this run's"):
+        warm_start(wider, tmp_path / "tiny.pt")
+    state = new_state(PomoTrainConfig(**TINY))
+    train_step(state)
+    save(state, tmp_path / "one.pt")
+    with pytest.raises(ValueError, match=r"one\.pt: step 1 leaves none of this run's 1 steps"):
+        warm_start(new_state(PomoTrainConfig(**{**TINY, "steps": 1})), tmp_path / "one.pt")
+
+
+def test_train_init_is_refused_in_one_line_before_anything_is_written(tmp_path, capsys):
+    out = tmp_path / "run"
+    code = main(["train", "--variant", "pomo", "--init", str(tmp_path / "none.pt"), "--out", str(out)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "--init" in err[0] and "checkpoint not found" in err[0]
+    assert not out.exists()
+    code = main(["train", "--variant", "dema", "--init", str(tmp_path / "none.pt"), "--out", str(out)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and "--init: a setting of the attention model (--variant pomo) only" in err[-1]
 
 
 def test_exported_weights_decode_the_same_but_do_not_resume(tmp_path):

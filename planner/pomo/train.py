@@ -30,6 +30,7 @@ import warnings
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
+import numpy as np
 import torch
 from rl4co.models import POMO
 from rl4co.utils.ops import unbatchify
@@ -118,6 +119,8 @@ class PomoState:
     device: torch.device = field(default_factory=lambda: torch.device("cpu"))
     stops: TrainingStops | None = None
     """The field stops a ``distribution = 'field'`` run draws from."""
+    init: dict | None = None
+    """A warm-started run's origin (:func:`warm_start`): the weights' file name and step."""
     step: int = 0
     best_validation: float = math.inf
     history: list[dict] = field(default_factory=list)
@@ -220,6 +223,7 @@ def checkpoint_payload(state: PomoState, weights_only: bool = False) -> dict:
         "policy": state.policy.state_dict(),
         "step": state.step,
         "best_validation": state.best_validation,
+        "init": state.init,
     }
     if not weights_only:
         payload |= {
@@ -291,6 +295,7 @@ def export_weights(source: Path | str, target: Path | str) -> None:
     """``source`` without optimiser, generator state and history: it serves inference, not resume."""
     payload = load_checkpoint(source)
     weights = {k: payload[k] for k in ("format", "train_config", "policy", "step", "best_validation")}
+    weights["init"] = payload.get("init")
     write_whole(Path(target), lambda tmp: torch.save(weights, tmp))
 
 
@@ -319,6 +324,7 @@ def resume_state(path: Path, device: str = "cpu", stops: TrainingStops | None = 
         if not isinstance(history, list):
             raise TypeError("history must be a list of rows")
         state.step, state.best_validation, state.history = step, float(best), list(history)
+        state.init = payload.get("init")
     except (KeyError, TypeError, ValueError, RuntimeError) as exc:
         what = f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else 'missing entry'}"
         raise ValueError(
@@ -327,12 +333,62 @@ def resume_state(path: Path, device: str = "cpu", stops: TrainingStops | None = 
     return state
 
 
+def warm_start(state: PomoState, weights: Path | str) -> PomoTrainConfig:
+    """Start a fresh run from ``weights`` (an exported or full checkpoint of the same architecture):
+    the policy takes their weights and the step count goes on from theirs; the optimiser starts
+    anew, and the instance generator and the rollouts' sampling are reseeded from the run's seed
+    and that step, so the batches are not the first run's again. The distribution and objective
+    may differ from the weights' own (a cube model fine-tuned on field stops, say). Returns the
+    weights' own training configuration."""
+    weights = Path(weights)
+    payload = load_checkpoint(weights)
+    theirs = config_of(payload, weights)
+    if theirs.policy_config() != state.config.policy_config():
+        raise ValueError(
+            f"{weights}: its model ({theirs.policy_config()}) is not this run's "
+            f"({state.config.policy_config()})"
+        )
+    step = payload.get("step")
+    if not isinstance(step, int) or isinstance(step, bool) or not 0 <= step < state.config.steps:
+        raise ValueError(f"{weights}: step {step!r} leaves none of this run's {state.config.steps} steps")
+    try:
+        state.policy.load_state_dict(payload["policy"])
+    except (RuntimeError, KeyError, TypeError) as exc:
+        first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise ValueError(f"{weights}: weights do not match the model configuration ({first})") from None
+    seed = int(np.random.SeedSequence([state.config.seed, step]).generate_state(1, np.uint64)[0] >> 1)
+    state.generator.manual_seed(seed)
+    if state.device.type == "cuda":
+        torch.cuda.manual_seed(seed)
+    else:
+        torch.manual_seed(seed)
+    state.step = step
+    state.init = {"weights": weights.name, "folder": weights.parent.name, "step": step}
+    return theirs
+
+
+def _earlier_log(weights: Path, step: int) -> list[list[str]]:
+    """The rows up to ``step`` of the log beside ``weights`` (the run they came from), if any, so a
+    warm-started run's curves show the whole training."""
+    log = weights.parent / "log.csv"
+    if not log.exists():
+        return []
+    with open(log, newline="") as handle:
+        rows = list(csv.reader(handle))
+    if not rows or rows[0] != LOG_COLUMNS:
+        return []
+    return [row for row in rows[1:] if row and row[0].isdigit() and int(row[0]) <= step]
+
+
 def _cost_label(config: PomoTrainConfig) -> str:
     if config.distribution == "uniform":
         return "training tour length (mean)"
     what = "time objective (s)" if config.objective == "time" else "tour length (unit cube)"
     return f"training {what},\nmean of a batch of one stop size"
 
+
+_TASK = ("distribution", "objective", "n", "pool_fields", "validation_size")
+"""What a run's log figures depend on: a warm start carries the earlier log over only if these match."""
 
 LOG_COLUMNS = ["step", "reward", "best_of_starts", "validation_length", "validation_gap", "seconds_per_step"]
 
@@ -347,17 +403,26 @@ def train(
     device: str = "cpu",
     stops: TrainingStops | None = None,
     validation: ValidationStops | None = None,
+    init: Path | str | None = None,
 ) -> PomoState:
     """Train to ``config.steps`` steps, checkpointing into ``out`` (``latest.pt``, ``best.pt`` on the
     best validation length, ``log.csv``, ``curves.png``); returns the final state. A field run
     takes its training ``stops`` and held-out ``validation`` stops from the caller (sim.stop_pool);
-    a uniform one validates on the pointer networks' validation set."""
+    a uniform one validates on the pointer networks' validation set. ``init`` warm-starts a fresh
+    run from those weights (:func:`warm_start`); a resumed run has no use for it."""
     if threads:
         torch.set_num_threads(threads)
     out = Path(out)
     latest = out / "latest.pt"
     fresh = not (resume and latest.exists())
     state = new_state(config, device, stops) if fresh else resume_state(latest, device, stops)
+    if init is not None and not fresh:
+        raise ValueError(f"--init: {latest} exists, so the run resumes; a warm start begins a new --out")
+    earlier: list[list[str]] = []
+    if init is not None:
+        theirs = warm_start(state, init)
+        same_task = all(getattr(theirs, k) == getattr(config, k) for k in _TASK)
+        earlier = _earlier_log(Path(init), state.step) if same_task else []
     if resume and state.config.steps != config.steps:
         state.config = PomoTrainConfig(**{**asdict(state.config), "steps": config.steps})
     if validation is None:
@@ -375,6 +440,7 @@ def train(
         writer = csv.writer(handle)
         if new_log:
             writer.writerow(LOG_COLUMNS)
+            writer.writerows(earlier)
         while state.step < state.config.steps:
             tic = time.perf_counter()
             metrics = train_step(state)
