@@ -7,6 +7,7 @@ import csv
 import dataclasses
 import io
 import json
+import math
 import os
 import signal
 import subprocess
@@ -408,13 +409,14 @@ def test_a_sweep_names_an_unnamed_scenario_file_after_the_file(tmp_path):
 GOLDEN = Path(__file__).parent / "data" / "trial_results_golden.csv"
 
 
-def test_the_physics_is_bit_for_bit_what_the_first_stage_wrote(tmp_path):
+def test_the_physics_is_what_the_first_stage_wrote(tmp_path):
     """tests/data/trial_results_golden.csv was written by the code of commit 68c6093 (before the trial
     layer was typed) from this sweep: two 1 m rows, so real drives and a headland turn, both objectives.
-    The physics and its float arithmetic must not drift: every stop's figures, unrounded, are compared
-    bit for bit in that file's form (results.csv itself now rounds them and names their units). The
-    first stage's drives were ideal servos, its moves Cartesian-timed, its crop rigid and its planner
-    saw the ground truth: the scenario pins all four."""
+    The physics and its float arithmetic must not drift: every stop's figures, unrounded, in that
+    file's form (results.csv itself now rounds them and names their units), are compared to 1e-9
+    relative (bit for bit on the processor that wrote them; see _same_figure). The first stage's
+    drives were ideal servos, its moves Cartesian-timed, its crop rigid and its planner saw the
+    ground truth: the scenario pins all four."""
     pinned = tmp_path / "field-yuhong1.toml"
     shipped = (SCENARIO_DIR / "field-yuhong1.toml").read_text()
     pinned.write_text(
@@ -432,7 +434,26 @@ def test_the_physics_is_bit_for_bit_what_the_first_stage_wrote(tmp_path):
     )
     records = sweep.run_sweep(specs, tmp_path / "sweep", workers=1)
     assert sum(len(r.stops) for r in records) == 16 and all(r.completed for r in records)
-    assert _first_stage_csv(records) == GOLDEN.read_text()
+    got = list(csv.DictReader(io.StringIO(_first_stage_csv(records))))
+    want = list(csv.DictReader(io.StringIO(GOLDEN.read_text())))
+    assert len(got) == len(want) and list(got[0]) == list(want[0])
+    for row, (mine, first) in enumerate(zip(got, want, strict=True)):
+        for column, value in first.items():
+            assert _same_figure(mine[column], value), f"row {row}, {column}: {mine[column]} != {value}"
+
+
+def _same_figure(mine: str, first: str) -> bool:
+    """Texts and whole numbers exactly; floats to 1e-9 relative. The golden file was written on an
+    Intel Xeon; on an AMD EPYC the same code gives the same figures to 1e-12 relative or closer
+    (measured: tour cost 1.6e-16, path length 1.1e-14, tracking error 6.3e-12), because numpy's and
+    MuJoCo's vectorised kernels round differently on another processor. Any change to the physics,
+    the timing or a planner moves a figure far more than 1e-9."""
+    if mine == first:
+        return True
+    try:
+        return "." in first and math.isclose(float(mine), float(first), rel_tol=1e-9, abs_tol=1e-12)
+    except ValueError:
+        return False
 
 
 def test_a_run_file_from_an_older_safpick_stops_only_the_sweep_that_names_it(tmp_path):
