@@ -423,17 +423,22 @@ def _field_training_data(config, out: Path) -> tuple[float, dict]:
     return reference, {"stops": TrainingStops.of(pool.coords, pool.time), "validation": validation}
 
 
-def _pomo_kind(args: argparse.Namespace) -> dict:
-    """The attention model's configuration class and checkpoint reader for resolve_config; its own
-    options refused for the pointer networks, and an unreadable --init refused before any work."""
+def _pomo_kind() -> dict:
+    """The attention model's configuration class and checkpoint reader, for resolve_config."""
     from safpick.planner.pomo import train as pomo_trainer
 
-    if args.init is not None:
-        try:
-            pomo_trainer.load_checkpoint(args.init)
-        except ValueError as exc:
-            raise UserError(f"--init {exc}") from None
     return {"config_class": pomo_trainer.PomoTrainConfig, "load": pomo_trainer.load_checkpoint}
+
+
+def _check_init(weights: str, config) -> None:
+    """A warm start's weights refused now (unreadable, another architecture, no steps left), not
+    after the validation reference and the field pool are built."""
+    from safpick.planner.pomo import train as pomo_trainer
+
+    try:
+        pomo_trainer.check_warm_start(weights, config)
+    except ValueError as exc:
+        raise UserError(f"--init {exc}") from None
 
 
 def cmd_train(args: argparse.Namespace) -> int:
@@ -455,13 +460,15 @@ def cmd_train(args: argparse.Namespace) -> int:
     out = Path(args.out)
     overrides = {key: getattr(args, key) for key in trainer.OVERRIDABLE}
     pomo = args.variant == "pomo"
-    kind = _pomo_kind(args) if pomo else {}
+    kind = _pomo_kind() if pomo else {}
     try:
         config = trainer.resolve_config(
             args.config, overrides, out, resume=args.resume, device=args.device, **kind
         )
     except ValueError as exc:
         raise UserError(str(exc)) from None
+    if args.init is not None:
+        _check_init(args.init, config)
     if not args.out.strip():
         raise UserError("--out: the folder name is empty (training would write into the current folder)")
     _check_output(str(out / "latest.pt"))
@@ -1071,8 +1078,9 @@ def _add_train(sub) -> None:
     train.add_argument("--device", choices=["cpu", "cuda"], default="cpu", help="where torch trains")
     train.add_argument("--threads", type=int, help="torch CPU threads (default: torch's choice)")
     train.add_argument("--seed", type=int, help="training seed (default 0)")
-    train.add_argument("--resume", action="store_true", help="continue from OUT/latest.pt")
-    train.add_argument(
+    start = train.add_mutually_exclusive_group()
+    start.add_argument("--resume", action="store_true", help="continue from OUT/latest.pt")
+    start.add_argument(
         "--init",
         metavar="WEIGHTS",
         help="pomo: start a new run from these weights (a shipped model.pt, say); the optimiser starts anew",

@@ -177,6 +177,7 @@ OPTIONS = st.sampled_from(
         "--frame",
         "--threads",
         "--n",
+        "--init",
     ]
 )
 

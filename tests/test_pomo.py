@@ -10,6 +10,7 @@ from safpick import planner
 from safpick.planner import PickInstance
 from safpick.planner.pomo import infer
 from safpick.planner.pomo.train import (
+    LOG_COLUMNS,
     PomoTrainConfig,
     export_weights,
     load_checkpoint,
@@ -67,28 +68,66 @@ def test_a_resumed_run_continues_bit_for_bit(tmp_path):
     assert (tmp_path / "split" / "curves.png").stat().st_size > 0
 
 
-def test_a_warm_start_takes_the_weights_and_their_step_but_not_their_batches(tmp_path):
-    config = {**TINY, "validate_every": 2, "checkpoint_every": 2}
-    first = train(PomoTrainConfig(steps=4, **config), tmp_path / "first", progress=False)
+WARM = {**TINY, "validate_every": 2, "checkpoint_every": 2}
+
+
+@pytest.fixture
+def first_run(tmp_path):
+    """Four steps of a tiny run, exported as a shipped model is: (its final state, the weights)."""
+    first = train(PomoTrainConfig(steps=4, **WARM), tmp_path / "first", progress=False)
     export_weights(tmp_path / "first" / "latest.pt", tmp_path / "first" / "model.pt")
-    warm = new_state(PomoTrainConfig(steps=8, **config))
-    warm_start(warm, tmp_path / "first" / "model.pt")
-    assert warm.step == 4 and warm.init == {"weights": "model.pt", "folder": "first", "step": 4}
+    return first, tmp_path / "first" / "model.pt"
+
+
+def test_a_warm_start_takes_the_weights_and_their_step_but_not_their_batches(first_run):
+    first, weights = first_run
+    warm = new_state(PomoTrainConfig(steps=8, **WARM))
+    warm_start(warm, weights)
+    assert warm.step == 4 and {k: warm.init[k] for k in ("weights", "folder", "step")} == {
+        "weights": "model.pt",
+        "folder": "first",
+        "step": 4,
+    }
+    assert len(warm.init["sha256"]) == 64 and warm.init["init"] is None
     for a, b in zip(first.policy.state_dict().values(), warm.policy.state_dict().values(), strict=True):
         assert torch.equal(a, b)
-    # the generator is reseeded from (seed, step): not the batches the first run began with
-    fresh = new_state(PomoTrainConfig(steps=8, **config))
-    assert not torch.equal(torch.rand(4, generator=warm.generator), torch.rand(4, generator=fresh.generator))
-    # through train(): the log carries the first run's rows on, then steps 5-8, and resumes as usual
+    # Both generators are reseeded from (seed, step): neither the instances nor the rollouts' sampling
+    # repeat the first run's, which began from the plain seed.
+    warm_batch, warm_sample = torch.rand(4, generator=warm.generator), torch.rand(4)
+    fresh = new_state(PomoTrainConfig(steps=8, **WARM))
+    assert not torch.equal(warm_batch, torch.rand(4, generator=fresh.generator))
+    assert not torch.equal(warm_sample, torch.rand(4))
+
+
+def test_a_warm_started_run_logs_its_start_resumes_and_exports_its_origin(first_run, tmp_path):
+    first, weights = first_run
     out = tmp_path / "second"
-    second = train(
-        PomoTrainConfig(steps=8, **config), out, progress=False, init=tmp_path / "first" / "model.pt"
-    )
-    steps = [int(line.split(",")[0]) for line in (out / "log.csv").read_text().splitlines()[1:]]
-    assert steps == list(range(1, 9)) and second.step == 8
-    assert load_checkpoint(out / "latest.pt")["init"]["step"] == 4
+    second = train(PomoTrainConfig(steps=6, **WARM), out, progress=False, init=weights)
+    rows = (out / "log.csv").read_text().splitlines()[1:]
+    assert [int(r.split(",")[0]) for r in rows] == list(range(1, 7)) and second.step == 6
+    # the weights scored before the first new step, in the row of their step: the first run's figure
+    start = dict(zip(LOG_COLUMNS, rows[3].split(","), strict=True))
+    assert float(start["validation_length"]) == first.history[3]["validation_length"]
+    assert load_checkpoint(out / "best.pt")["step"] in (4, 6)
+    resumed = train(PomoTrainConfig(steps=8, **WARM), out, resume=True, progress=False)
+    rows = (out / "log.csv").read_text().splitlines()[1:]
+    assert [int(r.split(",")[0]) for r in rows] == list(range(1, 9)) and resumed.init["step"] == 4
+    export_weights(out / "latest.pt", out / "model.pt")
+    assert load_checkpoint(out / "model.pt")["init"]["sha256"] == second.init["sha256"]
     with pytest.raises(ValueError, match="the run resumes; a warm start begins a new --out"):
-        train(PomoTrainConfig(steps=9, **config), out, resume=True, progress=False, init=out / "latest.pt")
+        train(PomoTrainConfig(steps=9, **WARM), out, resume=True, progress=False, init=weights)
+
+
+def test_a_warm_start_on_another_task_carries_no_earlier_log(first_run, tmp_path):
+    _, weights = first_run
+    out = tmp_path / "other"
+    train(PomoTrainConfig(steps=6, **{**WARM, "n": 8}), out, progress=False, init=weights)
+    rows = [r.split(",") for r in (out / "log.csv").read_text().splitlines()[1:]]
+    assert [int(r[0]) for r in rows] == [4, 5, 6]
+    assert (
+        rows[0][LOG_COLUMNS.index("reward")] == ""
+        and float(rows[0][LOG_COLUMNS.index("validation_length")]) > 0
+    )
 
 
 def test_a_warm_start_refuses_another_architecture_or_no_steps_left(tmp_path):
@@ -99,19 +138,30 @@ def test_a_warm_start_refuses_another_architecture_or_no_steps_left(tmp_path):
     state = new_state(PomoTrainConfig(**TINY))
     train_step(state)
     save(state, tmp_path / "one.pt")
-    with pytest.raises(ValueError, match=r"one\.pt: step 1 leaves none of this run's 1 steps"):
+    with pytest.raises(ValueError, match=r"one\.pt: already trained 1 steps, and --steps is the total"):
         warm_start(new_state(PomoTrainConfig(**{**TINY, "steps": 1})), tmp_path / "one.pt")
 
 
 def test_train_init_is_refused_in_one_line_before_anything_is_written(tmp_path, capsys):
     out = tmp_path / "run"
-    code = main(["train", "--variant", "pomo", "--init", str(tmp_path / "none.pt"), "--out", str(out)])
-    err = capsys.readouterr().err.strip().splitlines()
-    assert code == 2 and len(err) == 1 and "--init" in err[0] and "checkpoint not found" in err[0]
-    assert not out.exists()
-    code = main(["train", "--variant", "dema", "--init", str(tmp_path / "none.pt"), "--out", str(out)])
+    save(new_state(PomoTrainConfig(**TINY)), tmp_path / "tiny.pt")
+    for weights, why in [("none.pt", "checkpoint not found"), ("tiny.pt", "is not this run's")]:
+        code = main(["train", "--variant", "pomo", "--init", str(tmp_path / weights), "--out", str(out)])
+        err = capsys.readouterr()
+        lines = err.err.strip().splitlines()
+        assert (
+            code == 2
+            and len(lines) == 1
+            and lines[0].startswith("safpick: error: --init")
+            and why in lines[0]
+        )
+        assert "LKH" not in err.out and not out.exists()  # refused before the validation reference
+    code = main(["train", "--variant", "dema", "--init", str(tmp_path / "tiny.pt"), "--out", str(out)])
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and "--init: a setting of the attention model (--variant pomo) only" in err[-1]
+    with pytest.raises(SystemExit):  # argparse: not allowed with --resume
+        main(["train", "--variant", "pomo", "--resume", "--init", "x.pt", "--out", str(out)])
+    assert "not allowed with argument" in capsys.readouterr().err
 
 
 def test_exported_weights_decode_the_same_but_do_not_resume(tmp_path):

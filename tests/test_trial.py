@@ -444,7 +444,7 @@ def test_the_physics_is_what_the_first_stage_wrote(tmp_path):
 
 def _same_figure(mine: str, first: str) -> bool:
     """Texts and whole numbers exactly; floats to 1e-9 relative. The golden file was written on an
-    Intel Xeon; on an AMD EPYC the same code gives the same figures to 1e-12 relative or closer
+    Intel Xeon; on an AMD EPYC the same code gives the same figures to 6.3e-12 relative or closer
     (measured: tour cost 1.6e-16, path length 1.1e-14, tracking error 6.3e-12), because numpy's and
     MuJoCo's vectorised kernels round differently on another processor. Any change to the physics,
     the timing or a planner moves a figure far more than 1e-9."""
@@ -477,6 +477,11 @@ def test_ray_auto_without_a_cluster_is_one_line(tmp_path, capsys, monkeypatch):
     and no run file written."""
     out = tmp_path / "t"
     monkeypatch.delenv("RAY_ADDRESS", raising=False)  # a machine with a cluster configured has one
+    # 'auto' also joins any Ray process it finds running: another test process (pytest-xdist) may be
+    # running a local instance at this moment, which is not the cluster this test is about.
+    from ray._private import services
+
+    monkeypatch.setattr(services, "find_gcs_addresses", frozenset)
     args = ["trial", "--ray", "auto", "--planners", "lkh", "--n-seeds", "1", "--row-length", "0.5"]
     assert main([*args, "--out", str(out)]) == 2
     err = capsys.readouterr().err.strip()

@@ -23,6 +23,7 @@ Checkpoints load with ``torch.load(weights_only=True)`` and carry their own form
 from __future__ import annotations
 
 import csv
+import hashlib
 import math
 import time
 import typing
@@ -333,6 +334,28 @@ def resume_state(path: Path, device: str = "cpu", stops: TrainingStops | None = 
     return state
 
 
+def check_warm_start(weights: Path | str, config: PomoTrainConfig) -> dict:
+    """The checkpoint at ``weights`` if a run of ``config`` can start from it (the same architecture,
+    steps left to train), else a one-line ValueError naming the file; cheap, so the CLI asks it
+    before any work."""
+    weights = Path(weights)
+    payload = load_checkpoint(weights)
+    theirs = config_of(payload, weights)
+    if theirs.policy_config() != config.policy_config():
+        raise ValueError(
+            f"{weights}: its model ({theirs.policy_config()}) is not this run's ({config.policy_config()})"
+        )
+    step = payload.get("step")
+    if not isinstance(step, int) or isinstance(step, bool) or step < 0:
+        raise ValueError(f"{weights}: its step {step!r} is not a count of steps")
+    if step >= config.steps:
+        raise ValueError(
+            f"{weights}: already trained {step} steps, and --steps is the total to train to: give more "
+            f"than {step} (now {config.steps})"
+        )
+    return payload
+
+
 def warm_start(state: PomoState, weights: Path | str) -> PomoTrainConfig:
     """Start a fresh run from ``weights`` (an exported or full checkpoint of the same architecture):
     the policy takes their weights and the step count goes on from theirs; the optimiser starts
@@ -341,16 +364,8 @@ def warm_start(state: PomoState, weights: Path | str) -> PomoTrainConfig:
     may differ from the weights' own (a cube model fine-tuned on field stops, say). Returns the
     weights' own training configuration."""
     weights = Path(weights)
-    payload = load_checkpoint(weights)
-    theirs = config_of(payload, weights)
-    if theirs.policy_config() != state.config.policy_config():
-        raise ValueError(
-            f"{weights}: its model ({theirs.policy_config()}) is not this run's "
-            f"({state.config.policy_config()})"
-        )
-    step = payload.get("step")
-    if not isinstance(step, int) or isinstance(step, bool) or not 0 <= step < state.config.steps:
-        raise ValueError(f"{weights}: step {step!r} leaves none of this run's {state.config.steps} steps")
+    payload = check_warm_start(weights, state.config)
+    step = payload["step"]
     try:
         state.policy.load_state_dict(payload["policy"])
     except (RuntimeError, KeyError, TypeError) as exc:
@@ -363,21 +378,41 @@ def warm_start(state: PomoState, weights: Path | str) -> PomoTrainConfig:
     else:
         torch.manual_seed(seed)
     state.step = step
-    state.init = {"weights": weights.name, "folder": weights.parent.name, "step": step}
-    return theirs
+    state.init = {
+        "weights": weights.name,
+        "folder": weights.parent.name,
+        "sha256": hashlib.sha256(weights.read_bytes()).hexdigest(),
+        "step": step,
+        "init": payload.get("init"),  # where those weights started, if they were warm-started too
+    }
+    return config_of(payload, weights)
 
 
 def _earlier_log(weights: Path, step: int) -> list[list[str]]:
-    """The rows up to ``step`` of the log beside ``weights`` (the run they came from), if any, so a
-    warm-started run's curves show the whole training."""
-    log = weights.parent / "log.csv"
-    if not log.exists():
+    """The rows up to ``step`` of the log beside ``weights`` (the run they came from), if any and
+    readable, so a warm-started run's curves show the whole training."""
+    try:
+        with open(weights.parent / "log.csv", newline="") as handle:
+            rows = list(csv.reader(handle))
+    except (OSError, UnicodeDecodeError, csv.Error):
         return []
-    with open(log, newline="") as handle:
-        rows = list(csv.reader(handle))
     if not rows or rows[0] != LOG_COLUMNS:
         return []
     return [row for row in rows[1:] if row and row[0].isdigit() and int(row[0]) <= step]
+
+
+def _start_row(state: PomoState, validation: ValidationStops, reference: float | None, earlier: list) -> list:
+    """A warm start's weights scored on this run's validation before its first step: the baseline a
+    fine-tuning is judged against, and the best so far (``best.pt``). Replaces the carried log's row
+    for that step if it has one (the same weights, the same set: the same figure)."""
+    length = validation.mean_cost(state.policy)
+    state.best_validation = length
+    gap = length / reference - 1 if reference else math.nan
+    row = {"step": state.step, "validation_length": length, "validation_gap": gap}
+    if earlier and int(earlier[-1][0]) == state.step:
+        row = {**dict(zip(LOG_COLUMNS, earlier[-1], strict=True)), **row}
+        earlier = earlier[:-1]
+    return [*earlier, [row.get(key, "") for key in LOG_COLUMNS]]
 
 
 def _cost_label(config: PomoTrainConfig) -> str:
@@ -428,6 +463,8 @@ def train(
     if validation is None:
         points = validation_set(state.config.validation_size, state.config.n)
         validation = ValidationStops({state.config.n: points}, None)
+    if init is not None:
+        earlier = _start_row(state, validation, reference_length, earlier)
     from tqdm import tqdm
 
     out.mkdir(parents=True, exist_ok=True)
@@ -441,6 +478,8 @@ def train(
         if new_log:
             writer.writerow(LOG_COLUMNS)
             writer.writerows(earlier)
+            if init is not None:
+                save(state, out / "best.pt")
         while state.step < state.config.steps:
             tic = time.perf_counter()
             metrics = train_step(state)

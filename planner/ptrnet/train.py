@@ -541,8 +541,9 @@ def plot_log(
         rows = list(csv.DictReader(handle))
     if not rows:
         return
-    steps = np.array([int(r["step"]) for r in rows])
-    reward = np.array([float(r["reward"]) for r in rows])
+    trained = [r for r in rows if r["reward"] != ""]  # a warm start's first row is a validation only
+    steps = np.array([int(r["step"]) for r in trained])
+    reward = np.array([float(r["reward"]) for r in trained])
     val = [
         (int(r["step"]), float(r["validation_gap"])) for r in rows if r["validation_gap"] not in ("", "nan")
     ]
