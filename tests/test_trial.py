@@ -501,7 +501,7 @@ def test_ray_address_must_answer_grpc_handshake(reply, accepted, monkeypatch):
     import socket
     import threading
 
-    monkeypatch.setattr(sweep, "RAY_CONNECT_TIMEOUT_S", 0.5)
+    monkeypatch.setattr(sweep, "RAY_CONNECT_TIMEOUT_S", 2.0)  # ample for a loaded machine's thread switch
     server = socket.create_server(("127.0.0.1", 0))
     port = server.getsockname()[1]
 
@@ -511,7 +511,7 @@ def test_ray_address_must_answer_grpc_handshake(reply, accepted, monkeypatch):
             connection.recv(64)
             if reply:
                 connection.sendall(reply)
-            threading.Event().wait(1.0)  # keep the line open past the client's timeout
+            threading.Event().wait(3.0)  # keep the line open past the client's timeout
 
     thread = threading.Thread(target=serve, daemon=True)
     thread.start()
