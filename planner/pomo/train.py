@@ -278,16 +278,21 @@ def parameter_count(policy: torch.nn.Module) -> int:
     return sum(p.numel() for p in policy.parameters())
 
 
-def load_policy(path: Path | str) -> tuple[PomoTrainConfig, torch.nn.Module, int]:
-    """The trained policy of a full or exported checkpoint, in eval mode, with its config and step."""
-    payload = load_checkpoint(path)
-    config = config_of(payload, path)
-    policy = make_policy(config.policy_config())
+def _load_weights(policy: torch.nn.Module, payload: dict, path: Path | str) -> None:
+    """``payload``'s weights into ``policy``, or a one-line ValueError naming ``path``."""
     try:
         policy.load_state_dict(payload["policy"])
     except (RuntimeError, KeyError, TypeError) as exc:
         first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         raise ValueError(f"{path}: weights do not match the model configuration ({first})") from None
+
+
+def load_policy(path: Path | str) -> tuple[PomoTrainConfig, torch.nn.Module, int]:
+    """The trained policy of a full or exported checkpoint, in eval mode, with its config and step."""
+    payload = load_checkpoint(path)
+    config = config_of(payload, path)
+    policy = make_policy(config.policy_config())
+    _load_weights(policy, payload, path)
     policy.eval()
     return config, policy, int(payload["step"])
 
@@ -334,10 +339,10 @@ def resume_state(path: Path, device: str = "cpu", stops: TrainingStops | None = 
     return state
 
 
-def check_warm_start(weights: Path | str, config: PomoTrainConfig) -> dict:
-    """The checkpoint at ``weights`` if a run of ``config`` can start from it (the same architecture,
-    steps left to train), else a one-line ValueError naming the file; cheap, so the CLI asks it
-    before any work."""
+def check_warm_start(weights: Path | str, config: PomoTrainConfig) -> tuple[dict, PomoTrainConfig]:
+    """The checkpoint at ``weights`` and its training configuration if a run of ``config`` can start
+    from it (the same architecture, steps left to train), else a one-line ValueError naming the file;
+    cheap, so the CLI asks it before any work."""
     weights = Path(weights)
     payload = load_checkpoint(weights)
     theirs = config_of(payload, weights)
@@ -353,7 +358,7 @@ def check_warm_start(weights: Path | str, config: PomoTrainConfig) -> dict:
             f"{weights}: already trained {step} steps, and --steps is the total to train to: give more "
             f"than {step} (now {config.steps})"
         )
-    return payload
+    return payload, theirs
 
 
 def warm_start(state: PomoState, weights: Path | str) -> PomoTrainConfig:
@@ -364,13 +369,9 @@ def warm_start(state: PomoState, weights: Path | str) -> PomoTrainConfig:
     may differ from the weights' own (a cube model fine-tuned on field stops, say). Returns the
     weights' own training configuration."""
     weights = Path(weights)
-    payload = check_warm_start(weights, state.config)
+    payload, theirs = check_warm_start(weights, state.config)
     step = payload["step"]
-    try:
-        state.policy.load_state_dict(payload["policy"])
-    except (RuntimeError, KeyError, TypeError) as exc:
-        first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        raise ValueError(f"{weights}: weights do not match the model configuration ({first})") from None
+    _load_weights(state.policy, payload, weights)
     seed = int(np.random.SeedSequence([state.config.seed, step]).generate_state(1, np.uint64)[0] >> 1)
     state.generator.manual_seed(seed)
     if state.device.type == "cuda":
@@ -385,7 +386,7 @@ def warm_start(state: PomoState, weights: Path | str) -> PomoTrainConfig:
         "step": step,
         "init": payload.get("init"),  # where those weights started, if they were warm-started too
     }
-    return config_of(payload, weights)
+    return theirs
 
 
 def _earlier_log(weights: Path, step: int) -> list[list[str]]:
