@@ -8,7 +8,7 @@ import torch
 
 from safpick import planner
 from safpick.planner import PickInstance
-from safpick.planner.pomo import infer
+from safpick.planner.pomo.decode import greedy_tours
 from safpick.planner.pomo.train import (
     LOG_COLUMNS,
     PomoTrainConfig,
@@ -213,12 +213,11 @@ def test_multistart_returns_the_best_of_its_starts(tmp_path):
     solver = planner.get("pomo-cube40", checkpoint=path, starts=5, symmetries=3)
     result = solver.solve(instance, seed=0)
     coords = torch.from_numpy(ptr_infer.unit_cube(np.vstack([instance.home, instance.points]))).float()
-    matrix, env = instance.cycle_matrix, infer.make_env()
+    matrix = instance.cycle_matrix
     alone = []
     for copy in symmetric_copies(coords, 3):
         for start in ptr_infer.start_nodes(12, 5):
-            with torch.no_grad():
-                tour = solver._decode(env, copy[None], "multistart_greedy", start[None])[0]
+            tour = greedy_tours(solver.policy, copy[None], start[None])[0]
             assert int(tour[0]) == int(start)
             cycle = solver._to_cycles(tour.numpy()[None], instance, matrix, instance.point_offset)[0]
             alone.append(cycle_cost(matrix, cycle))

@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from safpick.planner.pomo.decode import greedy_tours
 from safpick.planner.pomo.model import instances, make_env
 from safpick.planner.pomo.params import (
     POMO_CUBE40_ABOUT,
@@ -71,41 +72,29 @@ class PomoPlanner(NeuralTourPlanner):
         with torch.no_grad(), torch.random.fork_rng():
             torch.manual_seed(int(rng.integers(0, 2**62)))  # rl4co samples from torch's generator
             if p.decode == "greedy":
-                yield self._decode(env, points[None], "greedy")
+                yield greedy_tours(self.policy, points[None])
             elif p.decode == "sample":
                 for lo in range(0, p.samples, SAMPLE_BATCH):
                     k = min(SAMPLE_BATCH, p.samples - lo)
-                    yield self._decode(env, points[None].expand(k, -1, -1), "sampling")
+                    yield self._sample(env, points[None].expand(k, -1, -1))
             else:
                 starts = start_nodes(n, p.starts)
                 copies = symmetric_copies(points, p.symmetries, self.symmetry_group)
                 per_pass = max(1, SAMPLE_BATCH // len(starts))
                 for lo in range(0, len(copies), per_pass):
-                    yield self._decode(env, copies[lo : lo + per_pass], "multistart_greedy", starts)
+                    yield greedy_tours(self.policy, copies[lo : lo + per_pass], starts)
 
-    def _decode(
-        self, env, batch: torch.Tensor, decode_type: str, starts: torch.Tensor | None = None
-    ) -> torch.Tensor:
-        kwargs, keep = {}, None
-        if starts is not None:
-            if len(starts) == 1:  # rl4co decodes one start as no multi-start: ask for it twice
-                keep, starts = batch.shape[0], starts.repeat(2)
-            first = starts.repeat_interleave(batch.shape[0])
-
-            def select(td, env, num_starts):  # rl4co's layout: start-major, (starts x copies)
-                return first
-
-            kwargs = {"num_starts": len(starts), "select_start_nodes_fn": select}
+    def _sample(self, env, batch: torch.Tensor) -> torch.Tensor:
+        """Sampled tours, one per row of ``batch`` (B, M, 3), by rl4co's own decoder."""
         out = self.policy(
             env.reset(instances(batch)),
             env,
             phase="test",
-            decode_type=decode_type,
+            decode_type="sampling",
             calc_reward=False,
             return_actions=True,
-            **kwargs,
         )
-        return out["actions"][:keep]
+        return out["actions"]
 
 
 class PomoFieldPlanner(PomoPlanner):

@@ -1,0 +1,93 @@
+"""Greedy decoding of the attention model straight on its weights, without rl4co's environment loop.
+
+rl4co decodes through a TensorDict environment that it steps, copies and re-masks at every node;
+on a CPU at n = 40 that bookkeeping costs about a millisecond a step, more than the network.
+The computation is the same as rl4co's ``AttentionModelDecoder`` with the TSP context (Kool et
+al. 2019): the encoder runs once, its embeddings are projected once to the glimpse keys, values
+and logit keys, and each step only forms the query from the first and the current node, attends
+over the unvisited nodes, and takes the best logit after rl4co's tanh clipping. The tours are
+rl4co's, node for node (tests/test_pomo_decode.py checks it on the shipped weights).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import torch
+from rl4co.models.zoo.am import AttentionModelPolicy
+from torch.nn import functional as F
+
+from safpick.planner.pomo.model import instances
+
+
+@dataclass(frozen=True)
+class _Keys:
+    """What every step attends over, computed once per batch: the glimpse keys and values split
+    into heads (B, h, N, k), the logit keys (B, N, d), and the decoder's output projection."""
+
+    glimpse_key: torch.Tensor
+    glimpse_val: torch.Tensor
+    logit_key: torch.Tensor
+    project_out: torch.nn.Module
+    clip: float
+
+    def choose(self, query: torch.Tensor, allowed: torch.Tensor) -> torch.Tensor:
+        """The best next node (B, S) for queries (B, S, d) over the ``allowed`` nodes (B, S, N)."""
+        b, s, d = query.shape
+        heads = self.glimpse_key.shape[1]
+        q = query.view(b, s, heads, d // heads).transpose(1, 2)  # (B, h, S, k)
+        attended = F.scaled_dot_product_attention(
+            q, self.glimpse_key, self.glimpse_val, attn_mask=allowed[:, None]
+        )
+        glimpse = self.project_out(attended.transpose(1, 2).reshape(b, s, d))
+        logits = torch.bmm(glimpse, self.logit_key.transpose(1, 2)) / math.sqrt(d)
+        # rl4co clips before masking; tanh saturates, so argmax over raw logits could break ties otherwise
+        clipped = torch.tanh(logits) * self.clip
+        return clipped.masked_fill(~allowed, float("-inf")).argmax(dim=-1)
+
+
+def greedy_tours(
+    policy: AttentionModelPolicy, points: torch.Tensor, starts: torch.Tensor | None = None
+) -> torch.Tensor:
+    """Greedy tours of ``points`` (B, N, 3) in the unit cube.
+
+    With ``starts`` (S,) the tour of copy b from first node ``starts[s]`` is row ``s * B + b``
+    (rl4co's start-major layout); without, one tour per copy, its first node the network's own
+    choice (rl4co's "greedy"). Returns (rows, N) node indices, int64.
+    """
+    batch, n, _ = points.shape
+    decoder, context = policy.decoder, policy.decoder.context_embedding
+    with torch.no_grad():
+        nodes, _ = policy.encoder(instances(points))  # (B, N, d)
+        key, val, logit_key = decoder.project_node_embeddings(nodes).chunk(3, dim=-1)
+        heads = decoder.pointer.num_heads
+        keys = _Keys(
+            _split_heads(key, heads),
+            _split_heads(val, heads),
+            logit_key,
+            decoder.pointer.project_out,
+            float(policy.tanh_clipping),
+        )
+        if starts is None:  # the network's own first node, from the TSP context's learned placeholder
+            placeholder = context.project_context(context.W_placeholder[None, None, :].expand(batch, 1, -1))
+            first_nodes = keys.choose(placeholder, torch.ones(batch, 1, n, dtype=torch.bool))  # (B, 1)
+        else:
+            first_nodes = starts.to(torch.int64)[None, :].expand(batch, -1)  # (B, S)
+        rows, columns = torch.arange(batch)[:, None], torch.arange(first_nodes.shape[1])[None, :]
+        unvisited = torch.ones(batch, first_nodes.shape[1], n, dtype=torch.bool)
+        unvisited[rows, columns, first_nodes] = False
+        first_embedding, current, tour = nodes[rows, first_nodes], first_nodes, [first_nodes]
+        for _ in range(n - 1):
+            query = context.project_context(torch.cat([first_embedding, nodes[rows, current]], dim=-1))
+            current = keys.choose(query, unvisited)
+            unvisited[rows, columns, current] = False
+            tour.append(current)
+        tours = torch.stack(tour, dim=-1)  # (B, S, N)
+    return tours.transpose(0, 1).reshape(-1, n)
+
+
+def _split_heads(x: torch.Tensor, heads: int) -> torch.Tensor:
+    """(B, N, h * k) -> (B, h, N, k), rl4co's ``... g (h s) -> ... h g s``."""
+    b, n, d = x.shape
+    return x.view(b, n, heads, d // heads).transpose(1, 2)
