@@ -9,7 +9,8 @@ unit cube, closed tours), whose proven optima bench_ptrnet.py caches in
 (``--threads`` torch threads); the time per instance is the planner's own planning time, and the
 polished variants add the 2-opt / Or-opt pass (planner.local_search) on the decoded tour, timed
 apart, so each tour is decoded once. Also the seed paper's three instances against the paper's own
-AC-RL-PtrNet lengths. Prints the tables and writes ``benchmarks/results/bench_decoding.json``.
+AC-RL-PtrNet lengths. Prints the tables and writes ``benchmarks/results/bench_decoding.json`` and
+``bench_decoding.png`` (gap against time).
 """
 
 from __future__ import annotations
@@ -57,6 +58,44 @@ def _solve(name: str, params: dict, points: np.ndarray) -> tuple[float, float, f
     )
 
 
+def plot(rows: list[dict], png: Path) -> None:
+    """Gap against time per instance: a colour per model, a point per decoding, hollow with 2-opt."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(8, 5))
+    for k, name in enumerate(MODELS):
+        mine = [r for r in rows if r["model"] == name]
+        colour = f"C{k}"
+        for polished, marker, suffix in ((False, "o", ""), (True, "s", " +2-opt")):
+            t = [1e3 * r["median_2opt_s" if polished else "median_s"] for r in mine]
+            g = [r["gap_2opt_pct" if polished else "gap_pct"] for r in mine]
+            ax.plot(
+                t,
+                g,
+                marker=marker,
+                color=colour,
+                ls="none",
+                fillstyle="none" if polished else "full",
+                label=name + suffix,
+            )
+            if not polished:
+                for r, x, y in zip(mine, t, g, strict=True):
+                    ax.annotate(r["mode"], (x, y), fontsize=7, xytext=(3, 3), textcoords="offset points")
+    ax.set_xscale("log")
+    ax.set_yscale("symlog", linthresh=0.1)  # 2-opt can reach the optimum: a gap of 0 stays on the plot
+    ax.set_xlabel("median planning time per instance (ms)")
+    ax.set_ylabel("mean gap to the proven optimum (%)")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    ax.set_title("Decoding the learned planners, uniform n = 40")
+    fig.tight_layout()
+    fig.savefig(png, dpi=110)
+    plt.close(fig)
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--instances", type=int, default=100)
@@ -95,7 +134,8 @@ def main() -> int:
     out = ROOT / "benchmarks" / "results" / "bench_decoding.json"
     payload = {"machine": describe(threads=args.threads), "instances": args.instances, "rows": rows}
     out.write_text(json.dumps(payload, indent=2) + "\n")
-    print(f"wrote {out}")
+    plot(rows, out.with_suffix(".png"))
+    print(f"wrote {out} and {out.with_suffix('.png').name}")
     return 0
 
 
