@@ -165,3 +165,24 @@ def test_field_settings_are_refused_where_they_do_not_apply(tmp_path, capsys):
     code = main(["train", "--variant", "full", "--distribution", "field", "--out", str(tmp_path / "x")])
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and "--distribution: a setting of the attention model" in err[0]
+
+
+def test_a_shipped_field_model_plans_a_real_stop_under_the_upright_symmetries_only():
+    from safpick import planner
+    from safpick.planner.pomo.infer import cached_policy
+    from safpick.planner.pomo.params import SHIPPED_FIELD
+    from safpick.planner.ptrnet.symmetry import symmetric_copies
+
+    _, group = cached_policy(str(SHIPPED_FIELD))
+    assert group == UPRIGHT_SYMMETRIES
+    points = torch.rand(9, 3, generator=torch.Generator().manual_seed(0))
+    copies = symmetric_copies(points, len(group), group)
+    assert len(copies) == 8 and torch.equal(copies[:, :, 2], points[None, :, 2].expand(8, -1))
+    seeded = scenario_files.load(POOL_SCENARIOS[0]).with_seed(3_000_000)
+    field_ = make_field(seeded)
+    stop = max(make_stops(seeded, field_), key=lambda s: len(s.reachable))
+    instance = stop_problem(seeded, field_, stop, "euclidean").instance
+    result = planner.get("pomo-field").solve(instance, seed=0)
+    optimum = planner.get("exact").solve(instance, seed=0)
+    assert sorted(result.tour.order.tolist()) == list(range(len(instance.points)))
+    assert optimum.cost <= result.cost <= 1.15 * optimum.cost  # 1.058 at step 1000; a z-flip is far worse

@@ -9,6 +9,8 @@ import torch
 from safpick import planner
 from safpick.planner import PickInstance
 from safpick.planner.pomo.decode import greedy_tours
+from safpick.planner.pomo.params import UPRIGHT_COUNT
+from safpick.planner.pomo.stops import UPRIGHT_SYMMETRIES
 from safpick.planner.pomo.train import (
     LOG_COLUMNS,
     PomoTrainConfig,
@@ -207,7 +209,8 @@ def _tiny_model(tmp_path) -> str:
     return str(tmp_path / "model.pt")
 
 
-def test_multistart_returns_the_best_of_its_starts(tmp_path):
+def test_multistart_returns_the_best_of_its_starts_batched_as_decoded_alone(tmp_path):
+    # Against greedy_tours one start and copy at a time; test_pomo_decode checks it against rl4co.
     path = _tiny_model(tmp_path)
     instance = PickInstance(np.random.default_rng(3).random((11, 3)), home=np.zeros(3))
     solver = planner.get("pomo-cube40", checkpoint=path, starts=5, symmetries=3)
@@ -267,8 +270,33 @@ def test_resume_refuses_another_device_and_field_refusals_are_one_line(tmp_path,
         resume_state(tmp_path / "gpu.pt")
     with pytest.raises(ValueError, match=r"pomo-field: symmetries must lie in 1\.\.8"):
         planner.get("pomo-field", symmetries=9)  # refused by the parameters, before any model loads
+    cube_model = _tiny_model(tmp_path)  # another checkpoint is judged by its own training distribution
+    assert planner.get("pomo-field", checkpoint=cube_model, symmetries=48).symmetry_group is None
+    assert UPRIGHT_COUNT == len(UPRIGHT_SYMMETRIES)
     code = main(
         ["train", "--variant", "pomo", "--distribution", "field", "--n", "30", "--out", str(tmp_path / "f")]
     )
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and "--n: a field run's instances are the stops' own sizes" in err[0]
+
+
+def test_greedy_starts_at_the_home_and_sampling_from_every_node_in_turn(tmp_path):
+    # POMO never trains the policy's first-step placeholder, so no decoding may use it.
+    path = _tiny_model(tmp_path)
+    solver = planner.get("pomo-cube40", checkpoint=path, decode="sample", samples=30)
+    points = torch.rand(12, 3, generator=torch.Generator().manual_seed(5))
+    (sampled,) = solver._candidate_batches(points, np.random.default_rng(0))
+    assert sampled[:, 0].tolist() == [i % 12 for i in range(30)]
+    greedy = planner.get("pomo-cube40", checkpoint=path, decode="greedy")
+    one_start = planner.get("pomo-cube40", checkpoint=path, decode="multistart", starts=1, symmetries=1)
+    ((tour,),) = greedy._candidate_batches(points, np.random.default_rng(0))
+    ((alone,),) = one_start._candidate_batches(points, np.random.default_rng(0))
+    assert int(tour[0]) == 0 and torch.equal(tour, alone)
+
+
+def test_sampling_draws_other_tours_for_another_seed(tmp_path):
+    solver = planner.get("pomo-cube40", checkpoint=_tiny_model(tmp_path), decode="sample", samples=16)
+    points = torch.rand(12, 3, generator=torch.Generator().manual_seed(5))
+    (first,), (again,) = (solver._candidate_batches(points, np.random.default_rng(s)) for s in (1, 1))
+    (other,) = solver._candidate_batches(points, np.random.default_rng(2))
+    assert torch.equal(first, again) and not torch.equal(first, other)

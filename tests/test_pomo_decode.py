@@ -11,22 +11,21 @@ from safpick.planner.pomo.model import instances, make_env
 from safpick.planner.pomo.params import SHIPPED_CUBE40, SHIPPED_FIELD
 
 
-def rl4co_greedy(policy, points: torch.Tensor, starts: torch.Tensor | None) -> torch.Tensor:
-    """rl4co's greedy or multi-start greedy tours, rows start-major (s * B + b)."""
-    env, kwargs, keep = make_env(), {}, None
-    if starts is not None:
-        if len(starts) == 1:  # rl4co decodes one start as no multi-start: ask for it twice
-            keep, starts = points.shape[0], starts.repeat(2)
-        first = starts.repeat_interleave(points.shape[0])
-        kwargs = {"num_starts": len(starts), "select_start_nodes_fn": lambda td, env, num_starts: first}
+def rl4co_greedy(policy, points: torch.Tensor, starts: torch.Tensor) -> torch.Tensor:
+    """rl4co's multi-start greedy tours, rows start-major (s * B + b)."""
+    env, keep = make_env(), None
+    if len(starts) == 1:  # rl4co decodes one start as no multi-start: ask for it twice
+        keep, starts = points.shape[0], starts.repeat(2)
+    first = starts.repeat_interleave(points.shape[0])
     with torch.no_grad():
         out = policy(
             env.reset(instances(points)),
             env,
             phase="test",
-            decode_type="greedy" if starts is None else "multistart_greedy",
+            decode_type="multistart_greedy",
             return_actions=True,
-            **kwargs,
+            num_starts=len(starts),
+            select_start_nodes_fn=lambda td, env, num_starts: first,
         )
     return out["actions"][:keep]
 
@@ -37,7 +36,7 @@ def test_the_lean_decoder_gives_rl4cos_tours_node_for_node(weights):
     generator = torch.Generator().manual_seed(7)
     for n in (2, 9, 40):
         points = torch.rand(5, n, 3, generator=generator)
-        for starts in (None, torch.tensor([n - 1]), torch.tensor([0, n - 1]), torch.arange(n)):
+        for starts in (torch.tensor([0]), torch.tensor([n - 1]), torch.tensor([0, n - 1]), torch.arange(n)):
             expected = rl4co_greedy(policy, points, starts)
             got = greedy_tours(policy, points, starts)
             assert got.dtype == torch.int64 and torch.equal(got, expected), (n, starts)

@@ -6,7 +6,8 @@ The computation is the same as rl4co's ``AttentionModelDecoder`` with the TSP co
 al. 2019): the encoder runs once, its embeddings are projected once to the glimpse keys, values
 and logit keys, and each step only forms the query from the first and the current node, attends
 over the unvisited nodes, and takes the best logit after rl4co's tanh clipping. The tours are
-rl4co's, node for node (tests/test_pomo_decode.py checks it on the shipped weights).
+rl4co's, node for node, on every instance tested (tests/test_pomo_decode.py, on the shipped
+weights); the products are batched differently, so a near-tie could in principle round apart.
 """
 
 from __future__ import annotations
@@ -47,16 +48,13 @@ class _Keys:
         return clipped.masked_fill(~allowed, float("-inf")).argmax(dim=-1)
 
 
-def greedy_tours(
-    policy: AttentionModelPolicy, points: torch.Tensor, starts: torch.Tensor | None = None
-) -> torch.Tensor:
-    """Greedy tours of ``points`` (B, N, 3) in the unit cube.
-
-    With ``starts`` (S,) the tour of copy b from first node ``starts[s]`` is row ``s * B + b``
-    (rl4co's start-major layout); without, one tour per copy, its first node the network's own
-    choice (rl4co's "greedy"). Returns (rows, N) node indices, int64.
-    """
+def greedy_tours(policy: AttentionModelPolicy, points: torch.Tensor, starts: torch.Tensor) -> torch.Tensor:
+    """Greedy tours of ``points`` (B, N, 3) in the unit cube from each first node in ``starts``
+    (S,): the tour of copy b from ``starts[s]`` is row ``s * B + b`` (rl4co's start-major layout).
+    Returns (S * B, N) node indices, int64. The first node is always given: POMO trains every
+    rollout from a given first node, so the policy's first-step placeholder is never trained."""
     batch, n, _ = points.shape
+    device = points.device
     decoder, context = policy.decoder, policy.decoder.context_embedding
     with torch.no_grad():
         nodes, _ = policy.encoder(instances(points))  # (B, N, d)
@@ -69,13 +67,10 @@ def greedy_tours(
             decoder.pointer.project_out,
             float(policy.tanh_clipping),
         )
-        if starts is None:  # the network's own first node, from the TSP context's learned placeholder
-            placeholder = context.project_context(context.W_placeholder[None, None, :].expand(batch, 1, -1))
-            first_nodes = keys.choose(placeholder, torch.ones(batch, 1, n, dtype=torch.bool))  # (B, 1)
-        else:
-            first_nodes = starts.to(torch.int64)[None, :].expand(batch, -1)  # (B, S)
-        rows, columns = torch.arange(batch)[:, None], torch.arange(first_nodes.shape[1])[None, :]
-        unvisited = torch.ones(batch, first_nodes.shape[1], n, dtype=torch.bool)
+        first_nodes = starts.to(device=device, dtype=torch.int64)[None, :].expand(batch, -1)  # (B, S)
+        rows = torch.arange(batch, device=device)[:, None]
+        columns = torch.arange(first_nodes.shape[1], device=device)[None, :]
+        unvisited = torch.ones(batch, first_nodes.shape[1], n, dtype=torch.bool, device=device)
         unvisited[rows, columns, first_nodes] = False
         first_embedding, current, tour = nodes[rows, first_nodes], first_nodes, [first_nodes]
         for _ in range(n - 1):

@@ -4,8 +4,11 @@ The instance is mapped into the unit cube as for the pointer networks (planner.p
 home being one more node; ``multistart`` (the default, POMO's inference) decodes greedily from
 ``starts`` first nodes (every node by default) on each of ``symmetries`` symmetric copies (of
 the cube's 48 for a model trained on unit-cube points, of the 8 upright ones for a model trained
-on field stops), and the cheapest tour under the instance's own objective is kept; ``polish``
-adds 2-opt and Or-opt over the instance's cost matrix.
+on field stops), and the cheapest tour under the instance's own objective is kept; ``greedy`` is
+one such tour, from node 0 (the home); ``sample`` draws ``samples`` tours, tour i from node
+i mod M. The network never picks its own first node: POMO trains every rollout from a given one,
+so the attention model's first-step placeholder is never trained. ``polish`` adds 2-opt and
+Or-opt over the instance's cost matrix.
 """
 
 from __future__ import annotations
@@ -71,12 +74,12 @@ class PomoPlanner(NeuralTourPlanner):
             return
         with torch.no_grad(), torch.random.fork_rng():
             torch.manual_seed(int(rng.integers(0, 2**62)))  # rl4co samples from torch's generator
-            if p.decode == "greedy":
-                yield greedy_tours(self.policy, points[None])
+            if p.decode == "greedy":  # one tour from node 0 (the home): see PomoParams.decode
+                yield greedy_tours(self.policy, points[None], torch.zeros(1, dtype=torch.int64))
             elif p.decode == "sample":
                 for lo in range(0, p.samples, SAMPLE_BATCH):
-                    k = min(SAMPLE_BATCH, p.samples - lo)
-                    yield self._sample(env, points[None].expand(k, -1, -1))
+                    first = torch.arange(lo, min(lo + SAMPLE_BATCH, p.samples)) % n
+                    yield self._sample(env, points, first)
             else:
                 starts = start_nodes(n, p.starts)
                 copies = symmetric_copies(points, p.symmetries, self.symmetry_group)
@@ -84,17 +87,22 @@ class PomoPlanner(NeuralTourPlanner):
                 for lo in range(0, len(copies), per_pass):
                     yield greedy_tours(self.policy, copies[lo : lo + per_pass], starts)
 
-    def _sample(self, env, batch: torch.Tensor) -> torch.Tensor:
-        """Sampled tours, one per row of ``batch`` (B, M, 3), by rl4co's own decoder."""
+    def _sample(self, env, points: torch.Tensor, first: torch.Tensor) -> torch.Tensor:
+        """Tours of ``points`` (M, 3) sampled by rl4co's decoder, tour i from first node ``first[i]``."""
+        keep = len(first)
+        if keep == 1:  # rl4co decodes one start as no multi-start: ask for it twice
+            first = first.repeat(2)
         out = self.policy(
-            env.reset(instances(batch)),
+            env.reset(instances(points[None])),
             env,
             phase="test",
-            decode_type="sampling",
+            decode_type="multistart_sampling",
+            num_starts=len(first),
+            select_start_nodes_fn=lambda td, env, num_starts: first,
             calc_reward=False,
             return_actions=True,
         )
-        return out["actions"]
+        return out["actions"][:keep]
 
 
 class PomoFieldPlanner(PomoPlanner):

@@ -35,8 +35,9 @@ class PomoParams(LearnedPlannerParams):
     label: ClassVar[str] = "pomo"
     checkpoint: str = str(SHIPPED_CUBE40)
     decode: str = "multistart"
-    """'multistart' (POMO's inference, the default), 'greedy' (one tour from the network's own first
-    node) or 'sample'; as for the pointer networks otherwise."""
+    """'multistart' (POMO's inference, the default), 'greedy' (one tour, from node 0: the home) or
+    'sample' (tour i from node i mod M); the first node is always given, never the network's own
+    choice, as POMO trains it. As for the pointer networks otherwise."""
 
 
 UPRIGHT_COUNT = 8
@@ -50,7 +51,9 @@ class PomoFieldParams(PomoParams):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        if self.symmetries > UPRIGHT_COUNT:  # checked here too, so a trial spec fails before it runs
+        # The shipped field weights are known to be field-trained, so a trial spec fails here before
+        # it runs; any other checkpoint is judged by what it was trained on, when it is loaded.
+        if self.checkpoint == type(self).checkpoint and self.symmetries > UPRIGHT_COUNT:
             raise ValueError(
                 f"{self.label}: symmetries must lie in 1..{UPRIGHT_COUNT} for a model trained on field "
                 f"stops (the upright symmetries), got {self.symmetries!r}"
