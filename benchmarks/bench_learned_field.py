@@ -8,7 +8,11 @@ validation's 2 000 000, and from every trial's), each as the trial builds it (si
 home, reachable heads, arm frame) under two objectives: tour length, and the time objective with
 the scenario's own timing (the drive timing by default: the models trained on time saw the
 Cartesian one). Each planner solves each stop once (seed 0, ``--threads`` torch threads); the
-exact solver proves each optimum. Prints the table and writes
+exact solver proves each optimum. A gap is the mean over stops of each stop's cost over its
+optimum, less one. The time objective's gap is on the tour's transfer time: planners see the
+transfers less the shortest one (sim.motion.planning_time_matrix, which ranks tours the same),
+so the (N + 1) shortest transfers are added back before the ratio; the gap on the shifted matrix,
+as training validation reports it, is in the JSON as ``shifted_gap_pct``. Prints the table and writes
 ``benchmarks/results/bench_learned_field.json`` and ``bench_learned_field.png``.
 """
 
@@ -30,6 +34,7 @@ from safpick import planner  # noqa: E402
 from safpick.sim import scenario as scenario_files  # noqa: E402
 from safpick.sim.cell import make_field, make_stops  # noqa: E402
 from safpick.sim.instance import stop_problem  # noqa: E402
+from safpick.sim.motion import time_cost_matrix  # noqa: E402
 from safpick.sim.stop_pool import POOL_SCENARIOS  # noqa: E402
 
 TEST_SEED_BASE = 3_000_000
@@ -45,9 +50,11 @@ PLANNERS = {
 OBJECTIVES = ("euclidean", "time")
 
 
-def test_stops(fields: int) -> dict[str, list[planner.PickInstance]]:
-    """Each objective's instances of the test stops, in the same order."""
+def test_stops(fields: int) -> tuple[dict[str, list[planner.PickInstance]], np.ndarray]:
+    """Each objective's instances of the test stops, in the same order, and each stop's (N + 1)
+    shortest transfers (s), the time its planning matrix leaves out of every tour."""
     stops = {objective: [] for objective in OBJECTIVES}
+    left_out = []
     for name in POOL_SCENARIOS:
         base = scenario_files.load(name)
         for k in range(fields):
@@ -57,8 +64,18 @@ def test_stops(fields: int) -> dict[str, list[planner.PickInstance]]:
                 if len(stop.reachable) >= 2:
                     for objective in OBJECTIVES:
                         stops[objective].append(stop_problem(seeded, field_, stop, objective).instance)
+                    left_out.append(_left_out_transfer_time(seeded, stops["time"][-1]))
         print(f"test stops: {name} done", flush=True)
-    return stops
+    return stops, np.array(left_out)
+
+
+def _left_out_transfer_time(scenario, instance: planner.PickInstance) -> float:
+    """(N + 1) times the stop's shortest transfer: what planning_time_matrix subtracts from a tour."""
+    transfers = time_cost_matrix(
+        instance.points, instance.home, scenario.motion, include_pick=False, arm=scenario.arm_timing
+    )
+    shortest = transfers[~np.eye(len(transfers), dtype=bool)].min()
+    return float((len(instance.points) + 1) * shortest)
 
 
 def main() -> int:
@@ -67,7 +84,7 @@ def main() -> int:
     parser.add_argument("--threads", type=int, default=1)
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
-    stops = test_stops(args.fields)
+    stops, left_out = test_stops(args.fields)
     exact = planner.get("exact")
     optimum = {}
     for objective, instances in stops.items():
@@ -80,17 +97,21 @@ def main() -> int:
         f"{len(stops['time'])} test stops; gap to the proven optimum, median ms a stop, "
         f"{args.threads} thread(s)"
     )
-    print("| planner | length: gap / ms | time objective: gap / ms |")
+    print("| planner | length: gap / ms | time objective (transfer time): gap / ms |")
     print("|---|---|---|")
     for label, (name, params) in PLANNERS.items():
         solver = planner.get(name, **params)
         row = {"planner": label}
         for objective, instances in stops.items():
             runs = [solver.solve(i, seed=0) for i in instances]
-            gaps = np.array([r.cost for r in runs]) / optimum[objective] - 1
+            cost = np.array([r.cost for r in runs])
+            shifted = cost / optimum[objective] - 1
+            added = left_out if objective == "time" else 0.0
+            gaps = (cost + added) / (optimum[objective] + added) - 1
             row[objective] = {
                 "gap_pct": float(100 * gaps.mean()),
                 "worst_gap_pct": float(100 * gaps.max()),
+                "shifted_gap_pct": float(100 * shifted.mean()),
                 "median_ms": float(1e3 * np.median([r.planning_time_s for r in runs])),
             }
         rows.append(row)
