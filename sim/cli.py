@@ -27,12 +27,13 @@ import json
 import math
 import shlex
 import time
+import tomllib
 from collections.abc import Iterable
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 from safpick.sim import __version__
-from safpick.sim.atomic import MACHINE_ERRNOS, write_all_atomically, write_atomically
+from safpick.sim.atomic import MACHINE_ERRNOS, read_user_text, write_all_atomically, write_atomically
 from safpick.sim.objectives import COST_UNITS, OBJECTIVES
 from safpick.sim.scenario import DEFAULT_SCENARIO, ScenarioError, is_csv_of_heads, shipped_names
 
@@ -403,13 +404,21 @@ def _write_run_replay(path: str, result: StopRun) -> float | None:
     return time.perf_counter() - start
 
 
-def _field_training_data(config, out: Path) -> tuple[float, dict]:
+def _field_training_data(config, out: Path, resume: bool) -> tuple[float, dict]:
     """A field run's training stops (cached in OUT/pool.npz), held-out stops and LKH's mean cost
     on them under the run's objective."""
     from safpick.planner.pomo.stops import TrainingStops
     from safpick.planner.pomo.train import ValidationStops
     from safpick.sim import stop_pool
 
+    if resume:  # refused now, before a changed pool is drawn over the run's cache
+        from safpick.planner.pomo.train import check_pool, load_checkpoint
+
+        key = stop_pool.pool_key(config.pool_fields, stop_pool.TRAINING_SEED_BASE)
+        try:
+            check_pool(load_checkpoint(out / "latest.pt"), out / "latest.pt", TrainingStops({}, {}, key))
+        except ValueError as exc:
+            raise UserError(str(exc)) from None
     print(f"drawing the training stops ({config.pool_fields} fields of each field scenario) ...")
     pool = stop_pool.training_pool(config.pool_fields, out / "pool.npz")
     held_out = stop_pool.held_out_pool(config.validation_size)
@@ -420,7 +429,8 @@ def _field_training_data(config, out: Path) -> tuple[float, dict]:
     reference = stop_pool.reference_cost(held_out, config.objective)
     seen = TrainingStops.of(held_out.coords, held_out.time)
     validation = ValidationStops(seen.points, seen.time if config.objective == "time" else None)
-    return reference, {"stops": TrainingStops.of(pool.coords, pool.time), "validation": validation}
+    stops = TrainingStops.of(pool.coords, pool.time, pool.key)
+    return reference, {"stops": stops, "validation": validation}
 
 
 def _pomo_kind() -> dict:
@@ -441,9 +451,30 @@ def _check_init(weights: str, config) -> None:
         raise UserError(f"--init {exc}") from None
 
 
+def _config_file_variant(path: str | None) -> str | None:
+    """The ``variant`` a training configuration file names, if any (read before torch loads, so
+    that ``variant = "pomo"`` in the file picks the attention model's settings and extras)."""
+    if path is None:
+        return None
+    try:
+        values = tomllib.loads(read_user_text(Path(path), "training configuration"))
+    except ValueError:  # unreadable or malformed: refused with its reason when the file is read
+        return None
+    variant = values.get("variant")
+    if variant is not None and variant not in TRAIN_VARIANTS:
+        raise UserError(f"{path}: variant = {variant!r} is not one of {', '.join(TRAIN_VARIANTS)}")
+    return variant
+
+
 def cmd_train(args: argparse.Namespace) -> int:
     from safpick import planner
 
+    in_file = _config_file_variant(args.config)
+    if in_file is not None and args.variant is not None and "pomo" in (in_file, args.variant):
+        if in_file != args.variant:
+            raise UserError(f"--variant {args.variant}: {args.config} configures variant = {in_file!r}")
+    if args.variant is None and in_file == "pomo":
+        args.variant = "pomo"
     needs = ("torch", "rl4co") if args.variant == "pomo" else ("torch",)
     if not planner.learned_planners_installed(needs):
         raise UserError(
@@ -480,7 +511,7 @@ def cmd_train(args: argparse.Namespace) -> int:
     if pomo and config.distribution == "field" and args.n is not None:
         raise UserError("--n: a field run's instances are the stops' own sizes (13 to 68 nodes), not n")
     if pomo and config.distribution == "field":
-        reference, pomo_inputs = _field_training_data(config, out)
+        reference, pomo_inputs = _field_training_data(config, out, args.resume)
     else:
         print(f"scoring the validation set ({config.validation_size} instances, n = {config.n}) with LKH ...")
         reference = trainer.validation_reference(config)
@@ -1063,7 +1094,8 @@ def _add_train(sub) -> None:
     train.add_argument(
         "--config",
         metavar="FILE",
-        help="TOML with training settings (TrainConfig keys; PomoTrainConfig's for pomo)",
+        help="TOML with training settings (TrainConfig keys; PomoTrainConfig's for pomo, which a file "
+        'may pick with variant = "pomo")',
     )
     train.add_argument("--variant", choices=TRAIN_VARIANTS, help="model variant (default: full)")
     train.add_argument("--steps", type=int, help="total training steps (default 20000)")

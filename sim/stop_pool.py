@@ -36,8 +36,8 @@ from safpick.sim.scenario import Scenario
 TRAINING_SEED_BASE = 1_000_000
 HELD_OUT_SEED_BASE = 2_000_000
 POOL_SCENARIOS = ("field-yuhong1", "field-yunhong5")
-POOL_FORMAT = "safpick-stop-pool/1"
 """The shipped field scenarios a pool is drawn from by default."""
+POOL_FORMAT = "safpick-stop-pool/1"
 
 
 @dataclass

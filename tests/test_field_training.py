@@ -186,3 +186,27 @@ def test_a_shipped_field_model_plans_a_real_stop_under_the_upright_symmetries_on
     optimum = planner.get("exact").solve(instance, seed=0)
     assert sorted(result.tour.order.tolist()) == list(range(len(instance.points)))
     assert optimum.cost <= result.cost <= 1.15 * optimum.cost  # 1.058 at step 1000; a z-flip is far worse
+
+
+def test_a_field_run_is_not_resumed_on_other_stops(pool, tmp_path, capsys):
+    from safpick.planner.pomo.train import load_checkpoint, resume_state, save
+    from safpick.sim.stop_pool import pool_key
+
+    tiny = {"embed_dim": 32, "encoder_layers": 2, "heads": 4, "feedforward": 64, "batch": 8}
+    config = PomoTrainConfig(distribution="field", **tiny)
+    save(
+        new_state(config, stops=TrainingStops.of(pool.coords, pool.time, "pool-then")), tmp_path / "latest.pt"
+    )
+    assert load_checkpoint(tmp_path / "latest.pt")["pool"] == "pool-then"
+    with pytest.raises(
+        ValueError, match="trained on the stop pool pool-then, but the scenario files now draw"
+    ):
+        resume_state(tmp_path / "latest.pt", stops=TrainingStops.of(pool.coords, pool.time, "pool-now"))
+    resumed = resume_state(
+        tmp_path / "latest.pt", stops=TrainingStops.of(pool.coords, pool.time, "pool-then")
+    )
+    assert resumed.stops.key == "pool-then"
+    code = main(["train", "--variant", "pomo", "--resume", "--out", str(tmp_path)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "trained on the stop pool pool-then" in err[0]
+    assert pool_key(config.pool_fields, TRAINING_SEED_BASE) in err[0] and not (tmp_path / "pool.npz").exists()

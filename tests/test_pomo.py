@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 import torch
@@ -27,7 +29,7 @@ from safpick.planner.pomo.train import (
 )
 from safpick.planner.ptrnet import infer as ptr_infer
 from safpick.planner.ptrnet.symmetry import symmetric_copies
-from safpick.planner.ptrnet.train import TrainConfig, validation_set
+from safpick.planner.ptrnet.train import TrainConfig, read_config_file, validation_set
 from safpick.planner.ptrnet.train import load_checkpoint as load_ptrnet_checkpoint
 from safpick.planner.ptrnet.train import new_state as new_ptrnet_state
 from safpick.planner.ptrnet.train import save as save_ptrnet
@@ -300,3 +302,33 @@ def test_sampling_draws_other_tours_for_another_seed(tmp_path):
     (first,), (again,) = (solver._candidate_batches(points, np.random.default_rng(s)) for s in (1, 1))
     (other,) = solver._candidate_batches(points, np.random.default_rng(2))
     assert torch.equal(first, again) and not torch.equal(first, other)
+
+
+def test_a_config_file_naming_variant_pomo_trains_the_attention_model(tmp_path, capsys):
+    settings = "\n".join(f"{k} = {v}" for k, v in {**TINY, "steps": 2, "validate_every": 2}.items())
+    config = tmp_path / "pomo.toml"
+    config.write_text(f'variant = "pomo"\n{settings}\n')
+    assert main(["train", "--config", str(config), "--threads", "1", "--out", str(tmp_path / "run")]) == 0
+    assert load_checkpoint(tmp_path / "run" / "latest.pt")["step"] == 2
+    capsys.readouterr()
+    for argv, fragment in (
+        (
+            ["--variant", "gat", "--config", str(config)],
+            "--variant gat: .*pomo.toml configures variant = 'pomo'",
+        ),
+        (
+            ["--config", str(_write(tmp_path / "bad.toml", 'variant = "tiny"\n'))],
+            "variant = 'tiny' is not one of",
+        ),
+    ):
+        assert main(["train", *argv, "--out", str(tmp_path / "no")]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and re.search(fragment, err[0]), err
+    with pytest.raises(ValueError, match=r"variant = 'full', but this configuration is for 'pomo'"):
+        read_config_file(_write(tmp_path / "full.toml", 'variant = "full"\n'), PomoTrainConfig)
+    assert not (tmp_path / "no").exists()
+
+
+def _write(path, text: str):
+    path.write_text(text)
+    return path

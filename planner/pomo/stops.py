@@ -35,18 +35,22 @@ class TrainingStops:
     """(k, n, 3) unit-cube nodes of the stops with n nodes."""
     time: dict[int, torch.Tensor]
     """(k, n, n) the time objective's matrix of each (s)."""
+    key: str = ""
+    """What the stops were drawn from (sim.stop_pool.pool_key), recorded in the checkpoints so that
+    a resumed run is refused when the scenario files now draw other stops."""
 
     @classmethod
-    def of(cls, coords: Mapping[int, np.ndarray], time: Mapping[int, np.ndarray]) -> TrainingStops:
+    def of(
+        cls, coords: Mapping[int, np.ndarray], time: Mapping[int, np.ndarray], key: str = ""
+    ) -> TrainingStops:
         """From arm-frame nodes (metres) and time matrices grouped by node count (sim.stop_pool)."""
         if not coords:
             raise ValueError("no stops to train on (the pool is empty)")
         points = {
             int(n): torch.from_numpy(unit_cube_batch(c.astype(np.float64))).float() for n, c in coords.items()
         }
-        return cls(
-            points, {int(n): torch.from_numpy(np.asarray(t, dtype=np.float32)) for n, t in time.items()}
-        )
+        matrices = {int(n): torch.from_numpy(np.asarray(t, dtype=np.float32)) for n, t in time.items()}
+        return cls(points, matrices, key)
 
     @property
     def sizes(self) -> list[int]:

@@ -30,6 +30,7 @@ import typing
 import warnings
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
+from typing import ClassVar
 
 import numpy as np
 import torch
@@ -68,6 +69,8 @@ RANGES: dict[str, tuple[float, float]] = {
 
 @dataclass(frozen=True)
 class PomoTrainConfig:
+    variant: ClassVar[str] = "pomo"
+    """Not a setting: the model a configuration file names with ``variant = "pomo"``."""
     n: int = 40
     batch: int = 64
     steps: int = 20_000
@@ -225,6 +228,7 @@ def checkpoint_payload(state: PomoState, weights_only: bool = False) -> dict:
         "step": state.step,
         "best_validation": state.best_validation,
         "init": state.init,
+        "pool": state.stops.key if state.stops is not None else None,
     }
     if not weights_only:
         payload |= {
@@ -315,6 +319,7 @@ def resume_state(path: Path, device: str = "cpu", stops: TrainingStops | None = 
             f"{path}: trained on {trained_on}, so its sampling state is that device's; resume it with "
             f"--device {trained_on}"
         )
+    check_pool(payload, path, stops)
     state = new_state(config_of(payload, path), device, stops)
     try:
         state.policy.load_state_dict(payload["policy"])
@@ -337,6 +342,17 @@ def resume_state(path: Path, device: str = "cpu", stops: TrainingStops | None = 
             f"{path}: a damaged checkpoint, its training state cannot be restored ({what})"
         ) from None
     return state
+
+
+def check_pool(payload: dict, path: Path | str, stops: TrainingStops | None) -> None:
+    """Refuse to resume a field run on stops other than those it trained on (the scenario files
+    changed since, say). A checkpoint from before pools were recorded is not checked."""
+    trained_on = payload.get("pool")
+    if trained_on and stops is not None and stops.key != trained_on:
+        raise ValueError(
+            f"{path}: trained on the stop pool {trained_on}, but the scenario files now draw "
+            f"{stops.key}; a resumed run would train on other stops (start a new --out)"
+        )
 
 
 def check_warm_start(weights: Path | str, config: PomoTrainConfig) -> tuple[dict, PomoTrainConfig]:

@@ -597,6 +597,13 @@ def read_config_file(path: Path | str, config_class: type = TrainConfig) -> dict
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise ValueError(f"{path}: malformed TOML: {exc}") from None
     known = {f.name for f in fields(config_class)}
+    model = None if "variant" in known else getattr(config_class, "variant", None)
+    if model is not None and "variant" in values:  # the file names its model (variant = "pomo")
+        if values["variant"] != model:
+            raise ValueError(
+                f"{path}: variant = {values['variant']!r}, but this configuration is for {model!r}"
+            )
+        values = {k: v for k, v in values.items() if k != "variant"}
     for key in values:
         if key not in known:
             raise ValueError(f"{path}: unknown key '{key}' (known: {', '.join(sorted(known))})")
