@@ -56,6 +56,9 @@ def test_a_variant_reloads_identically_from_its_checkpoint(variant, tmp_path):
 
 
 def test_a_checkpoint_of_one_variant_is_refused_by_another(tmp_path):
+    # The model's own loader: torch refuses the other variant's weights, load_model says so in one
+    # line. (A pointer-network planner takes any variant's checkpoint by design: it builds the
+    # variant the file names.) The CLI's resume is the next test.
     gat = new_state(TrainConfig(variant="gat", **TINY))
     save(gat, tmp_path / "gat.pt")
     sea = PointerActor(TrainConfig(variant="sea", **TINY).actor_config())
@@ -121,3 +124,14 @@ def test_emsa_heads_see_neighbourhoods_of_their_scale():
     nearest4 = torch.cdist(points, points).argsort(dim=-1)[..., :4]
     wide = actor._split(ptr_model.neighbourhood_mean(context, nearest4))
     assert torch.allclose(keys[:, 1], own[:, 1] + wide[:, 1])
+
+
+def test_resuming_a_run_as_another_variant_is_one_line_before_any_work(tmp_path, capsys):
+    from safpick.sim.cli import main
+
+    save(new_state(TrainConfig(variant="gat", **TINY)), tmp_path / "latest.pt")
+    before = sorted(p.name for p in tmp_path.iterdir())
+    code = main(["train", "--variant", "sea", "--resume", "--out", str(tmp_path), "--steps", "5"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "--variant sea: " in err[0] and "variant = 'gat'" in err[0]
+    assert sorted(p.name for p in tmp_path.iterdir()) == before
