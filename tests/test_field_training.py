@@ -10,14 +10,13 @@ import torch
 
 from safpick.planner.normalise import unit_cube, unit_cube_batch
 from safpick.planner.pomo.stops import (
-    UPRIGHT_SYMMETRIES,
     TrainingStops,
     matrix_tour_cost,
     rollout_costs,
     upright_turn,
 )
 from safpick.planner.pomo.train import PomoTrainConfig, ValidationStops, new_state, train_step
-from safpick.planner.ptrnet.symmetry import CUBE_SYMMETRIES
+from safpick.planner.ptrnet.symmetry import CUBE_SYMMETRIES, UPRIGHT_SYMMETRIES
 from safpick.planner.types import cycle_cost
 from safpick.sim import scenario as scenario_files
 from safpick.sim.cell import make_field, make_stops

@@ -12,7 +12,6 @@ from safpick import planner
 from safpick.planner import PickInstance
 from safpick.planner.pomo.decode import greedy_tours
 from safpick.planner.pomo.params import UPRIGHT_COUNT
-from safpick.planner.pomo.stops import UPRIGHT_SYMMETRIES
 from safpick.planner.pomo.train import (
     LOG_COLUMNS,
     PomoTrainConfig,
@@ -28,7 +27,7 @@ from safpick.planner.pomo.train import (
     warm_start,
 )
 from safpick.planner.ptrnet import infer as ptr_infer
-from safpick.planner.ptrnet.symmetry import symmetric_copies
+from safpick.planner.ptrnet.symmetry import UPRIGHT_SYMMETRIES, symmetric_copies
 from safpick.planner.ptrnet.train import TrainConfig, read_config_file, validation_set
 from safpick.planner.ptrnet.train import load_checkpoint as load_ptrnet_checkpoint
 from safpick.planner.ptrnet.train import new_state as new_ptrnet_state

@@ -30,10 +30,9 @@ from safpick.planner.pomo.params import (
     PomoFieldTimeParams,
     PomoParams,
 )
-from safpick.planner.pomo.stops import UPRIGHT_SYMMETRIES
 from safpick.planner.pomo.train import load_policy
 from safpick.planner.ptrnet.infer import SAMPLE_BATCH, NeuralTourPlanner, start_nodes
-from safpick.planner.ptrnet.symmetry import symmetric_copies
+from safpick.planner.ptrnet.symmetry import UPRIGHT_SYMMETRIES, symmetric_copies
 
 
 def cached_policy(path: str) -> tuple[torch.nn.Module, tuple[int, ...] | None]:

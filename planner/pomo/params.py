@@ -41,7 +41,7 @@ class PomoParams(LearnedPlannerParams):
 
 
 UPRIGHT_COUNT = 8
-"""The symmetries that keep the vertical (planner.pomo.stops.UPRIGHT_SYMMETRIES), how many."""
+"""The symmetries that keep the vertical (planner.ptrnet.symmetry.UPRIGHT_SYMMETRIES), how many."""
 
 
 @dataclass(frozen=True)

@@ -21,12 +21,7 @@ import numpy as np
 import torch
 
 from safpick.planner.normalise import unit_cube_batch
-from safpick.planner.ptrnet.symmetry import CUBE_SYMMETRIES
-
-UPRIGHT_SYMMETRIES = tuple(
-    i for i, (axes, flips) in enumerate(CUBE_SYMMETRIES) if axes[2] == 2 and not flips[2]
-)
-"""Indices into CUBE_SYMMETRIES of the 8 that keep z where it is (the identity first)."""
+from safpick.planner.ptrnet.symmetry import UPRIGHT_SYMMETRIES, apply_symmetry
 
 
 @dataclass
@@ -76,11 +71,8 @@ def upright_turn(points: torch.Tensor, turn: torch.Tensor) -> torch.Tensor:
     out = points.clone()
     for k, index in enumerate(UPRIGHT_SYMMETRIES):
         chosen = turn == k
-        if not chosen.any():
-            continue
-        axes, flips = CUBE_SYMMETRIES[index]
-        copy = points[chosen][..., list(axes)]
-        out[chosen] = torch.where(torch.tensor(flips), 1.0 - copy, copy)
+        if chosen.any():
+            out[chosen] = apply_symmetry(points[chosen], index)
     return out
 
 

@@ -20,6 +20,20 @@ CUBE_SYMMETRIES: tuple[tuple[tuple[int, int, int], tuple[bool, bool, bool]], ...
 )
 """(axis order, reflected axes) of each symmetry; the identity first."""
 
+UPRIGHT_SYMMETRIES = tuple(
+    i for i, (axes, flips) in enumerate(CUBE_SYMMETRIES) if axes[2] == 2 and not flips[2]
+)
+"""Indices into CUBE_SYMMETRIES of the 8 that keep z where it is (the identity first): x and y
+reflected or swapped. A field's vertical is not a symmetry (gravity, the arm above the crop)."""
+
+
+def apply_symmetry(points: torch.Tensor, index: int) -> torch.Tensor:
+    """Unit-cube ``points`` (..., 3) under CUBE_SYMMETRIES[index]: the axes reordered, then the
+    reflected ones taken to ``1 - x``."""
+    axes, flips = CUBE_SYMMETRIES[index]
+    copy = points[..., list(axes)]
+    return torch.where(torch.tensor(flips), 1.0 - copy, copy)
+
 
 def symmetric_copies(points: torch.Tensor, count: int, group: tuple[int, ...] | None = None) -> torch.Tensor:
     """The first ``count`` symmetric copies of unit-cube ``points`` (N, 3): (count, N, 3), of the
@@ -27,10 +41,4 @@ def symmetric_copies(points: torch.Tensor, count: int, group: tuple[int, ...] | 
     group = tuple(range(len(CUBE_SYMMETRIES))) if group is None else group
     if not 1 <= count <= len(group):
         raise ValueError(f"symmetries must lie in 1..{len(group)}, got {count!r}")
-    copies = []
-    for index in group[:count]:
-        axes, flips = CUBE_SYMMETRIES[index]
-        copy = points[:, list(axes)]
-        reflect = torch.tensor(flips)
-        copies.append(torch.where(reflect, 1.0 - copy, copy))
-    return torch.stack(copies)
+    return torch.stack([apply_symmetry(points, index) for index in group[:count]])
