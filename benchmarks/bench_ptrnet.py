@@ -35,7 +35,8 @@ sys.path.insert(0, str(ROOT))
 from benchmarks.machine import describe  # noqa: E402
 from safpick import planner  # noqa: E402
 from safpick.planner.local_search import local_search  # noqa: E402
-from safpick.planner.ptrnet.infer import CHECKPOINTS, PtrNetPlanner, load_actor, unit_cube  # noqa: E402
+from safpick.planner.normalise import unit_cube  # noqa: E402
+from safpick.planner.ptrnet.infer import CHECKPOINTS, PtrNetPlanner, load_actor  # noqa: E402
 from safpick.planner.ptrnet.prune import parameter_report  # noqa: E402
 from safpick.planner.ptrnet.train import load_model  # noqa: E402
 from safpick.planner.types import closed_tour_length  # noqa: E402

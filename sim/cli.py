@@ -433,11 +433,15 @@ def _field_training_data(config, out: Path, resume: bool) -> tuple[float, dict]:
     return reference, {"stops": stops, "validation": validation}
 
 
-def _pomo_kind() -> dict:
-    """The attention model's configuration class and checkpoint reader, for resolve_config."""
-    from safpick.planner.pomo import train as pomo_trainer
+def _trainer(pomo: bool):
+    """The training module of the model: the attention model's or the pointer networks'."""
+    if pomo:
+        from safpick.planner.pomo import train as pomo_trainer
 
-    return {"config_class": pomo_trainer.PomoTrainConfig, "load": pomo_trainer.load_checkpoint}
+        return pomo_trainer
+    from safpick.planner.ptrnet import train as ptrnet_trainer
+
+    return ptrnet_trainer
 
 
 def _check_init(weights: str, config) -> None:
@@ -466,22 +470,28 @@ def _config_file_variant(path: str | None) -> str | None:
     return variant
 
 
-def cmd_train(args: argparse.Namespace) -> int:
-    from safpick import planner
-
+def _train_variant(args: argparse.Namespace) -> str | None:
+    """--variant, else "pomo" when the config file names it (the other variants are the pointer
+    networks' TrainConfig's to read); a file and an option naming different models are refused."""
     in_file = _config_file_variant(args.config)
     if in_file is not None and args.variant is not None and "pomo" in (in_file, args.variant):
         if in_file != args.variant:
             raise UserError(f"--variant {args.variant}: {args.config} configures variant = {in_file!r}")
-    if args.variant is None and in_file == "pomo":
-        args.variant = "pomo"
+    return "pomo" if args.variant is None and in_file == "pomo" else args.variant
+
+
+def cmd_train(args: argparse.Namespace) -> int:
+    from safpick import planner
+
+    args.variant = _train_variant(args)
     needs = ("torch", "rl4co") if args.variant == "pomo" else ("torch",)
     if not planner.learned_planners_installed(needs):
         raise UserError(
             f"train --variant {args.variant or 'full'} needs {' and '.join(needs)}, safpick's 'learned' "
             f"extra: {planner.LEARNED_EXTRA_HINT}"
         )
-    from safpick.planner.ptrnet import train as trainer
+    from safpick.planner.learned import config as train_config
+    from safpick.planner.learned.training import validation_reference
 
     for option in ("distribution", "objective", "init"):
         if getattr(args, option) is not None and args.variant != "pomo":
@@ -489,12 +499,13 @@ def cmd_train(args: argparse.Namespace) -> int:
     if args.threads is not None and args.threads < 1:
         raise UserError(f"--threads must be >= 1, got {args.threads}")
     out = Path(args.out)
-    overrides = {key: getattr(args, key) for key in trainer.OVERRIDABLE}
+    overrides = {key: getattr(args, key) for key in train_config.OVERRIDABLE}
     pomo = args.variant == "pomo"
-    kind = _pomo_kind() if pomo else {}
+    trainer = _trainer(pomo)
+    config_class = trainer.PomoTrainConfig if pomo else trainer.TrainConfig
     try:
-        config = trainer.resolve_config(
-            args.config, overrides, out, resume=args.resume, device=args.device, **kind
+        config = train_config.resolve_config(
+            args.config, overrides, out, config_class, trainer.load_checkpoint, args.resume, args.device
         )
     except ValueError as exc:
         raise UserError(str(exc)) from None
@@ -514,14 +525,11 @@ def cmd_train(args: argparse.Namespace) -> int:
         reference, pomo_inputs = _field_training_data(config, out, args.resume)
     else:
         print(f"scoring the validation set ({config.validation_size} instances, n = {config.n}) with LKH ...")
-        reference = trainer.validation_reference(config)
+        reference = validation_reference(config)
     if pomo:
-        from safpick.planner.pomo import train as pomo_trainer
-
         pomo_inputs["init"] = args.init
-    train = pomo_trainer.train if pomo else trainer.train
     try:
-        state = train(
+        state = trainer.train(
             config,
             out,
             resume=args.resume,
@@ -535,7 +543,7 @@ def cmd_train(args: argparse.Namespace) -> int:
     best = state.best_validation
     gap = f"{best:.4f} against LKH {reference:.4f} (gap {100 * (best / reference - 1):.2f}%)"
     if pomo:
-        params = pomo_trainer.parameter_count(state.policy)
+        params = trainer.parameter_count(state.policy)
         print(
             f"trained {state.step} steps (pomo); best multi-start validation length {gap}; "
             f"{params:,} parameters"

@@ -5,6 +5,7 @@ from __future__ import annotations
 import pytest
 import torch
 
+from safpick.planner.learned.training import validation_set
 from safpick.planner.ptrnet import model as ptr_model
 from safpick.planner.ptrnet.model import ActorConfig, PointerActor
 from safpick.planner.ptrnet.train import (
@@ -16,7 +17,6 @@ from safpick.planner.ptrnet.train import (
     resume_state,
     save,
     train_step,
-    validation_set,
 )
 
 TINY = {"hidden": 32, "heads": 4, "batch": 64, "n": 10, "validation_size": 64}

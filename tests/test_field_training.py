@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 import torch
 
+from safpick.planner.learned.symmetry import CUBE_SYMMETRIES, UPRIGHT_SYMMETRIES
 from safpick.planner.normalise import unit_cube, unit_cube_batch
 from safpick.planner.pomo.stops import (
     TrainingStops,
@@ -16,7 +17,6 @@ from safpick.planner.pomo.stops import (
     upright_turn,
 )
 from safpick.planner.pomo.train import PomoTrainConfig, ValidationStops, new_state, train_step
-from safpick.planner.ptrnet.symmetry import CUBE_SYMMETRIES, UPRIGHT_SYMMETRIES
 from safpick.planner.types import cycle_cost
 from safpick.sim import scenario as scenario_files
 from safpick.sim.cell import make_field, make_stops
@@ -168,9 +168,9 @@ def test_field_settings_are_refused_where_they_do_not_apply(tmp_path, capsys):
 
 def test_a_shipped_field_model_plans_a_real_stop_under_the_upright_symmetries_only():
     from safpick import planner
+    from safpick.planner.learned.symmetry import symmetric_copies
     from safpick.planner.pomo.infer import cached_policy
     from safpick.planner.pomo.params import SHIPPED_FIELD
-    from safpick.planner.ptrnet.symmetry import symmetric_copies
 
     _, group = cached_policy(str(SHIPPED_FIELD))
     assert group == UPRIGHT_SYMMETRIES

@@ -8,9 +8,10 @@ import torch
 
 from safpick import planner
 from safpick.planner import PickInstance
-from safpick.planner.ptrnet import infer
+from safpick.planner.learned.planner import start_nodes
+from safpick.planner.learned.symmetry import CUBE_SYMMETRIES, symmetric_copies
+from safpick.planner.normalise import unit_cube
 from safpick.planner.ptrnet.model import tour_lengths
-from safpick.planner.ptrnet.symmetry import CUBE_SYMMETRIES, symmetric_copies
 from safpick.planner.types import cycle_cost
 
 
@@ -35,11 +36,11 @@ def test_multistart_returns_the_best_of_its_starts(name):
     instance = PickInstance(np.random.default_rng(3).random((11, 3)), home=np.zeros(3))
     solver = planner.get(name, decode="multistart", starts=5, symmetries=3)
     result = solver.solve(instance, seed=0)
-    coords = torch.from_numpy(infer.unit_cube(np.vstack([instance.home, instance.points]))).float()
+    coords = torch.from_numpy(unit_cube(np.vstack([instance.home, instance.points]))).float()
     matrix = instance.cycle_matrix
     alone = []
     for copy in symmetric_copies(coords, 3):
-        for start in infer.start_nodes(12, 5):
+        for start in start_nodes(12, 5):
             with torch.no_grad():
                 tour = solver.actor(copy[None], decode="greedy", first=start[None])[0][0]
             assert int(tour[0]) == int(start)
@@ -58,7 +59,7 @@ def test_multistart_from_every_node_is_never_worse_than_greedy():
 
 
 def test_start_nodes_spread_evenly_and_distinct():
-    assert infer.start_nodes(10, None).tolist() == list(range(10))
-    assert infer.start_nodes(10, 40).tolist() == list(range(10))
-    assert infer.start_nodes(10, 4).tolist() == [0, 3, 6, 9]
-    assert len(set(infer.start_nodes(1000, 999).tolist())) == 999
+    assert start_nodes(10, None).tolist() == list(range(10))
+    assert start_nodes(10, 40).tolist() == list(range(10))
+    assert start_nodes(10, 4).tolist() == [0, 3, 6, 9]
+    assert len(set(start_nodes(1000, 999).tolist())) == 999

@@ -10,6 +10,11 @@ import torch
 
 from safpick import planner
 from safpick.planner import PickInstance
+from safpick.planner.learned.config import read_config_file
+from safpick.planner.learned.planner import start_nodes
+from safpick.planner.learned.symmetry import UPRIGHT_SYMMETRIES, symmetric_copies
+from safpick.planner.learned.training import validation_set
+from safpick.planner.normalise import unit_cube
 from safpick.planner.pomo.decode import greedy_tours
 from safpick.planner.pomo.params import UPRIGHT_COUNT
 from safpick.planner.pomo.train import (
@@ -26,9 +31,7 @@ from safpick.planner.pomo.train import (
     train_step,
     warm_start,
 )
-from safpick.planner.ptrnet import infer as ptr_infer
-from safpick.planner.ptrnet.symmetry import UPRIGHT_SYMMETRIES, symmetric_copies
-from safpick.planner.ptrnet.train import TrainConfig, read_config_file, validation_set
+from safpick.planner.ptrnet.train import TrainConfig
 from safpick.planner.ptrnet.train import load_checkpoint as load_ptrnet_checkpoint
 from safpick.planner.ptrnet.train import new_state as new_ptrnet_state
 from safpick.planner.ptrnet.train import save as save_ptrnet
@@ -216,11 +219,11 @@ def test_multistart_returns_the_best_of_its_starts_batched_as_decoded_alone(tmp_
     instance = PickInstance(np.random.default_rng(3).random((11, 3)), home=np.zeros(3))
     solver = planner.get("pomo-cube40", checkpoint=path, starts=5, symmetries=3)
     result = solver.solve(instance, seed=0)
-    coords = torch.from_numpy(ptr_infer.unit_cube(np.vstack([instance.home, instance.points]))).float()
+    coords = torch.from_numpy(unit_cube(np.vstack([instance.home, instance.points]))).float()
     matrix = instance.cycle_matrix
     alone = []
     for copy in symmetric_copies(coords, 3):
-        for start in ptr_infer.start_nodes(12, 5):
+        for start in start_nodes(12, 5):
             tour = greedy_tours(solver.policy, copy[None], start[None])[0]
             assert int(tour[0]) == int(start)
             cycle = solver._to_cycles(tour.numpy()[None], instance, matrix, instance.point_offset)[0]

@@ -9,6 +9,8 @@ import pytest
 import torch
 
 from safpick.planner import PickInstance
+from safpick.planner.learned import config as train_config
+from safpick.planner.learned.training import validation_set
 from safpick.planner.ptrnet.infer import PtrNetPlanner
 from safpick.planner.ptrnet.model import ActorConfig, PointerActor, ema_weights, tour_lengths
 from safpick.planner.ptrnet.train import (
@@ -21,10 +23,14 @@ from safpick.planner.ptrnet.train import (
     resume_state,
     save,
     train_step,
-    validation_set,
 )
 
 TINY = {"hidden": 32, "heads": 4, "batch": 64, "n": 10, "validation_size": 64}
+
+
+def resolve_config(config_file, overrides, out, **kwargs):
+    """The pointer networks' configuration, as the train command resolves it."""
+    return train_config.resolve_config(config_file, overrides, out, TrainConfig, load_checkpoint, **kwargs)
 
 
 @pytest.mark.parametrize("variant", ["baseline", "full"])
@@ -40,8 +46,6 @@ def test_short_training_lowers_the_validation_length(variant):
 
 
 def test_a_run_from_before_a_setting_existed_resumes_with_its_default(tmp_path):
-    from safpick.planner.ptrnet.train import resolve_config
-
     save(new_state(TrainConfig(variant="baseline", steps=5, **TINY)), tmp_path / "latest.pt")
     payload = torch.load(tmp_path / "latest.pt", weights_only=True)
     del payload["train_config"]["baseline"], payload["train_config"]["shared_rollouts"]
@@ -267,11 +271,10 @@ def test_the_cli_offers_every_variant():
 
 
 def test_a_config_file_and_overrides_resolve_with_one_line_refusals(tmp_path):
-    from safpick.planner.ptrnet import train as trainer
 
     good = tmp_path / "good.toml"
     good.write_text('variant = "dema"\nsteps = 7\nreward = "squared"\n')
-    config = trainer.resolve_config(good, {"steps": 9, "seed": None}, tmp_path / "run")
+    config = resolve_config(good, {"steps": 9, "seed": None}, tmp_path / "run")
     assert (config.variant, config.steps, config.reward, config.seed) == ("dema", 9, "squared", 0)
     refusals = {
         "unknown key 'lernrate'": ("lernrate = 0.1\n", {}),
@@ -288,13 +291,13 @@ def test_a_config_file_and_overrides_resolve_with_one_line_refusals(tmp_path):
         path = tmp_path / "c.toml"
         path.write_text(text)
         with pytest.raises(ValueError, match=fragment):
-            trainer.resolve_config(path, overrides, tmp_path / "run")
+            resolve_config(path, overrides, tmp_path / "run")
     with pytest.raises(ValueError, match="file not found"):
-        trainer.resolve_config(tmp_path / "missing.toml", {}, tmp_path / "run")
+        resolve_config(tmp_path / "missing.toml", {}, tmp_path / "run")
     with pytest.raises(ValueError, match="is a directory, not a training configuration"):
-        trainer.resolve_config(tmp_path, {}, tmp_path / "run")
+        resolve_config(tmp_path, {}, tmp_path / "run")
     with pytest.raises(ValueError, match=r"--resume: .*latest\.pt does not exist"):
-        trainer.resolve_config(None, {}, tmp_path / "run", resume=True)
+        resolve_config(None, {}, tmp_path / "run", resume=True)
 
 
 def test_a_resumed_run_keeps_its_configuration(tmp_path):
@@ -302,10 +305,10 @@ def test_a_resumed_run_keeps_its_configuration(tmp_path):
 
     state = new_state(TrainConfig(variant="dema", **TINY))
     save(state, tmp_path / "latest.pt")
-    kept = trainer.resolve_config(None, {"steps": 50}, tmp_path, resume=True)
+    kept = resolve_config(None, {"steps": 50}, tmp_path, resume=True)
     assert kept.steps == 50
     with pytest.raises(ValueError, match=r"--batch 99: .* was trained with batch = "):
-        trainer.resolve_config(None, {"batch": 99}, tmp_path, resume=True)
+        resolve_config(None, {"batch": 99}, tmp_path, resume=True)
     assert not hasattr(trainer, "main")  # one entry point: safpick train
 
 

@@ -20,6 +20,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from safpick.planner.learned.planner import SAMPLE_BATCH, NeuralTourPlanner, start_nodes
+from safpick.planner.learned.symmetry import UPRIGHT_SYMMETRIES, symmetric_copies
 from safpick.planner.pomo.decode import greedy_tours
 from safpick.planner.pomo.model import instances, make_env
 from safpick.planner.pomo.params import (
@@ -31,8 +33,6 @@ from safpick.planner.pomo.params import (
     PomoParams,
 )
 from safpick.planner.pomo.train import load_policy
-from safpick.planner.ptrnet.infer import SAMPLE_BATCH, NeuralTourPlanner, start_nodes
-from safpick.planner.ptrnet.symmetry import UPRIGHT_SYMMETRIES, symmetric_copies
 
 
 def cached_policy(path: str) -> tuple[torch.nn.Module, tuple[int, ...] | None]:

@@ -11,7 +11,7 @@ from importlib.resources import files
 from pathlib import Path
 from typing import ClassVar
 
-from safpick.planner.ptrnet.params import LearnedPlannerParams
+from safpick.planner.learned.params import LearnedPlannerParams
 
 CHECKPOINTS = Path(str(files("safpick.planner.pomo") / "checkpoints"))
 SHIPPED_CUBE40 = CHECKPOINTS / "cube40" / "model.pt"
@@ -41,7 +41,7 @@ class PomoParams(LearnedPlannerParams):
 
 
 UPRIGHT_COUNT = 8
-"""The symmetries that keep the vertical (planner.ptrnet.symmetry.UPRIGHT_SYMMETRIES), how many."""
+"""The symmetries that keep the vertical (planner.learned.symmetry.UPRIGHT_SYMMETRIES), how many."""
 
 
 @dataclass(frozen=True)

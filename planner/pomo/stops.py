@@ -20,8 +20,8 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
+from safpick.planner.learned.symmetry import UPRIGHT_SYMMETRIES, apply_symmetry
 from safpick.planner.normalise import unit_cube_batch
-from safpick.planner.ptrnet.symmetry import UPRIGHT_SYMMETRIES, apply_symmetry
 
 
 @dataclass

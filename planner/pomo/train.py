@@ -12,7 +12,7 @@ instance generator, torch's sampling state, the optimiser and the step are all i
 which a Lightning resume mid-epoch does not promise; on a GPU some of torch's kernels are not
 deterministic, so a resumed run continues the same way but not to the bit, and it must resume on
 the kind of device it started on (the sampling state is that device's). Validation decodes the
-pointer network's fixed validation set (planner.ptrnet.train.validation_set, n = 40) by
+pointer network's fixed validation set (planner.learned.training.validation_set, n = 40) by
 multi-start greedy decoding, so the two models' validation gaps are against the same LKH tours;
 a field run validates on held-out field stops (sim.stop_pool).
 
@@ -37,17 +37,16 @@ import torch
 from rl4co.models import POMO
 from rl4co.utils.ops import unbatchify
 
-from safpick.planner.pomo.model import PolicyConfig, every_node_first, instances, make_env, make_policy
-from safpick.planner.pomo.stops import TrainingStops, rollout_costs
-from safpick.planner.ptrnet.train import (
-    check_ranges,
-    check_types,
+from safpick.planner.learned.config import check_ranges, check_types
+from safpick.planner.learned.training import (
     plot_log,
     resolve_device,
     truncate_log,
     validation_set,
     write_whole,
 )
+from safpick.planner.pomo.model import PolicyConfig, every_node_first, instances, make_env, make_policy
+from safpick.planner.pomo.stops import TrainingStops, rollout_costs
 
 FORMAT = "safpick-pomo/1"
 DISTRIBUTIONS = ("uniform", "field")

@@ -31,19 +31,23 @@ from __future__ import annotations
 import csv
 import math
 import time
-import tomllib
 import typing
-from collections.abc import Callable, Mapping
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-import numpy as np
 import torch
 
+from safpick.planner.learned.config import check_ranges, check_types
+from safpick.planner.learned.training import (
+    plot_log,
+    resolve_device,
+    truncate_log,
+    validation_set,
+    write_whole,
+)
 from safpick.planner.ptrnet.critic import BaselineCritic, EnhancedCritic
 from safpick.planner.ptrnet.model import ActorConfig, PointerActor, tour_lengths
 from safpick.planner.ptrnet.prune import PruneConfig, Pruner, parameter_report
-from safpick.sim.atomic import atomic_path, read_user_text
 
 VARIANTS = ("baseline", "dema", "nodist-dema", "dema-prune", "full", "gat", "emsa", "sea")
 ATTENTION_VARIANTS = ("gat", "emsa", "sea")
@@ -137,24 +141,6 @@ class TrainConfig:
         return self.variant == "full"
 
 
-def check_types(config: object, types: Mapping[str, type]) -> None:
-    """Refuse a setting of a training configuration dataclass that is not of its type, in one line
-    naming it (an int passes for a float; a bool for nothing)."""
-    for f in fields(config):
-        value, kind = getattr(config, f.name), types[f.name]
-        ok = isinstance(value, int | float) if kind is float else isinstance(value, kind)
-        if not ok or isinstance(value, bool):
-            raise ValueError(f"{f.name} must be {kind.__name__}, got {value!r}")
-
-
-def check_ranges(config: object, ranges: Mapping[str, tuple[float, float]]) -> None:
-    """Refuse a number of a training configuration outside its range (both ends included)."""
-    for key, (low, high) in ranges.items():
-        value = getattr(config, key)
-        if not low <= value <= high:  # NaN fails; a huge int compares where isfinite overflows
-            raise ValueError(f"{key} must lie in [{low!r}, {high!r}], got {value!r}")
-
-
 _FIELD_TYPES: dict[str, type] = typing.get_type_hints(TrainConfig)
 """Each setting's type, from the annotations (resolved: they are strings under ``from __future__``)."""
 
@@ -186,16 +172,6 @@ class TrainState:
     history: list[dict] = field(default_factory=list)
 
 
-def resolve_device(name: str) -> torch.device:
-    if name not in ("cpu", "cuda"):
-        raise ValueError(f"device must be 'cpu' or 'cuda', got {name!r}")
-    if name == "cuda" and not torch.cuda.is_available():
-        raise ValueError(
-            "device 'cuda' asked for, but torch sees no CUDA device (is the CUDA build installed?)"
-        )
-    return torch.device(name)
-
-
 def new_state(config: TrainConfig, device: str = "cpu") -> TrainState:
     dev = resolve_device(device)
     torch.manual_seed(config.seed)
@@ -225,11 +201,6 @@ def new_state(config: TrainConfig, device: str = "cpu") -> TrainState:
         sampler,
         dev,
     )
-
-
-def validation_set(size: int, n: int, seed: int = 12345) -> torch.Tensor:
-    """A fixed seeded set of uniform instances (independent of the training seed)."""
-    return torch.from_numpy(np.random.default_rng(seed).random((size, n, 3))).float()
 
 
 def train_step(state: TrainState) -> dict[str, float]:
@@ -300,13 +271,6 @@ def checkpoint_payload(state: TrainState) -> dict:
         "best_validation": state.best_validation,
         "history": state.history,
     }
-
-
-def write_whole(path: Path, write: Callable[[Path], object]) -> None:
-    """``write(tmp)`` to a temporary file of the same name, then rename it onto ``path``, fsynced:
-    a reader or a resume never sees half a checkpoint, log or plot (:func:`sim.atomic.atomic_path`)."""
-    with atomic_path(path) as tmp:
-        write(tmp)
 
 
 def save(state: TrainState, path: Path) -> None:
@@ -513,159 +477,5 @@ def train(
     return state
 
 
-def truncate_log(log_path: Path, step: int) -> None:
-    """Drop rows logged after the checkpoint (a run stopped between checkpoints) before appending."""
-    with open(log_path, newline="") as handle:
-        rows = list(csv.reader(handle))
-    kept = rows[:1] + [row for row in rows[1:] if row and int(row[0]) <= step]
-    if len(kept) != len(rows):
-
-        def write(tmp: Path) -> None:
-            with open(tmp, "w", newline="") as handle:
-                csv.writer(handle).writerows(kept)
-
-        write_whole(log_path, write)
-
-
-def plot_log(
-    log_path: Path, png: Path, validation: str = "greedy", cost: str = "training tour length (mean)"
-) -> None:
-    """Training ``cost`` (minus the logged reward) and the ``validation`` (decoding) gap against
-    step, from the CSV log."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    with open(log_path, newline="") as handle:
-        rows = list(csv.DictReader(handle))
-    if not rows:
-        return
-    trained = [r for r in rows if r["reward"] != ""]  # a warm start's first row is a validation only
-    steps = np.array([int(r["step"]) for r in trained])
-    reward = np.array([float(r["reward"]) for r in trained])
-    val = [
-        (int(r["step"]), float(r["validation_gap"])) for r in rows if r["validation_gap"] not in ("", "nan")
-    ]
-    fig, (top, bottom) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
-    window = max(1, len(reward) // 100)
-    smooth = np.convolve(reward, np.ones(window) / window, mode="valid")
-    top.plot(steps[window - 1 :], -smooth)
-    top.set_ylabel(cost)
-    if val:
-        vs, vg = zip(*val, strict=True)
-        bottom.plot(vs, 100 * np.array(vg), marker="o", markersize=3)
-    bottom.set_ylabel(f"{validation} validation gap to LKH (%)")
-    bottom.set_xlabel("step")
-    for ax in (top, bottom):
-        ax.grid(alpha=0.3)
-    fig.tight_layout()
-    try:
-        write_whole(png, lambda tmp: fig.savefig(tmp, dpi=110, format=png.suffix.lstrip(".")))
-    finally:
-        plt.close(fig)
-
-
 def report(state: TrainState) -> dict[str, float]:
     return parameter_report(state.actor, state.critic, state.pruner)
-
-
-def lkh_reference(points: torch.Tensor) -> float:
-    """Mean LKH tour length over a validation set (the gap's denominator)."""
-    from safpick import planner
-
-    solver = planner.get("lkh")
-    lengths = [solver.solve(planner.PickInstance(p.numpy().astype(float)), seed=0).cost for p in points]
-    return float(np.mean(lengths))
-
-
-def validation_reference(config: TrainConfig) -> float:
-    """LKH's mean tour length on ``config``'s validation set: what the validation gap is against."""
-    return lkh_reference(validation_set(config.validation_size, config.n))
-
-
-OVERRIDABLE = ("variant", "steps", "seed", "batch", "n", "distribution", "objective")
-"""Settings given on the command line (``safpick train --steps`` ...) over the config file's; a
-model without one of them (the pointer networks have no ``distribution``) is refused by the CLI."""
-
-
-def read_config_file(path: Path | str, config_class: type = TrainConfig) -> dict[str, object]:
-    """A TOML file of ``config_class`` keys; a missing, malformed or misspelt one is refused."""
-    text = read_user_text(Path(path), "training configuration")  # bounded: /dev/zero is refused
-    try:
-        values = tomllib.loads(text)
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise ValueError(f"{path}: malformed TOML: {exc}") from None
-    known = {f.name for f in fields(config_class)}
-    model = None if "variant" in known else getattr(config_class, "variant", None)
-    if model is not None and "variant" in values:  # the file names its model (variant = "pomo")
-        if values["variant"] != model:
-            raise ValueError(
-                f"{path}: variant = {values['variant']!r}, but this configuration is for {model!r}"
-            )
-        values = {k: v for k, v in values.items() if k != "variant"}
-    for key in values:
-        if key not in known:
-            raise ValueError(f"{path}: unknown key '{key}' (known: {', '.join(sorted(known))})")
-    return values
-
-
-def resolve_config(
-    config_file: Path | str | None,
-    overrides: Mapping[str, object | None],
-    out: Path | str,
-    resume: bool = False,
-    device: str = "cpu",
-    config_class: type = TrainConfig,
-    load: Callable[[Path], dict] = load_checkpoint,
-) -> typing.Any:
-    """The run's configuration: the file's settings, then the ``overrides`` that are not None; on
-    ``resume`` the checkpoint's own settings, of which only ``steps`` may be changed.
-    ``config_class`` and ``load`` are another model's (planner.pomo.train) configuration and
-    checkpoint reader.
-
-    Refuses, with a one-line ``ValueError`` naming the file or the option, a bad setting or device,
-    and a resume without ``out/latest.pt`` or one whose settings contradict the checkpoint's.
-    """
-    from_file = read_config_file(config_file, config_class) if config_file else {}
-    known = {f.name for f in fields(config_class)}
-    given = {k: v for k, v in overrides.items() if k in OVERRIDABLE and k in known and v is not None}
-    values = {**from_file, **given}
-    if resume:
-        values = _resumed_values(Path(out) / "latest.pt", values, config_class, load)
-    try:
-        config = config_class(**values)
-    except ValueError as exc:
-        key = str(exc).split(" ", 1)[0]
-        where = f"--{key} {given[key]}" if key in given else (str(config_file) if key in from_file else "")
-        where = where or (str(Path(out) / "latest.pt") if resume else "")
-        raise ValueError(f"{where}: {exc}" if where else str(exc)) from None
-    resolve_device(device)
-    return config
-
-
-def _resumed_values(
-    latest: Path,
-    values: Mapping[str, object],
-    config_class: type = TrainConfig,
-    load: Callable[[Path], dict] = load_checkpoint,
-) -> dict[str, object]:
-    """A resumed run's settings: its checkpoint's, with only ``steps`` taken from ``values`` (the
-    file's and the options'); any other setting given must agree with the checkpoint's."""
-    if not latest.exists():
-        raise ValueError(f"--resume: {latest} does not exist")
-    saved = load(latest).get("train_config")
-    known = {f.name for f in fields(config_class)}
-    # A setting added since the run began is absent from its checkpoint: the class default holds.
-    if not isinstance(saved, dict) or not set(saved) <= known:
-        raise ValueError(f"{latest}: its train_config is not a training configuration of this version")
-    defaults = {f.name: f.default for f in fields(config_class)}
-    trained = {**defaults, **saved}  # a setting added since the run began: the default it trained with
-    for key, value in values.items():
-        if key != "steps" and value != trained[key]:
-            option = f"--{key} {value}" if key in OVERRIDABLE else f"{key} = {value!r}"
-            raise ValueError(
-                f"{option}: {latest} was trained with {key} = {trained[key]!r}; a resumed run keeps its "
-                "configuration"
-            )
-    return {**saved, **({"steps": values["steps"]} if "steps" in values else {})}
