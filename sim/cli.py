@@ -23,12 +23,13 @@ if (
 
 import argparse
 import contextlib
+import dataclasses
 import json
 import math
 import shlex
 import time
 import tomllib
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -407,12 +408,12 @@ def _write_run_replay(path: str, result: StopRun) -> float | None:
 def _field_training_data(config, out: Path, resume: bool) -> tuple[float, dict]:
     """A field run's training stops (cached in OUT/pool.npz), held-out stops and LKH's mean cost
     on them under the run's objective."""
+    from safpick.planner.pomo.state import ValidationStops
     from safpick.planner.pomo.stops import TrainingStops
-    from safpick.planner.pomo.train import ValidationStops
     from safpick.sim import stop_pool
 
     if resume:  # refused now, before a changed pool is drawn over the run's cache
-        from safpick.planner.pomo.train import check_pool, load_checkpoint
+        from safpick.planner.pomo.checkpoint import check_pool, load_checkpoint
 
         key = stop_pool.pool_key(config.pool_fields, stop_pool.TRAINING_SEED_BASE)
         try:
@@ -433,24 +434,45 @@ def _field_training_data(config, out: Path, resume: bool) -> tuple[float, dict]:
     return reference, {"stops": stops, "validation": validation}
 
 
-def _trainer(pomo: bool):
-    """The training module of the model: the attention model's or the pointer networks'."""
+@dataclasses.dataclass(frozen=True)
+class _Trainer:
+    """What the train command needs of a model's training code."""
+
+    config_class: type
+    load_checkpoint: Callable
+    train: Callable
+    describe: Callable
+    """The trained state in a few words (parameters, pruning)."""
+
+
+def _trainer(pomo: bool) -> _Trainer:
+    """The attention model's training code, or the pointer networks'."""
     if pomo:
-        from safpick.planner.pomo import train as pomo_trainer
+        from safpick.planner.pomo import checkpoint, config, state, train
 
-        return pomo_trainer
-    from safpick.planner.ptrnet import train as ptrnet_trainer
+        def pomo_summary(trained) -> str:
+            return f"{state.parameter_count(trained.policy):,} parameters"
 
-    return ptrnet_trainer
+        return _Trainer(config.PomoTrainConfig, checkpoint.load_checkpoint, train.train, pomo_summary)
+    from safpick.planner.ptrnet import train as ptrnet
+
+    def ptrnet_summary(trained) -> str:
+        rep = ptrnet.report(trained)
+        return (
+            f"parameters {rep['params_initial']:,} -> {rep['params_pruned']:,} "
+            f"(sparsity {rep['sparsity_pct']:.2f}%)"
+        )
+
+    return _Trainer(ptrnet.TrainConfig, ptrnet.load_checkpoint, ptrnet.train, ptrnet_summary)
 
 
 def _check_init(weights: str, config) -> None:
     """A warm start's weights refused now (unreadable, another architecture, no steps left), not
     after the validation reference and the field pool are built."""
-    from safpick.planner.pomo import train as pomo_trainer
+    from safpick.planner.pomo.warm_start import check_warm_start
 
     try:
-        pomo_trainer.check_warm_start(weights, config)
+        check_warm_start(weights, config)
     except ValueError as exc:
         raise UserError(f"--init {exc}") from None
 
@@ -502,10 +524,15 @@ def cmd_train(args: argparse.Namespace) -> int:
     overrides = {key: getattr(args, key) for key in train_config.OVERRIDABLE}
     pomo = args.variant == "pomo"
     trainer = _trainer(pomo)
-    config_class = trainer.PomoTrainConfig if pomo else trainer.TrainConfig
     try:
         config = train_config.resolve_config(
-            args.config, overrides, out, config_class, trainer.load_checkpoint, args.resume, args.device
+            args.config,
+            overrides,
+            out,
+            trainer.config_class,
+            trainer.load_checkpoint,
+            args.resume,
+            args.device,
         )
     except ValueError as exc:
         raise UserError(str(exc)) from None
@@ -542,18 +569,11 @@ def cmd_train(args: argparse.Namespace) -> int:
         raise UserError(str(exc)) from None
     best = state.best_validation
     gap = f"{best:.4f} against LKH {reference:.4f} (gap {100 * (best / reference - 1):.2f}%)"
-    if pomo:
-        params = trainer.parameter_count(state.policy)
-        print(
-            f"trained {state.step} steps (pomo); best multi-start validation length {gap}; "
-            f"{params:,} parameters"
-        )
-    else:
-        rep = trainer.report(state)
-        print(
-            f"trained {state.step} steps ({config.variant}); best greedy validation length {gap}; parameters "
-            f"{rep['params_initial']:,} -> {rep['params_pruned']:,} (sparsity {rep['sparsity_pct']:.2f}%)"
-        )
+    decoding = "multi-start" if pomo else "greedy"
+    print(
+        f"trained {state.step} steps ({config.variant}); best {decoding} validation length "
+        f"{gap}; {trainer.describe(state)}"
+    )
     print(f"wrote     {out}/latest.pt, best.pt, log.csv, curves.png")
     return 0
 

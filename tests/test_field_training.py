@@ -10,13 +10,14 @@ import torch
 
 from safpick.planner.learned.symmetry import CUBE_SYMMETRIES, UPRIGHT_SYMMETRIES
 from safpick.planner.normalise import unit_cube, unit_cube_batch
+from safpick.planner.pomo.config import PomoTrainConfig
+from safpick.planner.pomo.state import ValidationStops, new_state, train_step
 from safpick.planner.pomo.stops import (
     TrainingStops,
     matrix_tour_cost,
     rollout_costs,
     upright_turn,
 )
-from safpick.planner.pomo.train import PomoTrainConfig, ValidationStops, new_state, train_step
 from safpick.planner.types import cycle_cost
 from safpick.sim import scenario as scenario_files
 from safpick.sim.cell import make_field, make_stops
@@ -188,7 +189,7 @@ def test_a_shipped_field_model_plans_a_real_stop_under_the_upright_symmetries_on
 
 
 def test_a_field_run_is_not_resumed_on_other_stops(pool, tmp_path, capsys):
-    from safpick.planner.pomo.train import load_checkpoint, resume_state, save
+    from safpick.planner.pomo.checkpoint import load_checkpoint, resume_state, save
     from safpick.sim.stop_pool import pool_key
 
     tiny = {"embed_dim": 32, "encoder_layers": 2, "heads": 4, "feedforward": 64, "batch": 8}

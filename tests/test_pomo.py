@@ -15,22 +15,20 @@ from safpick.planner.learned.planner import start_nodes
 from safpick.planner.learned.symmetry import UPRIGHT_SYMMETRIES, symmetric_copies
 from safpick.planner.learned.training import validation_set
 from safpick.planner.normalise import unit_cube
-from safpick.planner.pomo.decode import greedy_tours
-from safpick.planner.pomo.params import UPRIGHT_COUNT
-from safpick.planner.pomo.train import (
+from safpick.planner.pomo.checkpoint import (
     LOG_COLUMNS,
-    PomoTrainConfig,
     export_weights,
     load_checkpoint,
     load_policy,
-    multistart_length,
-    new_state,
     resume_state,
     save,
-    train,
-    train_step,
-    warm_start,
 )
+from safpick.planner.pomo.config import PomoTrainConfig
+from safpick.planner.pomo.decode import greedy_tours
+from safpick.planner.pomo.params import UPRIGHT_COUNT
+from safpick.planner.pomo.state import multistart_length, new_state, train_step
+from safpick.planner.pomo.train import train
+from safpick.planner.pomo.warm_start import warm_start
 from safpick.planner.ptrnet.train import TrainConfig
 from safpick.planner.ptrnet.train import load_checkpoint as load_ptrnet_checkpoint
 from safpick.planner.ptrnet.train import new_state as new_ptrnet_state

@@ -32,7 +32,7 @@ from safpick.planner.pomo.params import (
     PomoFieldTimeParams,
     PomoParams,
 )
-from safpick.planner.pomo.train import load_policy
+from safpick.planner.pomo.checkpoint import load_policy
 
 
 def cached_policy(path: str) -> tuple[torch.nn.Module, tuple[int, ...] | None]:

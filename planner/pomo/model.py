@@ -6,9 +6,9 @@ nodes, a pointer decoder attending from the first and the current node), with PO
 this problem: the node embedding reads three coordinates instead of two. The environment is
 rl4co's TSP environment, whose tour length is already dimension-free, over unit-cube points.
 
-Instances come from the caller (``planner.pomo.train`` draws them from its own seeded
+Instances come from the caller (``planner.pomo.state`` draws them from its own seeded
 generator); the only random draw here is the policy's initial weights, from torch's global
-generator, which ``planner.pomo.train.new_state`` seeds from the run's seed first.
+generator, which ``planner.pomo.state.new_state`` seeds from the run's seed first.
 """
 
 from __future__ import annotations
