@@ -22,6 +22,7 @@ import torch
 
 from safpick.planner.learned.planner import SAMPLE_BATCH, NeuralTourPlanner, start_nodes
 from safpick.planner.learned.symmetry import UPRIGHT_SYMMETRIES, symmetric_copies
+from safpick.planner.pomo.checkpoint import load_policy
 from safpick.planner.pomo.decode import greedy_tours
 from safpick.planner.pomo.model import instances, make_env
 from safpick.planner.pomo.params import (
@@ -32,7 +33,6 @@ from safpick.planner.pomo.params import (
     PomoFieldTimeParams,
     PomoParams,
 )
-from safpick.planner.pomo.checkpoint import load_policy
 
 
 def cached_policy(path: str) -> tuple[torch.nn.Module, tuple[int, ...] | None]:

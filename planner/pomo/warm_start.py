@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from safpick.planner.pomo.checkpoint import LOG_COLUMNS, load_weights, config_of, load_checkpoint
+from safpick.planner.pomo.checkpoint import LOG_COLUMNS, config_of, load_checkpoint, load_weights
 from safpick.planner.pomo.config import PomoTrainConfig
 from safpick.planner.pomo.state import PomoState, ValidationStops
 

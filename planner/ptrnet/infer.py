@@ -72,21 +72,20 @@ class PtrNetPlanner(NeuralTourPlanner):
         exactly as one batch would."""
         p = self.params
         generator = torch.Generator().manual_seed(int(rng.integers(0, 2**62)))
-        first = None
-        decode = p.decode
-        if decode == "multistart":
+        if p.decode == "multistart":  # every start on the first copy, then the next copy
             starts = start_nodes(len(points), p.starts)
-            batch = symmetric_copies(points, p.symmetries).repeat_interleave(len(starts), dim=0)
-            first = starts.repeat(p.symmetries)  # every start on the first copy, then the next copy
-            decode = "greedy"
-        else:
-            batch = points[None].expand(p.samples if decode == "sample" else 1, -1, -1)
+            copies = symmetric_copies(points, p.symmetries)
+            for lo in range(0, len(copies) * len(starts), SAMPLE_BATCH):
+                rows = torch.arange(lo, min(lo + SAMPLE_BATCH, len(copies) * len(starts)))
+                with torch.no_grad():  # a pass's rows only: 48 x N copies of N nodes never exist at once
+                    yield self.actor(
+                        copies[rows // len(starts)], decode="greedy", first=starts[rows % len(starts)]
+                    )[0]
+            return
+        batch = points[None].expand(p.samples if p.decode == "sample" else 1, -1, -1)
         for lo in range(0, len(batch), SAMPLE_BATCH):
-            part = None if first is None else first[lo : lo + SAMPLE_BATCH]
             with torch.no_grad():
-                yield self.actor(
-                    batch[lo : lo + SAMPLE_BATCH], decode=decode, generator=generator, first=part
-                )[0]
+                yield self.actor(batch[lo : lo + SAMPLE_BATCH], decode=p.decode, generator=generator)[0]
 
 
 class ACRLPtrNetPlanner(PtrNetPlanner):
