@@ -451,7 +451,8 @@ def _same_figure(mine: str, first: str) -> bool:
     if mine == first:
         return True
     try:
-        return "." in first and math.isclose(float(mine), float(first), rel_tol=1e-9, abs_tol=1e-12)
+        is_float = any(mark in first for mark in ".eE") or first.lower() in ("nan", "inf", "-inf")
+        return is_float and math.isclose(float(mine), float(first), rel_tol=1e-9, abs_tol=1e-12)
     except ValueError:
         return False
 
