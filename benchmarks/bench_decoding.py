@@ -9,7 +9,8 @@ unit cube, closed tours), whose proven optima bench_ptrnet.py caches in
 (``--threads`` torch threads); the time per instance is the planner's own planning time, and the
 polished variants add the 2-opt / Or-opt pass (planner.local_search) on the decoded tour, timed
 apart, so each tour is decoded once. Also the seed paper's three instances against the paper's own
-AC-RL-PtrNet lengths. Prints the tables and writes ``benchmarks/results/bench_decoding.json`` and
+AC-RL-PtrNet lengths, and each model's greedy time at n = 50 (the first ``--instances`` of
+bench_ptrnet's seeded n = 50 set). Prints the tables and writes ``benchmarks/results/bench_decoding.json`` and
 ``bench_decoding.png`` (gap against time).
 """
 
@@ -131,8 +132,18 @@ def main() -> int:
                 flush=True,
             )
     print("the paper's AC-RL-PtrNet: " + " / ".join(f"{v}" for v in PAPER_MODEL.values()))
+    at_50 = _instances(args.instances, n=50)
+    greedy_n50 = {
+        name: 1e3 * float(np.median([_solve(name, MODES["greedy"], p)[1] for p in at_50])) for name in MODELS
+    }
+    print("greedy at n = 50, median ms: " + ", ".join(f"{k} {v:.1f}" for k, v in greedy_n50.items()))
     out = ROOT / "benchmarks" / "results" / "bench_decoding.json"
-    payload = {"machine": describe(threads=args.threads), "instances": args.instances, "rows": rows}
+    payload = {
+        "machine": describe(threads=args.threads),
+        "instances": args.instances,
+        "rows": rows,
+        "greedy_ms_n50": greedy_n50,
+    }
     out.write_text(json.dumps(payload, indent=2) + "\n")
     plot(rows, out.with_suffix(".png"))
     print(f"wrote {out} and {out.with_suffix('.png').name}")
