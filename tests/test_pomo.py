@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+import shutil
 
 import numpy as np
 import pytest
@@ -17,6 +18,7 @@ from safpick.planner.learned.training import validation_set
 from safpick.planner.normalise import unit_cube
 from safpick.planner.pomo.checkpoint import (
     LOG_COLUMNS,
+    export_run,
     export_weights,
     load_checkpoint,
     load_policy,
@@ -332,3 +334,16 @@ def test_a_config_file_naming_variant_pomo_trains_the_attention_model(tmp_path, 
 def _write(path, text: str):
     path.write_text(text)
     return path
+
+
+def test_a_run_ships_as_weights_with_its_log_up_to_their_step(first_run, tmp_path):
+    run = tmp_path / "first"
+    shutil.copy(run / "latest.pt", run / "step4.pt")
+    train(PomoTrainConfig(steps=8, **WARM), run, resume=True, progress=False)  # the log runs past it
+    step = export_run(run / "step4.pt", tmp_path / "shipped")
+    shipped = load_checkpoint(tmp_path / "shipped" / "model.pt")
+    assert step == 4 == shipped["step"] and "optimizer" not in shipped
+    rows = (tmp_path / "shipped" / "log.csv").read_text().splitlines()
+    assert rows[0].split(",") == LOG_COLUMNS and [int(r.split(",")[0]) for r in rows[1:]] == [1, 2, 3, 4]
+    assert len((run / "log.csv").read_text().splitlines()) == 9
+    assert (tmp_path / "shipped" / "curves.png").stat().st_size > 0

@@ -7,16 +7,14 @@ Checkpoints load with ``torch.load(weights_only=True)`` and carry their own form
 
 from __future__ import annotations
 
+import csv
 from dataclasses import asdict
 from pathlib import Path
 
 import torch
 
-from safpick.planner.learned.training import (
-    resolve_device,
-    write_whole,
-)
-from safpick.planner.pomo.config import PomoTrainConfig
+from safpick.planner.learned.training import plot_log, resolve_device, write_whole
+from safpick.planner.pomo.config import PomoTrainConfig, cost_label
 from safpick.planner.pomo.model import make_policy
 from safpick.planner.pomo.state import PomoState, new_state
 from safpick.planner.pomo.stops import TrainingStops
@@ -111,6 +109,30 @@ def export_weights(source: Path | str, target: Path | str) -> None:
     weights = {k: payload[k] for k in ("format", "train_config", "policy", "step", "best_validation")}
     weights["init"] = payload.get("init")
     write_whole(Path(target), lambda tmp: torch.save(weights, tmp))
+
+
+def export_run(checkpoint: Path | str, folder: Path | str) -> int:
+    """Ship a run's ``checkpoint`` (its ``best.pt``, say) into ``folder`` as the shipped models are:
+    ``model.pt`` (weights only), the run's ``log.csv`` up to the checkpoint's step (the rows after it
+    describe other weights) and their ``curves.png``. Returns that step."""
+    checkpoint, folder = Path(checkpoint), Path(folder)
+    payload = load_checkpoint(checkpoint)
+    step, config = payload["step"], config_of(payload, checkpoint)
+    folder.mkdir(parents=True, exist_ok=True)
+    export_weights(checkpoint, folder / "model.pt")
+    with open(checkpoint.parent / "log.csv", newline="") as handle:
+        rows = list(csv.reader(handle))
+    kept = rows[:1] + [row for row in rows[1:] if row and int(row[0]) <= step]
+
+    def write(tmp: Path) -> None:
+        with open(tmp, "w", newline="") as handle:
+            csv.writer(handle).writerows(kept)
+
+    write_whole(folder / "log.csv", write)
+    plot_log(
+        folder / "log.csv", folder / "curves.png", validation="multi-start greedy", cost=cost_label(config)
+    )
+    return step
 
 
 def resume_state(path: Path, device: str = "cpu", stops: TrainingStops | None = None) -> PomoState:

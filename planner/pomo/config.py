@@ -68,3 +68,11 @@ class PomoTrainConfig:
 
 
 _FIELD_TYPES: dict[str, type] = typing.get_type_hints(PomoTrainConfig)
+
+
+def cost_label(config: PomoTrainConfig) -> str:
+    """What a run's training cost is, in words: the curves' label."""
+    if config.distribution == "uniform":
+        return "training tour length (mean)"
+    what = "time objective (s)" if config.objective == "time" else "tour length (unit cube)"
+    return f"training {what},\nmean of a batch of one stop size"

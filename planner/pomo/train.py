@@ -37,17 +37,10 @@ from safpick.planner.learned.training import (
     validation_set,
 )
 from safpick.planner.pomo.checkpoint import LOG_COLUMNS, resume_state, save
-from safpick.planner.pomo.config import PomoTrainConfig
+from safpick.planner.pomo.config import PomoTrainConfig, cost_label
 from safpick.planner.pomo.state import PomoState, ValidationStops, new_state, train_step
 from safpick.planner.pomo.stops import TrainingStops
 from safpick.planner.pomo.warm_start import earlier_log, start_row, warm_start
-
-
-def _cost_label(config: PomoTrainConfig) -> str:
-    if config.distribution == "uniform":
-        return "training tour length (mean)"
-    what = "time objective (s)" if config.objective == "time" else "tour length (unit cube)"
-    return f"training {what},\nmean of a batch of one stop size"
 
 
 def train(
@@ -124,7 +117,7 @@ def train(
                     log_path,
                     out / "curves.png",
                     validation="multi-start greedy",
-                    cost=_cost_label(state.config),
+                    cost=cost_label(state.config),
                 )
     bar.close()
     return state
