@@ -108,6 +108,7 @@ def export_weights(source: Path | str, target: Path | str) -> None:
     payload = load_checkpoint(source)
     weights = {k: payload[k] for k in ("format", "train_config", "policy", "step", "best_validation")}
     weights["init"] = payload.get("init")
+    weights["pool"] = payload.get("pool")  # what a field model's stops were drawn from
     write_whole(Path(target), lambda tmp: torch.save(weights, tmp))
 
 
