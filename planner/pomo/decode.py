@@ -5,7 +5,10 @@ on a CPU at n = 40 that bookkeeping costs about a millisecond a step, more than 
 The computation is the same as rl4co's ``AttentionModelDecoder`` with the TSP context (Kool et
 al. 2019): the encoder runs once, its embeddings are projected once to the glimpse keys, values
 and logit keys, and each step only forms the query from the first and the current node, attends
-over the unvisited nodes, and takes the best logit after rl4co's tanh clipping. The tours are
+over the unvisited nodes, and takes the best logit after rl4co's tanh clipping. Two products are
+regrouped, which changes no value beyond rounding: the query's linear map of [first; current]
+is the sum of its two halves' maps, each applied once to every node, and the output projection
+is folded into the logit keys, so a step is one attention and one product. The tours are
 rl4co's, node for node, on every instance tested (tests/test_pomo_decode.py, on the shipped
 weights); the products are batched differently, so a near-tie could in principle round apart.
 """
@@ -25,13 +28,24 @@ from safpick.planner.pomo.model import instances
 @dataclass(frozen=True)
 class _Keys:
     """What every step attends over, computed once per batch: the glimpse keys and values split
-    into heads (B, h, N, k), the logit keys (B, N, d), and the decoder's output projection."""
+    into heads (B, h, N, k), and the logit keys folded through the decoder's output projection
+    (B, N, d), with that projection's bias as a per-node offset (B, N) when it has one."""
 
     glimpse_key: torch.Tensor
     glimpse_val: torch.Tensor
     logit_key: torch.Tensor
-    project_out: torch.nn.Module
+    logit_offset: torch.Tensor | None
     clip: float
+
+    @classmethod
+    def of(cls, decoder, nodes: torch.Tensor, clip: float) -> _Keys:
+        key, val, logit_key = decoder.project_node_embeddings(nodes).chunk(3, dim=-1)
+        heads = decoder.pointer.num_heads
+        out = decoder.pointer.project_out  # glimpse = out(attended); logits = glimpse . logit_key
+        scale = 1.0 / math.sqrt(nodes.shape[-1])
+        folded = (logit_key @ out.weight) * scale  # so a step's logits are one product: attended . folded
+        offset = None if out.bias is None else (logit_key @ out.bias) * scale
+        return cls(_split_heads(key, heads), _split_heads(val, heads), folded, offset, clip)
 
     def choose(self, query: torch.Tensor, allowed: torch.Tensor) -> torch.Tensor:
         """The best next node (B, S) for queries (B, S, d) over the ``allowed`` nodes (B, S, N)."""
@@ -41,8 +55,9 @@ class _Keys:
         attended = F.scaled_dot_product_attention(
             q, self.glimpse_key, self.glimpse_val, attn_mask=allowed[:, None]
         )
-        glimpse = self.project_out(attended.transpose(1, 2).reshape(b, s, d))
-        logits = torch.bmm(glimpse, self.logit_key.transpose(1, 2)) / math.sqrt(d)
+        logits = torch.bmm(attended.transpose(1, 2).reshape(b, s, d), self.logit_key.transpose(1, 2))
+        if self.logit_offset is not None:
+            logits = logits + self.logit_offset[:, None, :]
         # rl4co clips before masking; tanh saturates, so argmax over raw logits could break ties otherwise
         clipped = torch.tanh(logits) * self.clip
         return clipped.masked_fill(~allowed, float("-inf")).argmax(dim=-1)
@@ -55,27 +70,23 @@ def greedy_tours(policy: AttentionModelPolicy, points: torch.Tensor, starts: tor
     rollout from a given first node, so the policy's first-step placeholder is never trained."""
     batch, n, _ = points.shape
     device = points.device
-    decoder, context = policy.decoder, policy.decoder.context_embedding
+    decoder, context = policy.decoder, policy.decoder.context_embedding.project_context
     with torch.no_grad():
         nodes, _ = policy.encoder(instances(points))  # (B, N, d)
-        key, val, logit_key = decoder.project_node_embeddings(nodes).chunk(3, dim=-1)
-        heads = decoder.pointer.num_heads
-        keys = _Keys(
-            _split_heads(key, heads),
-            _split_heads(val, heads),
-            logit_key,
-            decoder.pointer.project_out,
-            float(policy.tanh_clipping),
-        )
+        keys = _Keys.of(decoder, nodes, float(policy.tanh_clipping))
+        # The step's query is context([first; current]): one product per node, made once.
+        d = nodes.shape[-1]
+        as_first, as_current = nodes @ context.weight[:, :d].T, nodes @ context.weight[:, d:].T
+        if context.bias is not None:
+            as_first = as_first + context.bias
         first_nodes = starts.to(device=device, dtype=torch.int64)[None, :].expand(batch, -1)  # (B, S)
         rows = torch.arange(batch, device=device)[:, None]
         columns = torch.arange(first_nodes.shape[1], device=device)[None, :]
         unvisited = torch.ones(batch, first_nodes.shape[1], n, dtype=torch.bool, device=device)
         unvisited[rows, columns, first_nodes] = False
-        first_embedding, current, tour = nodes[rows, first_nodes], first_nodes, [first_nodes]
+        from_first, current, tour = as_first[rows, first_nodes], first_nodes, [first_nodes]
         for _ in range(n - 1):
-            query = context.project_context(torch.cat([first_embedding, nodes[rows, current]], dim=-1))
-            current = keys.choose(query, unvisited)
+            current = keys.choose(from_first + as_current[rows, current], unvisited)
             unvisited[rows, columns, current] = False
             tour.append(current)
         tours = torch.stack(tour, dim=-1)  # (B, S, N)
