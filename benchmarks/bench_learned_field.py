@@ -43,6 +43,7 @@ PLANNERS = {
     "ac-rl-ptrnet multistart x8": ("ac-rl-ptrnet", {"decode": "multistart", "symmetries": 8}),
     "pomo-cube40 x8": ("pomo-cube40", {}),
     "pomo-field x1": ("pomo-field", {"symmetries": 1}),
+    "pomo-field x4": ("pomo-field", {"symmetries": 4}),
     "pomo-field x8": ("pomo-field", {}),
     "pomo-field-time x1": ("pomo-field-time", {"symmetries": 1}),
     "pomo-field-time x8": ("pomo-field-time", {}),
