@@ -17,12 +17,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import torch
-from rl4co.models.zoo.am import AttentionModelPolicy
 from torch.nn import functional as F
 
 from safpick.planner.pomo.model import instances
+
+if TYPE_CHECKING:  # an annotation only: rl4co loads with the policy
+    from rl4co.models.zoo.am import AttentionModelPolicy
 
 
 @dataclass(frozen=True)
@@ -47,8 +50,9 @@ class _Keys:
         offset = None if out.bias is None else (logit_key @ out.bias) * scale
         return cls(_split_heads(key, heads), _split_heads(val, heads), folded, offset, clip)
 
-    def choose(self, query: torch.Tensor, allowed: torch.Tensor) -> torch.Tensor:
-        """The best next node (B, S) for queries (B, S, d) over the ``allowed`` nodes (B, S, N)."""
+    def logits(self, query: torch.Tensor, allowed: torch.Tensor) -> torch.Tensor:
+        """rl4co's logits (B, S, N) for queries (B, S, d) over the ``allowed`` nodes (B, S, N):
+        tanh-clipped (when the policy clips), the others -inf."""
         b, s, d = query.shape
         heads = self.glimpse_key.shape[1]
         q = query.view(b, s, heads, d // heads).transpose(1, 2)  # (B, h, S, k)
@@ -59,8 +63,33 @@ class _Keys:
         if self.logit_offset is not None:
             logits = logits + self.logit_offset[:, None, :]
         # rl4co clips before masking; tanh saturates, so argmax over raw logits could break ties otherwise
-        clipped = torch.tanh(logits) * self.clip
-        return clipped.masked_fill(~allowed, float("-inf")).argmax(dim=-1)
+        if self.clip > 0:
+            logits = torch.tanh(logits) * self.clip
+        return logits.masked_fill(~allowed, float("-inf"))
+
+    def choose(self, query: torch.Tensor, allowed: torch.Tensor) -> torch.Tensor:
+        """The best next node (B, S) for queries (B, S, d) over the ``allowed`` nodes (B, S, N)."""
+        return self.logits(query, allowed).argmax(dim=-1)
+
+
+def check_supported(policy: AttentionModelPolicy) -> None:
+    """Refuse, in one line, a policy this decoder would decode differently from rl4co: it computes
+    the TSP's static context (first and current node), no graph context, no dynamic embedding,
+    the pointer's masked inner attention, as ``planner.pomo.model.make_policy`` builds them."""
+    decoder = policy.decoder
+    unsupported = [
+        what
+        for what, ok in (
+            ("the graph context", not decoder.use_graph_context),
+            ("a dynamic embedding", not decoder.is_dynamic_embedding),
+            ("an unmasked inner attention", decoder.pointer.mask_inner),
+            ("a context other than the TSP's", type(decoder.context_embedding).__name__ == "TSPContext"),
+            ("a pointer other than PointerAttention", type(decoder.pointer).__name__ == "PointerAttention"),
+        )
+        if not ok
+    ]
+    if unsupported:
+        raise ValueError(f"the lean decoder does not compute {', '.join(unsupported)}: decode with rl4co")
 
 
 def greedy_tours(policy: AttentionModelPolicy, points: torch.Tensor, starts: torch.Tensor) -> torch.Tensor:
@@ -68,6 +97,7 @@ def greedy_tours(policy: AttentionModelPolicy, points: torch.Tensor, starts: tor
     (S,): the tour of copy b from ``starts[s]`` is row ``s * B + b`` (rl4co's start-major layout).
     Returns (S * B, N) node indices, int64. The first node is always given: POMO trains every
     rollout from a given first node, so the policy's first-step placeholder is never trained."""
+    check_supported(policy)
     batch, n, _ = points.shape
     device = points.device
     decoder, context = policy.decoder, policy.decoder.context_embedding.project_context
