@@ -64,7 +64,7 @@ def test_nsga2_population_is_bounded_by_the_memory_budget():
 def test_sampling_runs_in_batches_and_keeps_the_best_of_all(monkeypatch):
     """Samples go through the network SAMPLE_BATCH at a time (memory bounded), every one is
     considered, and up to one batch the draws are those of a single batch."""
-    from safpick.planner.ptrnet import infer
+    from safpick.planner.learned import planner as infer  # where every learned planner reads it
 
     instance = PickInstance(np.random.default_rng(2).random((12, 3)), home=np.zeros(3))
     whole = planner.get("ptrnet", decode="sample", samples=6)

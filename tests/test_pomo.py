@@ -295,7 +295,7 @@ def test_greedy_starts_at_the_home_and_sampling_from_every_node_in_turn(tmp_path
     one_start = planner.get("pomo-cube40", checkpoint=path, decode="multistart", starts=1, symmetries=1)
     ((tour,),) = greedy._candidate_batches(points, np.random.default_rng(0))
     ((alone,),) = one_start._candidate_batches(points, np.random.default_rng(0))
-    assert int(tour[0]) == 0 and torch.equal(tour, alone)
+    assert int(tour[0]) == 0 and torch.equal(tour, alone)  # the same decode, from node 0
 
 
 def test_sampling_draws_other_tours_for_another_seed(tmp_path):
@@ -347,3 +347,20 @@ def test_a_run_ships_as_weights_with_its_log_up_to_their_step(first_run, tmp_pat
     assert rows[0].split(",") == LOG_COLUMNS and [int(r.split(",")[0]) for r in rows[1:]] == [1, 2, 3, 4]
     assert len((run / "log.csv").read_text().splitlines()) == 9
     assert (tmp_path / "shipped" / "curves.png").stat().st_size > 0
+
+
+def test_sampling_and_multistart_across_passes_start_where_one_pass_would(tmp_path, monkeypatch):
+    from safpick.planner.learned import planner as learned
+
+    path = _tiny_model(tmp_path)
+    points = torch.rand(12, 3, generator=torch.Generator().manual_seed(5))
+    sampler = planner.get("pomo-cube40", checkpoint=path, decode="sample", samples=30)
+    several = planner.get("pomo-cube40", checkpoint=path, decode="multistart", symmetries=5)
+    (one_pass,) = several._candidate_batches(points, np.random.default_rng(0))
+    monkeypatch.setattr(learned, "SAMPLE_BATCH", 8)
+    passes = list(sampler._candidate_batches(points, np.random.default_rng(0)))
+    assert [len(b) for b in passes] == [8, 8, 8, 6]
+    assert torch.cat(passes)[:, 0].tolist() == [i % 12 for i in range(30)]
+    copies = list(several._candidate_batches(points, np.random.default_rng(0)))  # one copy of 12 a pass
+    assert [len(b) for b in copies] == [12] * 5  # the same tours, laid out per pass (start-major)
+    assert sorted(map(tuple, torch.cat(copies).tolist())) == sorted(map(tuple, one_pass.tolist()))

@@ -20,7 +20,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from safpick.planner.learned.planner import SAMPLE_BATCH, NeuralTourPlanner, start_nodes
+from safpick.planner.learned import planner as learned
+from safpick.planner.learned.planner import NeuralTourPlanner, start_nodes
 from safpick.planner.learned.symmetry import UPRIGHT_SYMMETRIES, symmetric_copies
 from safpick.planner.pomo.checkpoint import load_policy
 from safpick.planner.pomo.decode import greedy_tours
@@ -76,13 +77,13 @@ class PomoPlanner(NeuralTourPlanner):
             if p.decode == "greedy":  # one tour from node 0 (the home): see PomoParams.decode
                 yield greedy_tours(self.policy, points[None], torch.zeros(1, dtype=torch.int64))
             elif p.decode == "sample":
-                for lo in range(0, p.samples, SAMPLE_BATCH):
-                    first = torch.arange(lo, min(lo + SAMPLE_BATCH, p.samples)) % n
+                for lo in range(0, p.samples, learned.SAMPLE_BATCH):
+                    first = torch.arange(lo, min(lo + learned.SAMPLE_BATCH, p.samples)) % n
                     yield self._sample(env, points, first)
             else:
                 starts = start_nodes(n, p.starts)
                 copies = symmetric_copies(points, p.symmetries, self.symmetry_group)
-                per_pass = max(1, SAMPLE_BATCH // len(starts))
+                per_pass = max(1, learned.SAMPLE_BATCH // len(starts))
                 for lo in range(0, len(copies), per_pass):
                     yield greedy_tours(self.policy, copies[lo : lo + per_pass], starts)
 

@@ -23,7 +23,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from safpick.planner.learned.planner import SAMPLE_BATCH, NeuralTourPlanner, start_nodes
+from safpick.planner.learned import planner as learned
+from safpick.planner.learned.planner import NeuralTourPlanner, start_nodes
 from safpick.planner.learned.symmetry import symmetric_copies
 from safpick.planner.ptrnet.model import ActorConfig, PointerActor
 from safpick.planner.ptrnet.params import (  # noqa: F401  (re-exported: where callers found them)
@@ -75,17 +76,19 @@ class PtrNetPlanner(NeuralTourPlanner):
         if p.decode == "multistart":  # every start on the first copy, then the next copy
             starts = start_nodes(len(points), p.starts)
             copies = symmetric_copies(points, p.symmetries)
-            for lo in range(0, len(copies) * len(starts), SAMPLE_BATCH):
-                rows = torch.arange(lo, min(lo + SAMPLE_BATCH, len(copies) * len(starts)))
-                with torch.no_grad():  # a pass's rows only: 48 x N copies of N nodes never exist at once
+            for lo in range(0, len(copies) * len(starts), learned.SAMPLE_BATCH):
+                rows = torch.arange(lo, min(lo + learned.SAMPLE_BATCH, len(copies) * len(starts)))
+                with torch.no_grad():  # one pass's rows only: 48 x N copies of N nodes never exist at once
                     yield self.actor(
                         copies[rows // len(starts)], decode="greedy", first=starts[rows % len(starts)]
                     )[0]
             return
         batch = points[None].expand(p.samples if p.decode == "sample" else 1, -1, -1)
-        for lo in range(0, len(batch), SAMPLE_BATCH):
+        for lo in range(0, len(batch), learned.SAMPLE_BATCH):
             with torch.no_grad():
-                yield self.actor(batch[lo : lo + SAMPLE_BATCH], decode=p.decode, generator=generator)[0]
+                yield self.actor(batch[lo : lo + learned.SAMPLE_BATCH], decode=p.decode, generator=generator)[
+                    0
+                ]
 
 
 class ACRLPtrNetPlanner(PtrNetPlanner):
