@@ -416,8 +416,10 @@ def _field_training_data(config, out: Path, resume: bool) -> tuple[float, dict]:
         from safpick.planner.pomo.checkpoint import check_pool, load_checkpoint
 
         key = stop_pool.pool_key(config.pool_fields, stop_pool.TRAINING_SEED_BASE)
+        # A checkpoint from before pools were recorded: the run's own cache says what it drew.
+        trained_on = load_checkpoint(out / "latest.pt").get("pool") or stop_pool.cached_key(out / "pool.npz")
         try:
-            check_pool(load_checkpoint(out / "latest.pt"), out / "latest.pt", TrainingStops({}, {}, key))
+            check_pool({"pool": trained_on}, out / "latest.pt", TrainingStops({}, {}, key))
         except ValueError as exc:
             raise UserError(str(exc)) from None
     print(f"drawing the training stops ({config.pool_fields} fields of each field scenario) ...")

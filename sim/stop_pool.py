@@ -136,6 +136,16 @@ def pool_key(fields: int, seed_base: int) -> str:
     return f"{POOL_FORMAT}:{digest.hexdigest()[:16]}:{fields}:{seed_base}"
 
 
+def cached_key(path: Path) -> str | None:
+    """The key of the pool cached at ``path`` (its one small member, not the stops), or None when
+    there is none or it is not a pool."""
+    try:
+        with np.load(Path(path), allow_pickle=False) as data:
+            return str(data["key"])
+    except (OSError, ValueError, KeyError, EOFError):
+        return None
+
+
 def training_pool(fields: int, cache: Path, progress=None) -> StopPool:
     """The training stops of ``fields`` fields of each field scenario, read from ``cache`` when it
     holds that pool (it is deterministic: the same seeds and scenario files give the same stops),

@@ -210,3 +210,21 @@ def test_a_field_run_is_not_resumed_on_other_stops(pool, tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and "trained on the stop pool pool-then" in err[0]
     assert pool_key(config.pool_fields, TRAINING_SEED_BASE) in err[0] and not (tmp_path / "pool.npz").exists()
+
+
+def test_a_run_from_before_pools_were_recorded_is_held_to_its_cached_pool(pool, tmp_path, capsys):
+    from safpick.planner.pomo.checkpoint import save
+
+    tiny = {"embed_dim": 32, "encoder_layers": 2, "heads": 4, "feedforward": 64, "batch": 8}
+    save(
+        new_state(
+            PomoTrainConfig(distribution="field", **tiny), stops=TrainingStops.of(pool.coords, pool.time)
+        ),
+        tmp_path / "latest.pt",
+    )
+    cached = StopPool(key="drawn-before")  # what the run's cache says it trained on
+    cached.save(tmp_path / "pool.npz")
+    code = main(["train", "--variant", "pomo", "--resume", "--out", str(tmp_path)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "trained on the stop pool drawn-before" in err[0]
+    assert StopPool.load(tmp_path / "pool.npz").key == "drawn-before"  # not drawn over

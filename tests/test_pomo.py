@@ -364,3 +364,18 @@ def test_sampling_and_multistart_across_passes_start_where_one_pass_would(tmp_pa
     copies = list(several._candidate_batches(points, np.random.default_rng(0)))  # one copy of 12 a pass
     assert [len(b) for b in copies] == [12] * 5  # the same tours, laid out per pass (start-major)
     assert sorted(map(tuple, torch.cat(copies).tolist())) == sorted(map(tuple, one_pass.tolist()))
+
+
+def test_export_run_refuses_a_run_without_its_log_or_its_own_folder_and_writes_nothing(first_run, tmp_path):
+    run = tmp_path / "first"
+    with pytest.raises(ValueError, match="the run's own folder; its log goes on"):
+        export_run(run / "best.pt", run)
+    alone = tmp_path / "alone"
+    alone.mkdir()
+    shutil.copy(run / "best.pt", alone / "best.pt")
+    with pytest.raises(ValueError, match=r"alone/log\.csv: cannot ship the run's log"):
+        export_run(alone / "best.pt", tmp_path / "shipped")
+    (alone / "log.csv").write_text("step,reward\n1,x\n")
+    with pytest.raises(ValueError, match="cannot ship the run's log"):
+        export_run(alone / "best.pt", tmp_path / "shipped")
+    assert not (tmp_path / "shipped").exists()

@@ -119,11 +119,19 @@ def export_run(checkpoint: Path | str, folder: Path | str) -> int:
     checkpoint, folder = Path(checkpoint), Path(folder)
     payload = load_checkpoint(checkpoint)
     step, config = payload["step"], config_of(payload, checkpoint)
+    if folder.resolve() == checkpoint.parent.resolve():
+        raise ValueError(f"{folder}: the run's own folder; its log goes on past {checkpoint.name}'s step")
+    log = checkpoint.parent / "log.csv"
+    try:  # read and checked first: nothing is written for a run without a readable log
+        with open(log, newline="") as handle:
+            rows = list(csv.reader(handle))
+        if not rows or rows[0] != LOG_COLUMNS:
+            raise ValueError("not a training log")
+        kept = rows[:1] + [row for row in rows[1:] if row and int(row[0]) <= step]
+    except (OSError, UnicodeDecodeError, csv.Error, ValueError) as exc:
+        raise ValueError(f"{log}: cannot ship the run's log ({exc})") from None
     folder.mkdir(parents=True, exist_ok=True)
     export_weights(checkpoint, folder / "model.pt")
-    with open(checkpoint.parent / "log.csv", newline="") as handle:
-        rows = list(csv.reader(handle))
-    kept = rows[:1] + [row for row in rows[1:] if row and int(row[0]) <= step]
 
     def write(tmp: Path) -> None:
         with open(tmp, "w", newline="") as handle:
@@ -175,7 +183,7 @@ def check_pool(payload: dict, path: Path | str, stops: TrainingStops | None) -> 
     """Refuse to resume a field run on stops other than those it trained on (the scenario files
     changed since, say). A checkpoint from before pools were recorded is not checked."""
     trained_on = payload.get("pool")
-    if trained_on and stops is not None and stops.key != trained_on:
+    if trained_on and stops is not None and stops.key and stops.key != trained_on:
         raise ValueError(
             f"{path}: trained on the stop pool {trained_on}, but the scenario files now draw "
             f"{stops.key}; a resumed run would train on other stops (start a new --out)"
