@@ -27,7 +27,7 @@ from safpick.planner.pomo.checkpoint import (
 )
 from safpick.planner.pomo.config import PomoTrainConfig
 from safpick.planner.pomo.decode import greedy_tours
-from safpick.planner.pomo.params import UPRIGHT_COUNT
+from safpick.planner.pomo.params import SHIPPED_CUBE40, UPRIGHT_COUNT
 from safpick.planner.pomo.state import multistart_length, new_state, train_step
 from safpick.planner.pomo.train import train
 from safpick.planner.pomo.warm_start import warm_start
@@ -379,3 +379,11 @@ def test_export_run_refuses_a_run_without_its_log_or_its_own_folder_and_writes_n
     with pytest.raises(ValueError, match="cannot ship the run's log"):
         export_run(alone / "best.pt", tmp_path / "shipped")
     assert not (tmp_path / "shipped").exists()
+
+
+@pytest.mark.parametrize("shipped", ["cube40", "field", "field-time"])
+def test_each_shipped_models_log_ends_at_its_weights_step(shipped):
+    folder = SHIPPED_CUBE40.parent.parent / shipped
+    rows = (folder / "log.csv").read_text().splitlines()
+    assert rows[0].split(",") == LOG_COLUMNS
+    assert int(rows[-1].split(",")[0]) == load_checkpoint(folder / "model.pt")["step"]
