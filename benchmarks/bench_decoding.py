@@ -133,9 +133,11 @@ def main() -> int:
             )
     print("the paper's AC-RL-PtrNet: " + " / ".join(f"{v}" for v in PAPER_MODEL.values()))
     at_50 = _instances(args.instances, n=50)
-    greedy_n50 = {
-        name: 1e3 * float(np.median([_solve(name, MODES["greedy"], p)[1] for p in at_50])) for name in MODELS
-    }
+    greedy_n50 = {}
+    for name in MODELS:
+        solver = planner.get(name, **MODES["greedy"])
+        times = [solver.solve(planner.PickInstance(p), seed=0).planning_time_s for p in at_50]
+        greedy_n50[name] = 1e3 * float(np.median(times))
     print("greedy at n = 50, median ms: " + ", ".join(f"{k} {v:.1f}" for k, v in greedy_n50.items()))
     out = ROOT / "benchmarks" / "results" / "bench_decoding.json"
     payload = {

@@ -451,7 +451,7 @@ def _same_figure(mine: str, first: str) -> bool:
     if mine == first:
         return True
     try:
-        is_float = any(mark in first for mark in ".eE") or first.lower() in ("nan", "inf", "-inf")
+        is_float = any(mark in first for mark in ".eE") or first.lower() in ("inf", "-inf")
         return is_float and math.isclose(float(mine), float(first), rel_tol=1e-9, abs_tol=1e-12)
     except ValueError:
         return False

@@ -57,7 +57,8 @@ def read_config_file(path: Path | str, config_class: type) -> dict[str, object]:
         values = {k: v for k, v in values.items() if k != "variant"}
     for key in values:
         if key not in known:
-            raise ValueError(f"{path}: unknown key '{key}' (known: {', '.join(sorted(known))})")
+            accepted = sorted(known | ({"variant"} if model else set()))
+            raise ValueError(f"{path}: unknown key '{key}' (known: {', '.join(accepted)})")
     return values
 
 

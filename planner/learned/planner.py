@@ -44,8 +44,8 @@ class NeuralTourPlanner(CyclePlanner):
     def work(self, nodes: int) -> Work:
         # Measured 2.6-4.3e6 sample x node^2 steps per second and 3.1-3.3 kB per sampled node held by
         # the pointer networks; the attention model about 4.6e6 through rl4co (its sampling), and
-        # its lean greedy decoder about 3e7 (x8 from every node at n = 40: 17 ms), which this
-        # over-estimates: a budget errs towards refusing.
+        # its lean greedy decoder about 1e7 (8 copies from every node at n = 41: 60 ms), which
+        # this over-estimates: a budget errs towards refusing.
         p = self.params
         if p.decode == "multistart":
             k = len(start_nodes(nodes, p.starts)) * p.symmetries

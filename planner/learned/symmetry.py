@@ -1,6 +1,6 @@
 """The 48 symmetries of the cube: what leaves a tour's Euclidean length unchanged.
 
-Points normalised to the unit cube (``infer.unit_cube``) stay in it under every permutation of the
+Points normalised to the unit cube (``planner.normalise.unit_cube``) stay in it under every permutation of the
 three axes (6) combined with a reflection ``x -> 1 - x`` of any subset of them (8): the cube's full
 symmetry group, 48 elements, each an isometry, so a tour over the copied points is as long as over
 the originals. A learned planner sees each copy as a new instance: decoding several and keeping the

@@ -1,6 +1,6 @@
 """Sequencing with the attention model trained POMO-style: multi-start x symmetries, greedy, sampling.
 
-The instance is mapped into the unit cube as for the pointer networks (planner.ptrnet.infer), the
+The instance is mapped into the unit cube as for every learned planner (planner.learned.planner), the
 home being one more node; ``multistart`` (the default, POMO's inference) decodes greedily from
 ``starts`` first nodes (every node by default) on each of ``symmetries`` symmetric copies (of
 the cube's 48 for a model trained on unit-cube points, of the 8 upright ones for a model trained
