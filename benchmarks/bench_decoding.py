@@ -87,6 +87,7 @@ def plot(rows: list[dict], png: Path) -> None:
                     ax.annotate(r["mode"], (x, y), fontsize=7, xytext=(3, 3), textcoords="offset points")
     ax.set_xscale("log")
     ax.set_yscale("symlog", linthresh=0.1)  # 2-opt can reach the optimum: a gap of 0 stays on the plot
+    ax.set_ylim(0, 1.6 * max(max(r["gap_pct"], r["gap_2opt_pct"]) for r in rows))
     ax.set_xlabel("median planning time per instance (ms)")
     ax.set_ylabel("mean gap to the proven optimum (%)")
     ax.grid(alpha=0.3, which="both")
