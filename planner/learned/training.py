@@ -50,18 +50,39 @@ def write_whole(path: Path, write: Callable[[Path], object]) -> None:
         write(tmp)
 
 
+def save_payload(payload: dict, path: Path | str) -> None:
+    """A checkpoint's ``payload`` to ``path``, whole or not at all."""
+    write_whole(Path(path), lambda tmp: torch.save(payload, tmp))
+
+
+def read_payload(path: Path) -> object:
+    """What a checkpoint file holds, read with ``weights_only=True`` onto the CPU; a missing or
+    unreadable file is a one-line ValueError. The caller checks that it is its model's."""
+    try:
+        return torch.load(path, map_location="cpu", weights_only=True)
+    except FileNotFoundError:
+        raise ValueError(f"{path}: checkpoint not found") from None
+    except Exception as exc:  # torch raises several types for a damaged file
+        raise ValueError(f"{path}: not a readable checkpoint ({type(exc).__name__})") from None
+
+
+def write_rows(path: Path, rows: list[list[str]]) -> None:
+    """CSV ``rows`` to ``path``, whole or not at all."""
+
+    def write(tmp: Path) -> None:
+        with open(tmp, "w", newline="") as handle:
+            csv.writer(handle).writerows(rows)
+
+    write_whole(path, write)
+
+
 def truncate_log(log_path: Path, step: int) -> None:
     """Drop rows logged after the checkpoint (a run stopped between checkpoints) before appending."""
     with open(log_path, newline="") as handle:
         rows = list(csv.reader(handle))
     kept = rows[:1] + [row for row in rows[1:] if row and int(row[0]) <= step]
     if len(kept) != len(rows):
-
-        def write(tmp: Path) -> None:
-            with open(tmp, "w", newline="") as handle:
-                csv.writer(handle).writerows(kept)
-
-        write_whole(log_path, write)
+        write_rows(log_path, kept)
 
 
 def plot_log(

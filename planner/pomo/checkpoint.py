@@ -13,7 +13,7 @@ from pathlib import Path
 
 import torch
 
-from safpick.planner.learned.training import plot_log, resolve_device, write_whole
+from safpick.planner.learned.training import plot_log, read_payload, resolve_device, save_payload, write_rows
 from safpick.planner.pomo.config import PomoTrainConfig, cost_label
 from safpick.planner.pomo.model import make_policy
 from safpick.planner.pomo.state import PomoState, new_state
@@ -52,19 +52,13 @@ def _sampling_state(device: torch.device) -> torch.Tensor:
 
 
 def save(state: PomoState, path: Path) -> None:
-    payload = checkpoint_payload(state)
-    write_whole(path, lambda tmp: torch.save(payload, tmp))
+    save_payload(checkpoint_payload(state), path)
 
 
 def load_checkpoint(path: Path | str) -> dict:
     """A POMO checkpoint's contents, refused with a one-line reason if it is not one."""
     path = Path(path)
-    try:
-        payload = torch.load(path, map_location="cpu", weights_only=True)
-    except FileNotFoundError:
-        raise ValueError(f"{path}: checkpoint not found") from None
-    except Exception as exc:  # torch raises several types for a damaged file
-        raise ValueError(f"{path}: not a readable checkpoint ({type(exc).__name__})") from None
+    payload = read_payload(path)
     if not isinstance(payload, dict) or payload.get("format") != FORMAT:
         what = (
             f"a pointer-network checkpoint (variant {payload['train_config'].get('variant')!r})"
@@ -109,7 +103,7 @@ def export_weights(source: Path | str, target: Path | str) -> None:
     weights = {k: payload[k] for k in ("format", "train_config", "policy", "step", "best_validation")}
     weights["init"] = payload.get("init")
     weights["pool"] = payload.get("pool")  # what a field model's stops were drawn from
-    write_whole(Path(target), lambda tmp: torch.save(weights, tmp))
+    save_payload(weights, target)
 
 
 def export_run(checkpoint: Path | str, folder: Path | str) -> int:
@@ -132,12 +126,7 @@ def export_run(checkpoint: Path | str, folder: Path | str) -> int:
         raise ValueError(f"{log}: cannot ship the run's log ({exc})") from None
     folder.mkdir(parents=True, exist_ok=True)
     export_weights(checkpoint, folder / "model.pt")
-
-    def write(tmp: Path) -> None:
-        with open(tmp, "w", newline="") as handle:
-            csv.writer(handle).writerows(kept)
-
-    write_whole(folder / "log.csv", write)
+    write_rows(folder / "log.csv", kept)
     plot_log(
         folder / "log.csv", folder / "curves.png", validation="multi-start greedy", cost=cost_label(config)
     )

@@ -40,10 +40,11 @@ import torch
 from safpick.planner.learned.config import check_ranges, check_types
 from safpick.planner.learned.training import (
     plot_log,
+    read_payload,
     resolve_device,
+    save_payload,
     truncate_log,
     validation_set,
-    write_whole,
 )
 from safpick.planner.ptrnet.critic import BaselineCritic, EnhancedCritic
 from safpick.planner.ptrnet.model import ActorConfig, PointerActor, tour_lengths
@@ -274,19 +275,13 @@ def checkpoint_payload(state: TrainState) -> dict:
 
 
 def save(state: TrainState, path: Path) -> None:
-    payload = checkpoint_payload(state)
-    write_whole(path, lambda tmp: torch.save(payload, tmp))
+    save_payload(checkpoint_payload(state), path)
 
 
 def load_checkpoint(path: Path | str) -> dict:
     """A checkpoint's contents, refused with a one-line reason if it is not one of ours."""
     path = Path(path)
-    try:
-        payload = torch.load(path, map_location="cpu", weights_only=True)
-    except FileNotFoundError:
-        raise ValueError(f"{path}: checkpoint not found") from None
-    except Exception as exc:  # torch raises several types for a damaged file
-        raise ValueError(f"{path}: not a readable checkpoint ({type(exc).__name__})") from None
+    payload = read_payload(path)
     if isinstance(payload, dict) and str(payload.get("format", "")).startswith("safpick-pomo/"):
         raise ValueError(
             f"{path}: an attention-model (POMO) checkpoint, not a pointer network's "
@@ -317,7 +312,7 @@ def export_weights(source: Path | str, target: Path | str) -> None:
     """
     payload = load_checkpoint(source)
     weights = {key: payload[key] for key in WEIGHT_KEYS}
-    write_whole(Path(target), lambda tmp: torch.save(weights, tmp))
+    save_payload(weights, target)
 
 
 @dataclass
