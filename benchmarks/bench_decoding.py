@@ -29,7 +29,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from benchmarks.bench_ptrnet import PAPER, PAPER_MODEL, SEED_BASE, _instances  # noqa: E402
-from benchmarks.machine import describe  # noqa: E402
+from benchmarks.machine import describe, weights_of  # noqa: E402
 from safpick import planner  # noqa: E402
 from safpick.planner.local_search import local_search  # noqa: E402
 from safpick.planner.types import cycle_cost  # noqa: E402
@@ -143,6 +143,7 @@ def main() -> int:
     out = ROOT / "benchmarks" / "results" / "bench_decoding.json"
     payload = {
         "machine": describe(threads=args.threads),
+        "weights": {name: weights_of(name) for name in MODELS},
         "instances": args.instances,
         "rows": rows,
         "greedy_ms_n50": greedy_n50,

@@ -29,7 +29,7 @@ import torch
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from benchmarks.machine import describe  # noqa: E402
+from benchmarks.machine import describe, weights_of  # noqa: E402
 from safpick import planner  # noqa: E402
 from safpick.sim import scenario as scenario_files  # noqa: E402
 from safpick.sim.cell import make_field, make_stops  # noqa: E402
@@ -119,7 +119,12 @@ def main() -> int:
         cells = [f"{row[o]['gap_pct']:.2f}% / {row[o]['median_ms']:.1f} ms" for o in OBJECTIVES]
         print(f"| {label} | " + " | ".join(cells) + " |", flush=True)
     results = ROOT / "benchmarks" / "results"
-    payload = {"machine": describe(threads=args.threads), "stops": len(stops["time"]), "rows": rows}
+    payload = {
+        "machine": describe(threads=args.threads),
+        "weights": {name: weights_of(name) for name in sorted({name for name, _ in PLANNERS.values()})},
+        "stops": len(stops["time"]),
+        "rows": rows,
+    }
     (results / "bench_learned_field.json").write_text(json.dumps(payload, indent=2) + "\n")
     _plot(rows, results / "bench_learned_field.png")
     print(f"wrote {results / 'bench_learned_field.json'} and bench_learned_field.png")

@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 import torch
 
+from safpick import planner
 from safpick.planner.learned.training import validation_set
 from safpick.planner.ptrnet import model as ptr_model
 from safpick.planner.ptrnet.model import ActorConfig, PointerActor
@@ -57,8 +59,9 @@ def test_a_variant_reloads_identically_from_its_checkpoint(variant, tmp_path):
 
 def test_a_checkpoint_of_one_variant_is_refused_by_another(tmp_path):
     # The model's own loader: torch refuses the other variant's weights, load_model says so in one
-    # line. (A pointer-network planner takes any variant's checkpoint by design: it builds the
-    # variant the file names.) The CLI's resume is the next test.
+    # line. (The ptrnet planner takes any variant's checkpoint by design: it builds the variant the
+    # file names; ac-rl-ptrnet, which names the full model, refuses the others: the test after
+    # next.) The CLI's resume is the next test.
     gat = new_state(TrainConfig(variant="gat", **TINY))
     save(gat, tmp_path / "gat.pt")
     sea = PointerActor(TrainConfig(variant="sea", **TINY).actor_config())
@@ -69,6 +72,20 @@ def test_a_checkpoint_of_one_variant_is_refused_by_another(tmp_path):
     torch.save(payload, tmp_path / "claims-sea.pt")
     with pytest.raises(ValueError, match=r"claims-sea\.pt: weights do not match the model configuration"):
         load_model(tmp_path / "claims-sea.pt")
+
+
+def test_ac_rl_ptrnet_refuses_another_variants_checkpoint_and_ptrnet_loads_it(tmp_path):
+    save(new_state(TrainConfig(variant="gat", **TINY)), tmp_path / "gat.pt")
+    with pytest.raises(ValueError, match=r"gat\.pt: a 'gat' pointer network, not the full AC-RL-PtrNet"):
+        planner.get("ac-rl-ptrnet", checkpoint=str(tmp_path / "gat.pt"))
+    points = np.random.default_rng(3).random((7, 3))
+    tour = planner.get("ptrnet", checkpoint=str(tmp_path / "gat.pt")).solve(planner.PickInstance(points))
+    assert sorted(tour.tour.order) == list(range(7))
+    save(new_state(TrainConfig(variant="full", **TINY)), tmp_path / "full.pt")
+    full = planner.get("ac-rl-ptrnet", checkpoint=str(tmp_path / "full.pt")).solve(
+        planner.PickInstance(points)
+    )
+    assert sorted(full.tour.order) == list(range(7))
 
 
 def _actor_and_keys(attention: str, batch: int, nodes: int, seed: int) -> tuple[PointerActor, dict]:

@@ -16,6 +16,9 @@ from pathlib import Path
 from safpick.planner.learned.training import resolve_device
 from safpick.sim.atomic import read_user_text
 
+ConfigT = typing.TypeVar("ConfigT")
+"""A training configuration class: planner.ptrnet.train.TrainConfig or planner.pomo.config.PomoTrainConfig."""
+
 
 def check_types(config: object, types: Mapping[str, type]) -> None:
     """Refuse a setting of a training configuration dataclass that is not of its type, in one line
@@ -66,11 +69,11 @@ def resolve_config(
     config_file: Path | str | None,
     overrides: Mapping[str, object | None],
     out: Path | str,
-    config_class: type,
+    config_class: type[ConfigT],
     load: Callable[[Path], dict],
     resume: bool = False,
     device: str = "cpu",
-) -> typing.Any:
+) -> ConfigT:
     """The run's configuration: the file's settings, then the ``overrides`` that are not None; on
     ``resume`` the checkpoint's own settings, of which only ``steps`` may be changed.
     ``config_class`` and ``load`` are the model's configuration class and checkpoint reader.

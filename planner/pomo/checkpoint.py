@@ -100,6 +100,9 @@ def load_policy(path: Path | str) -> tuple[PomoTrainConfig, torch.nn.Module, int
 def export_weights(source: Path | str, target: Path | str) -> None:
     """``source`` without optimiser, generator state and history: it serves inference, not resume."""
     payload = load_checkpoint(source)
+    missing = [k for k in ("train_config", "policy", "step", "best_validation") if k not in payload]
+    if missing:
+        raise ValueError(f"{source}: not a full training checkpoint (no {', '.join(missing)})")
     weights = {k: payload[k] for k in ("format", "train_config", "policy", "step", "best_validation")}
     weights["init"] = payload.get("init")
     weights["pool"] = payload.get("pool")  # what a field model's stops were drawn from

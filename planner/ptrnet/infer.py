@@ -17,6 +17,7 @@ honoured.
 from __future__ import annotations
 
 from collections.abc import Iterator
+from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 
@@ -39,23 +40,37 @@ from safpick.planner.ptrnet.params import (  # noqa: F401  (re-exported: where c
 from safpick.planner.ptrnet.train import load_checkpoint
 
 
-def load_actor(path: str) -> PointerActor:
-    """The actor of a checkpoint, in eval mode; cached per file and modification time."""
+@dataclass(frozen=True)
+class TrainedActor:
+    actor: PointerActor
+    """The checkpoint's actor, in eval mode."""
+    variant: str
+    """The model variant it was trained as (planner.ptrnet.train.VARIANTS: "full", "gat", ...)."""
+
+
+def load_trained(path: str) -> TrainedActor:
+    """A checkpoint's actor and variant; cached per file and modification time."""
     resolved = Path(path).resolve()
     stamp = resolved.stat().st_mtime_ns if resolved.exists() else 0
-    return _load_actor(str(resolved), stamp)
+    return _load_trained(str(resolved), stamp)
+
+
+def load_actor(path: str) -> PointerActor:
+    """The actor of a checkpoint, in eval mode."""
+    return load_trained(path).actor
 
 
 @lru_cache(maxsize=8)
-def _load_actor(path: str, stamp: int) -> PointerActor:
+def _load_trained(path: str, stamp: int) -> TrainedActor:
     payload = load_checkpoint(path)
     try:
         actor = PointerActor(ActorConfig(**payload["actor_config"]))
         actor.load_state_dict(payload["actor"])
+        variant = str(payload["train_config"]["variant"])
     except (TypeError, ValueError, RuntimeError, KeyError) as exc:
         raise ValueError(f"{path}: checkpoint does not match the model ({type(exc).__name__})") from None
     actor.eval()
-    return actor
+    return TrainedActor(actor, variant)
 
 
 class PtrNetPlanner(NeuralTourPlanner):
@@ -95,3 +110,14 @@ class ACRLPtrNetPlanner(PtrNetPlanner):
     __doc__ = AC_RL_PTRNET_ABOUT
     name = "ac-rl-ptrnet"
     Params = ACRLPtrNetParams
+
+    def __init__(self, **params) -> None:
+        super().__init__(**params)
+        variant = load_trained(self.params.checkpoint).variant
+        if (
+            variant != "full"
+        ):  # the name promises the paper's model: another variant's results would be mislabelled
+            raise ValueError(
+                f"{self.params.checkpoint}: a {variant!r} pointer network, not the full AC-RL-PtrNet that "
+                "ac-rl-ptrnet names (load any variant with ptrnet[checkpoint=...])"
+            )
