@@ -136,6 +136,7 @@ def _plot(rows: list[dict], png: Path) -> None:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import FixedLocator, NullFormatter, ScalarFormatter
 
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.5))
     for ax, objective in zip(axes, OBJECTIVES, strict=True):
@@ -144,11 +145,14 @@ def _plot(rows: list[dict], png: Path) -> None:
         ax.axhline(2.0, color="grey", linestyle="--", linewidth=0.8)
         ax.axvline(50.0, color="grey", linestyle="--", linewidth=0.8)
         ax.set_xscale("log")
+        ax.xaxis.set_major_locator(FixedLocator([10, 20, 50, 100, 200, 500, 1000]))
+        ax.xaxis.set_major_formatter(ScalarFormatter())
+        ax.xaxis.set_minor_formatter(NullFormatter())  # matplotlib's minor log labels overlap here
         ax.set_xlabel("median planning time a stop (ms)")
         ax.set_ylabel("mean gap to the proven optimum (%)")
-        ax.set_title(f"field stops, {objective}")
+        ax.set_title(f"field stops, {objective}" + (" (transfer time)" if objective == "time" else ""))
         ax.grid(alpha=0.3)
-    axes[0].legend(fontsize=7)
+    axes[0].legend(fontsize=7, loc="lower right")
     fig.tight_layout()
     fig.savefig(png, dpi=110)
     plt.close(fig)

@@ -18,16 +18,15 @@ SHIPPED_CUBE40 = CHECKPOINTS / "cube40" / "model.pt"
 SHIPPED_FIELD = CHECKPOINTS / "field" / "model.pt"
 SHIPPED_FIELD_TIME = CHECKPOINTS / "field-time" / "model.pt"
 
-POMO_CUBE40_ABOUT = (
-    "Attention model trained POMO-style (rl4co) on uniform unit-cube n = 40; multi-start x8; interim."
-)
+POMO_CUBE40_ABOUT = "Attention model trained POMO-style (rl4co) on uniform unit-cube n = 40; multi-start x8."
 POMO_FIELD_ABOUT = (
-    "Attention model trained POMO-style (rl4co) on the bench's field stops, reward tour length; interim."
+    "Attention model trained POMO-style (rl4co) on the bench's field stops, reward tour length."
 )
 POMO_FIELD_TIME_ABOUT = (
-    "Attention model trained POMO-style (rl4co) on the bench's field stops, reward the time; interim."
+    "Attention model trained POMO-style (rl4co) on the bench's field stops, reward the time."
 )
-"""'interim': the shipped weights are early exports of runs still training (docs/learned-planner.md)."""
+"""The shipped weights: each run's best validation checkpoint when its training stopped, short of its
+20 000-step schedule (the steps: docs/learned-planner.md)."""
 
 
 @dataclass(frozen=True)
