@@ -3,9 +3,15 @@
     python benchmarks/bench_ptrnet_training.py [--instances 1000] [--threads 1]
 
 Three runs from the same seed as the Table 7 ablation's full model (2000 steps of batch 256 at
-n = 40, the paper's critic and learning-rate schedule), each changing one thing; their config files,
-logs, curves and weights are in ``planner/ptrnet/checkpoints/experiments/``:
+n = 40, the paper's critic and learning-rate schedule), each changing one thing, and that run
+again with the code and on the machine the three ran on; their config files, logs, curves and weights are in
+``planner/ptrnet/checkpoints/experiments/``:
 
+- ``paper-schedule``: the ablation's full run again, same seed and settings, on today's code: the
+  full model's code has changed in many commits since that run, and its first step no longer
+  matches (mean tour length 26.391 against the ablation log's 26.400, where the baseline's first
+  step still matches its log to the last digit), so this is the reference
+  the three share, and its difference from the ablation's run is the spread one seed leaves;
 - ``lr-decay``: the learning rate decayed 0.9 every 200 steps instead of 0.96 every 5000;
 - ``batch512``: batch 512 for 1000 steps (as many training instances as the ablation's run);
 - ``shared-baseline``: Kool et al. 2019's shared baseline, 8 tours per instance, instead of the critic.
@@ -45,6 +51,7 @@ from safpick.planner.ptrnet.train import load_checkpoint  # noqa: E402
 RUNS = {  # name: (folder, steps its log must end at, the processor it trained on, one thread)
     # The ablation's full model is the first 2000 steps of the shipped full model's 20 000-step run.
     "paper's schedule (ablation full)": (CHECKPOINTS / "ablation" / "full", 2000, "2-core Intel Xeon"),
+    "paper's schedule, rerun here": (CHECKPOINTS / "experiments" / "paper-schedule", 2000, "2-core AMD EPYC"),
     "lr decay 0.9 / 200 steps": (CHECKPOINTS / "experiments" / "lr-decay", 2000, "2-core AMD EPYC"),
     "batch 512, 1000 steps": (CHECKPOINTS / "experiments" / "batch512", 1000, "2-core AMD EPYC"),
     "shared baseline (8 tours)": (CHECKPOINTS / "experiments" / "shared-baseline", 2000, "2-core AMD EPYC"),
