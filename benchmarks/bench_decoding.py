@@ -28,7 +28,7 @@ import torch
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from benchmarks.bench_ptrnet import PAPER, PAPER_MODEL, SEED_BASE, _instances  # noqa: E402
+from benchmarks.bench_ptrnet import PAPER, PAPER_MODEL, _instances, cached_optima_n40  # noqa: E402
 from benchmarks.machine import describe, weights_of  # noqa: E402
 from safpick import planner  # noqa: E402
 from safpick.planner.local_search import local_search  # noqa: E402
@@ -104,10 +104,7 @@ def main() -> int:
     parser.add_argument("--threads", type=int, default=1)
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
-    cache = json.loads((ROOT / "benchmarks" / "results" / "optima_n40.json").read_text())
-    if cache["key"]["seed_base"] != SEED_BASE or cache["key"]["count"] < args.instances:
-        raise SystemExit("run benchmarks/bench_ptrnet.py first: its optima cache does not cover this set")
-    optima = np.array(cache["optima"][: args.instances])
+    optima = cached_optima_n40(args.instances)
     instances = _instances(args.instances)
     rows = []
     for name in MODELS:

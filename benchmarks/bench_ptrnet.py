@@ -90,6 +90,16 @@ def _optima(instances: list[np.ndarray], cache: Path) -> list[float]:
     return optima
 
 
+def cached_optima_n40(count: int) -> np.ndarray:
+    """The proven optima of the first ``count`` seeded n = 40 instances, as this benchmark cached
+    them; the benchmarks that reuse its set stop in one line when the cache does not cover it."""
+    cache = json.loads((ROOT / "benchmarks" / "results" / "optima_n40.json").read_text())
+    key = cache["key"]
+    if key["seed_base"] != SEED_BASE or key["n"] != 40 or key["count"] < count:
+        raise SystemExit("run benchmarks/bench_ptrnet.py first: its optima cache does not cover this set")
+    return np.array(cache["optima"][:count])
+
+
 def _greedy_ms_n50(model: Path, count: int = 100) -> float:
     solver = PtrNetPlanner(checkpoint=str(model), decode="greedy")
     times = []

@@ -2,29 +2,32 @@
 
     python benchmarks/bench_ptrnet_training.py [--instances 1000] [--threads 1]
 
-Three runs from the same seed as the Table 7 ablation's full model (2000 steps of batch 256 at
+Three runs of 1000 steps from the same seed as the Table 7 ablation's full model (batch 256 at
 n = 40, the paper's critic and learning-rate schedule), each changing one thing, and that run
-again with the code and on the machine the three ran on; their config files, logs, curves and weights are in
-``planner/ptrnet/checkpoints/experiments/``:
+again with the code and on the machine the three ran on; their config files, logs, curves and
+weights are in ``planner/ptrnet/checkpoints/experiments/``:
 
-- ``paper-schedule``: the ablation's full run again, same seed and settings, on today's code: the
-  full model's code has changed in many commits since that run, and its first step no longer
-  matches (mean tour length 26.391 against the ablation log's 26.400, where the baseline's first
-  step still matches its log to the last digit), so this is the reference
-  the three share, and its difference from the ablation's run is the spread one seed leaves;
-- ``lr-decay``: the learning rate decayed 0.9 every 200 steps instead of 0.96 every 5000;
-- ``batch512``: batch 512 for 1000 steps (as many training instances as the ablation's run);
+- ``paper-schedule``: the ablation's full run again for its first 1000 steps, same seed and
+  settings, on today's code: the full model's code has changed in many commits since that run, and
+  its first step no longer matches (mean tour length 26.391 against the ablation log's 26.400,
+  where the baseline's first step still matches its log to the last digit), so this is the
+  reference the three share, and its difference from the ablation's run is the spread one seed
+  leaves;
+- ``lr-decay``: the learning rate decayed 0.9 every 100 steps instead of 0.96 every 5000;
+- ``batch512``: batch 512 for 500 steps (as many training instances as the others);
 - ``shared-baseline``: Kool et al. 2019's shared baseline, 8 tours per instance, instead of the critic.
 
-From each log: the greedy validation gap to LKH (the 256 seeded validation instances every run
-shares, every 200 steps) at step 1000, at the run's last step and at its best, and the seconds per
-step on the machine that trained it. From each run's best validation checkpoint, exported to its
-weights as the ablation's were: the greedy and multistart x1 (every first node) gap on the first
-``--instances`` of bench_ptrnet's seeded n = 40 instances against their proven optima (bench_ptrnet
-caches them), decoded through the ac-rl-ptrnet planner. A folder that is not one finished run (the
-log short of its steps, weights not at the best step) is refused in one line. Last, a full-model
-training step at batch 256, n = 40 timed here on every core (bench_ptrnet's measurement), against
-issue 18's 0.5 s. Prints the table and writes ``benchmarks/results/bench_ptrnet_training.json`` and
+The ablation's own full run (2000 steps, twice the budget) is the fifth row. From each log: the
+greedy validation gap to LKH (the 256 seeded validation instances every run shares, every 200
+steps; every 100 for batch 512) after 256 000 training instances (step 1000 at batch 256, 500 at
+batch 512), at the run's last step and at its best, and the seconds per step on the machine that
+trained it. From each run's best validation checkpoint, exported to its weights as the
+ablation's were: the greedy and multistart x1 (every first node) gap on the first ``--instances``
+of bench_ptrnet's seeded n = 40 instances against their proven optima (bench_ptrnet caches them),
+decoded through the ac-rl-ptrnet planner. A folder that is not one finished run (the log short of
+its steps, weights not at the best step) is refused in one line. Last, a full-model training step
+at batch 256, n = 40 timed here on every core (bench_ptrnet's measurement), against issue 18's
+0.5 s. Prints the table and writes ``benchmarks/results/bench_ptrnet_training.json`` and
 ``bench_ptrnet_training.png`` (the validation curves).
 """
 
@@ -42,7 +45,7 @@ import torch
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from benchmarks.bench_ptrnet import SEED_BASE, _instances, _step_time  # noqa: E402
+from benchmarks.bench_ptrnet import _instances, _step_time, cached_optima_n40  # noqa: E402
 from benchmarks.machine import describe  # noqa: E402
 from safpick import planner  # noqa: E402
 from safpick.planner.ptrnet.params import CHECKPOINTS  # noqa: E402
@@ -51,11 +54,14 @@ from safpick.planner.ptrnet.train import load_checkpoint  # noqa: E402
 RUNS = {  # name: (folder, steps its log must end at, the processor it trained on, one thread)
     # The ablation's full model is the first 2000 steps of the shipped full model's 20 000-step run.
     "paper's schedule (ablation full)": (CHECKPOINTS / "ablation" / "full", 2000, "2-core Intel Xeon"),
-    "paper's schedule, rerun here": (CHECKPOINTS / "experiments" / "paper-schedule", 2000, "2-core AMD EPYC"),
-    "lr decay 0.9 / 200 steps": (CHECKPOINTS / "experiments" / "lr-decay", 2000, "2-core AMD EPYC"),
-    "batch 512, 1000 steps": (CHECKPOINTS / "experiments" / "batch512", 1000, "2-core AMD EPYC"),
-    "shared baseline (8 tours)": (CHECKPOINTS / "experiments" / "shared-baseline", 2000, "2-core AMD EPYC"),
+    "paper's schedule, rerun here": (CHECKPOINTS / "experiments" / "paper-schedule", 1000, "2-core AMD EPYC"),
+    "lr decay 0.9 / 100 steps": (CHECKPOINTS / "experiments" / "lr-decay", 1000, "2-core AMD EPYC"),
+    "batch 512, 500 steps": (CHECKPOINTS / "experiments" / "batch512", 500, "2-core AMD EPYC"),
+    "shared baseline (8 tours)": (CHECKPOINTS / "experiments" / "shared-baseline", 1000, "2-core AMD EPYC"),
 }
+SAME_INSTANCES = 256_000
+"""Training instances at which the runs are compared: step 1000 at batch 256, 500 at batch 512."""
+
 DECODINGS = {"greedy": {"decode": "greedy"}, "multistart x1": {"decode": "multistart", "symmetries": 1}}
 """Decodings on the test set; x8 would take the full model about 0.7 s an instance here."""
 
@@ -93,8 +99,8 @@ def read_run(folder: Path, budget: int) -> tuple[dict, dict[int, float], list[fl
         raise RunError(f"{folder}: the log ends at step {last}, not at the run's budget of {budget} steps")
     if step != min(gaps, key=gaps.get):
         raise RunError(f"{folder}: model.pt is step {step}, not the log's best validation step")
-    if 1000 not in gaps:
-        raise RunError(f"{folder}: no validation at step 1000")
+    if SAME_INSTANCES // settings["batch"] not in gaps:
+        raise RunError(f"{folder}: no validation after {SAME_INSTANCES} training instances")
     return settings, gaps, seconds
 
 
@@ -125,11 +131,7 @@ def main() -> int:
     parser.add_argument("--threads", type=int, default=1)
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
-    cache = json.loads((ROOT / "benchmarks" / "results" / "optima_n40.json").read_text())
-    key = cache["key"]
-    if key["seed_base"] != SEED_BASE or key["n"] != 40 or key["count"] < args.instances:
-        raise SystemExit("run benchmarks/bench_ptrnet.py first: its optima cache does not cover this set")
-    optima = np.array(cache["optima"][: args.instances])
+    optima = cached_optima_n40(args.instances)
     instances = _instances(args.instances)
     try:
         runs = {
@@ -147,7 +149,7 @@ def main() -> int:
             "settings": settings,
             "trained_on": trained_on,
             "validation_gap_pct": {
-                "step_1000": 100 * gaps[1000],
+                "same_instances": 100 * gaps[SAME_INSTANCES // settings["batch"]],
                 "last": 100 * gaps[last],
                 "best": 100 * gaps[best],
             },
@@ -164,7 +166,7 @@ def main() -> int:
         rows.append(row)
         v = row["validation_gap_pct"]
         print(
-            f"{name:34s} validation gap: step 1000 {v['step_1000']:6.2f} %, last (step {last}) "
+            f"{name:34s} validation gap: at 256k instances {v['same_instances']:6.2f} %, last (step {last}) "
             f"{v['last']:6.2f} %, best {v['best']:6.2f} % at {best};"
             f" test greedy {row['greedy_gap_pct']:6.2f} %,"
             f" multistart x1 {row['multistart x1_gap_pct']:6.2f} %;"
@@ -177,6 +179,7 @@ def main() -> int:
     payload = {
         "machine": describe(threads=args.threads),
         "instances": args.instances,
+        "same_training_instances": SAME_INSTANCES,
         "rows": rows,
         "full_step_s_here": step_s,
     }

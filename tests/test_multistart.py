@@ -63,3 +63,32 @@ def test_start_nodes_spread_evenly_and_distinct():
     assert start_nodes(10, 40).tolist() == list(range(10))
     assert start_nodes(10, 4).tolist() == [0, 3, 6, 9]
     assert len(set(start_nodes(1000, 999).tolist())) == 999
+
+
+@pytest.mark.parametrize("name", ["ac-rl-ptrnet", "pomo-cube40"])
+def test_polishing_the_best_few_samples_is_polishing_each_and_keeping_the_best(name):
+    from safpick.planner.local_search import local_search
+
+    instance = PickInstance(np.random.default_rng(7).random((30, 3)), home=np.zeros(3))
+    matrix = instance.cycle_matrix
+    sampler = planner.get(name, decode="sample", samples=32)
+    coords = torch.from_numpy(unit_cube(np.vstack([instance.home, instance.points]))).float()
+    tours = torch.cat(list(sampler._candidate_batches(coords, np.random.default_rng(0)))).numpy()
+    cycles = sampler._to_cycles(tours, instance, matrix, instance.point_offset)
+    costs = {}
+    for cycle in cycles:  # distinct cycles, the cheapest first (the earliest on a tie)
+        costs.setdefault(tuple(cycle.tolist()), cycle_cost(matrix, cycle))
+    ranked = sorted(costs, key=costs.get)
+    polished = [cycle_cost(matrix, local_search(matrix, np.array(c))[0]) for c in ranked]
+    assert min(polished[:8]) < polished[0]  # an instance where polishing more than the best pays
+    # The sampler's rng is the one solve seeds: the same 32 tours.
+    plain = sampler.solve(instance, seed=0)
+    assert plain.cost == pytest.approx(costs[ranked[0]], rel=1e-12)
+    for top in (1, 4, 8):
+        result = planner.get(name, decode="sample", samples=32, polish=True, polish_top=top).solve(
+            instance, seed=0
+        )
+        assert result.cost == pytest.approx(min(polished[:top]), rel=1e-12)
+        assert result.evaluations == 32
+    with pytest.raises(ValueError, match="polish_top must be >= 1, got 0"):
+        planner.get(name, polish=True, polish_top=0)

@@ -27,6 +27,11 @@ class LearnedPlannerParams:
     symmetries: int = 8
     """Multistart: how many of the cube's 48 symmetries the instance is decoded under (1: as given)."""
     polish: bool = False
+    polish_top: int = 1
+    """With ``polish``: how many of the cheapest distinct proposed tours are polished, the cheapest
+    polished one kept (1: the best alone). A tour a little longer than the best can sit in a
+    deeper 2-opt basin, so polishing a few of a sample's best finds shorter tours than polishing
+    its best alone (benchmarks/bench_polish.py)."""
 
     def __post_init__(self) -> None:
         who = self.label
@@ -38,5 +43,7 @@ class LearnedPlannerParams:
             raise ValueError(f"{who}: samples must be >= 1, got {self.samples!r}")
         if self.starts is not None and self.starts < 1:
             raise ValueError(f"{who}: starts must be >= 1 (or None for every node), got {self.starts!r}")
+        if self.polish_top < 1:
+            raise ValueError(f"{who}: polish_top must be >= 1, got {self.polish_top!r}")
         if not 1 <= self.symmetries <= 48:
             raise ValueError(f"{who}: symmetries must lie in 1..48, got {self.symmetries!r}")

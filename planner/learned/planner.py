@@ -60,17 +60,28 @@ class NeuralTourPlanner(CyclePlanner):
     ) -> CycleAnswer:
         matrix = instance.cycle_matrix
         coords = instance.points if instance.home is None else np.vstack([instance.home, instance.points])
-        best, best_cost, k = None, np.inf, 0
+        keep = self.params.polish_top if self.params.polish else 1
+        kept: dict[tuple[int, ...], float] = {}  # the ``keep`` cheapest distinct cycles so far
+        k = 0
         for tours in self._candidate_batches(torch.from_numpy(unit_cube(coords)).float(), rng):
             cycles = self._to_cycles(tours.numpy(), instance, matrix, instance.point_offset)
             edges = matrix[cycles, np.roll(cycles, -1, axis=1)]
             for cycle, row in zip(cycles, edges, strict=True):
-                cost = float(np.sum(row))  # as cycle_cost sums it: the same tour wins ties
-                if cost < best_cost:
-                    best, best_cost = cycle, cost
+                cost = float(np.sum(row))  # as cycle_cost sums it
+                if len(kept) < keep or cost < max(kept.values()):
+                    kept.setdefault(tuple(int(v) for v in cycle), cost)
+                    if len(kept) > keep:  # drop the dearest; on a tie the later one, so the first tour wins
+                        del kept[max(reversed(kept), key=kept.__getitem__)]
             k += len(cycles)
+        ranked = sorted(kept, key=kept.__getitem__)  # stable: among equal costs, the earliest proposed
+        best = np.array(ranked[0], dtype=np.int64)
         if self.params.polish:
-            best, _ = local_search(matrix, best)
+            best_cost = np.inf
+            for cycle in ranked:
+                polished, _ = local_search(matrix, np.array(cycle, dtype=np.int64))
+                cost = float(np.sum(matrix[polished, np.roll(polished, -1)]))
+                if cost < best_cost:
+                    best, best_cost = polished, cost
         return CycleAnswer(cycle=best, evaluations=k, iterations=len(coords))
 
     @staticmethod
