@@ -57,12 +57,15 @@ def instances(n: int, count: int) -> list[np.ndarray]:
 
 
 def optima(count: int, cache: Path) -> dict[int, list[float]]:
-    """Proven optima of each size's set, from the cache when it holds these sets."""
+    """Proven optima of each size's set, from the cache when it holds these sets or larger ones
+    (instance k of a size is the same in any count, so a smaller set is a larger one's first
+    ``count``): a smaller run reads a larger cache and leaves it as it is."""
     key = {"seed_base": SEED_BASE, "count": count, "sizes": list(SIZES)}
     if cache.exists():
         stored = json.loads(cache.read_text())
-        if stored.get("key") == key:
-            return {int(n): v for n, v in stored["optima"].items()}
+        held = stored.get("key", {})
+        if {**held, "count": count} == key and held.get("count", 0) >= count:
+            return {int(n): v[:count] for n, v in stored["optima"].items()}
     exact, found = planner.get("exact"), {}
     for n in SIZES:
         found[n] = []
