@@ -14,13 +14,14 @@ weights are in ``planner/ptrnet/checkpoints/experiments/``:
   reference the three share, and its difference from the ablation's run is the spread one seed
   leaves;
 - ``lr-decay``: the learning rate decayed 0.9 every 100 steps instead of 0.96 every 5000;
-- ``batch512``: batch 512 for 500 steps (as many training instances as the others);
+- ``batch512``: batch 512 for 500 steps (as many sampled tours as the others);
 - ``shared-baseline``: Kool et al. 2019's shared baseline, 8 tours per instance, instead of the critic.
 
 The ablation's own full run (2000 steps, twice the budget) is the fifth row. From each log: the
 greedy validation gap to LKH (the 256 seeded validation instances every run shares, every 200
-steps; every 100 for batch 512) after 256 000 training instances (step 1000 at batch 256, 500 at
-batch 512), at the run's last step and at its best, and the seconds per step on the machine that
+steps; every 100 for batch 512) after 256 000 sampled training tours, equal compute (step 1000 at
+batch 256, 500 at batch 512; the shared baseline's are 32 000 instances of 8 tours), at the run's
+last step and at its best, and the seconds per step on the machine that
 trained it. From each run's best validation checkpoint, exported to its weights as the
 ablation's were: the greedy and multistart x1 (every first node) gap on the first ``--instances``
 of bench_ptrnet's seeded n = 40 instances against their proven optima (bench_ptrnet caches them),
@@ -59,8 +60,9 @@ RUNS = {  # name: (folder, steps its log must end at, the processor it trained o
     "batch 512, 500 steps": (CHECKPOINTS / "experiments" / "batch512", 500, "2-core AMD EPYC"),
     "shared baseline (8 tours)": (CHECKPOINTS / "experiments" / "shared-baseline", 1000, "2-core AMD EPYC"),
 }
-SAME_INSTANCES = 256_000
-"""Training instances at which the runs are compared: step 1000 at batch 256, 500 at batch 512."""
+SAME_TOURS = 256_000
+"""Sampled training tours (step x batch, so equal compute) at which the runs are compared: step 1000
+at batch 256, 500 at batch 512; the shared baseline's 256 a step are 32 instances x 8 tours."""
 
 DECODINGS = {"greedy": {"decode": "greedy"}, "multistart x1": {"decode": "multistart", "symmetries": 1}}
 """Decodings on the test set; x8 would take the full model about 0.7 s an instance here."""
@@ -99,23 +101,35 @@ def read_run(folder: Path, budget: int) -> tuple[dict, dict[int, float], list[fl
         raise RunError(f"{folder}: the log ends at step {last}, not at the run's budget of {budget} steps")
     if step != min(gaps, key=gaps.get):
         raise RunError(f"{folder}: model.pt is step {step}, not the log's best validation step")
-    if SAME_INSTANCES // settings["batch"] not in gaps:
-        raise RunError(f"{folder}: no validation after {SAME_INSTANCES} training instances")
+    if SAME_TOURS // settings["batch"] not in gaps:
+        raise RunError(f"{folder}: no validation after {SAME_TOURS} training tours")
     return settings, gaps, seconds
 
 
-def plot(curves: dict[str, dict[int, float]], png: Path) -> None:
+def plot(curves: dict[str, tuple[dict[int, float], int]], png: Path) -> None:
+    """Each run's validation gap against the tours it had sampled (step x batch), so batch 512 is
+    compared with the others at equal compute."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import FuncFormatter
 
     fig, ax = plt.subplots(figsize=(8, 4.5))
-    for name, gaps in curves.items():
+    for name, (gaps, batch) in curves.items():
         steps = sorted(gaps)
-        ax.plot(steps, [100 * gaps[s] for s in steps], marker="o", markersize=3, label=name)
+        ax.plot(
+            [s * batch / 1000 for s in steps],
+            [100 * gaps[s] for s in steps],
+            marker="o",
+            markersize=3,
+            label=name,
+        )
+    ax.axvline(SAME_TOURS / 1000, color="grey", lw=0.8, ls=":")
     ax.set_yscale("log")
-    ax.set_xlabel("training step")
+    ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+    ax.yaxis.set_minor_formatter(FuncFormatter(lambda v, _: f"{v:g}" if v in (15, 30, 50) else ""))
+    ax.set_xlabel("tours sampled in training, step x batch (thousands)")
     ax.set_ylabel("greedy validation gap to LKH (%)")
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=8)
@@ -142,14 +156,14 @@ def main() -> int:
         raise SystemExit(f"bench_ptrnet_training: {exc}") from None
     rows, curves = [], {}
     for name, ((settings, gaps, seconds), trained_on) in runs.items():
-        curves[name] = gaps
+        curves[name] = (gaps, int(settings["batch"]))
         last, best = max(gaps), min(gaps, key=gaps.get)
         row: dict[str, object] = {
             "run": name,
             "settings": settings,
             "trained_on": trained_on,
             "validation_gap_pct": {
-                "same_instances": 100 * gaps[SAME_INSTANCES // settings["batch"]],
+                "same_tours": 100 * gaps[SAME_TOURS // settings["batch"]],
                 "last": 100 * gaps[last],
                 "best": 100 * gaps[best],
             },
@@ -166,7 +180,7 @@ def main() -> int:
         rows.append(row)
         v = row["validation_gap_pct"]
         print(
-            f"{name:34s} validation gap: at 256k instances {v['same_instances']:6.2f} %, last (step {last}) "
+            f"{name:34s} validation gap: at 256k tours {v['same_tours']:6.2f} %, last (step {last}) "
             f"{v['last']:6.2f} %, best {v['best']:6.2f} % at {best};"
             f" test greedy {row['greedy_gap_pct']:6.2f} %,"
             f" multistart x1 {row['multistart x1_gap_pct']:6.2f} %;"
@@ -179,7 +193,7 @@ def main() -> int:
     payload = {
         "machine": describe(threads=args.threads),
         "instances": args.instances,
-        "same_training_instances": SAME_INSTANCES,
+        "same_training_tours": SAME_TOURS,
         "rows": rows,
         "full_step_s_here": step_s,
     }
