@@ -69,13 +69,20 @@ def _instances(count: int, n: int = 40) -> list[np.ndarray]:
     return [np.random.default_rng(SEED_BASE + k).random((n, 3)) for k in range(count)]
 
 
+OPTIMA_N40 = ROOT / "benchmarks" / "results" / "optima_n40.json"
+"""The proven optima of the seeded n = 40 set, which the decoding, polish and training benchmarks reuse."""
+
+
 def _optima(instances: list[np.ndarray], cache: Path) -> list[float]:
-    """Proven optima of the random set, from the cache when it holds this exact set."""
+    """Proven optima of the random set, from the cache when it holds this set or a larger one
+    (instance k is seeded alone, so a smaller set is a larger one's first instances): a smaller
+    run reads a larger cache and leaves it as it is."""
     key = {"seed_base": SEED_BASE, "count": len(instances), "n": int(instances[0].shape[0])}
     if cache.exists():
         stored = json.loads(cache.read_text())
-        if stored.get("key") == key:
-            return stored["optima"]
+        held = stored.get("key", {})
+        if {**held, "count": len(instances)} == key and held.get("count", 0) >= len(instances):
+            return stored["optima"][: len(instances)]
     exact = planner.get("exact")
     optima = []
     for k, points in enumerate(instances, 1):
@@ -93,7 +100,10 @@ def _optima(instances: list[np.ndarray], cache: Path) -> list[float]:
 def cached_optima_n40(count: int) -> np.ndarray:
     """The proven optima of the first ``count`` seeded n = 40 instances, as this benchmark cached
     them; the benchmarks that reuse its set stop in one line when the cache does not cover it."""
-    cache = json.loads((ROOT / "benchmarks" / "results" / "optima_n40.json").read_text())
+    path = OPTIMA_N40
+    if not path.is_file():
+        raise SystemExit(f"{path}: no optima cache; run benchmarks/bench_ptrnet.py first")
+    cache = json.loads(path.read_text())
     key = cache["key"]
     if key["seed_base"] != SEED_BASE or key["n"] != 40 or key["count"] < count:
         raise SystemExit("run benchmarks/bench_ptrnet.py first: its optima cache does not cover this set")
@@ -332,7 +342,7 @@ def main() -> int:
         return 0
 
     instances = _instances(args.instances)
-    optima = _optima(instances, ROOT / "benchmarks" / "results" / "optima_n40.json")
+    optima = _optima(instances, OPTIMA_N40)
     exact = planner.get("exact")
     paper_optima = {
         n: exact.solve(planner.PickInstance(np.array(PAPER["instances"][n]))).cost for n in PAPER_MODEL

@@ -13,15 +13,18 @@ weights are in ``planner/ptrnet/checkpoints/experiments/``:
   where the baseline's first step still matches its log to the last digit), so this is the
   reference the three share, and its difference from the ablation's run is the spread one seed
   leaves;
-- ``lr-decay``: the learning rate decayed 0.9 every 100 steps instead of 0.96 every 5000;
-- ``batch512``: batch 512 for 500 steps (as many sampled tours as the others);
+- ``lr-decay``: the learning rate decayed 0.9 every 100 steps instead of the paper's 0.96 every
+  5000 (Bello et al.'s), which has not decayed by step 1000: a faster schedule of our choosing,
+  not one from a paper, to see whether decay helps inside this budget;
+- ``batch512``: batch 512 for 500 steps (as many sampled tours as the others; the learning rate
+  not scaled with the batch, and validated every 100 steps to keep five validations);
 - ``shared-baseline``: Kool et al. 2019's shared baseline, 8 tours per instance, instead of the critic.
 
 The ablation's own full run (2000 steps, twice the budget) is the fifth row. From each log: the
 greedy validation gap to LKH (the 256 seeded validation instances every run shares, every 200
-steps; every 100 for batch 512) after 256 000 sampled training tours, equal compute (step 1000 at
-batch 256, 500 at batch 512; the shared baseline's are 32 000 instances of 8 tours), at the run's
-last step and at its best, and the seconds per step on the machine that
+steps; every 100 for batch 512) after 256 000 sampled training tours, the same number for every
+run (step 1000 at batch 256, 500 at batch 512; the shared baseline's are 32 000 instances of 8
+tours), at the run's last step and at its best, and the seconds per step on the machine that
 trained it. From each run's best validation checkpoint, exported to its weights as the
 ablation's were: the greedy and multistart x1 (every first node) gap on the first ``--instances``
 of bench_ptrnet's seeded n = 40 instances against their proven optima (bench_ptrnet caches them),
@@ -37,6 +40,7 @@ from __future__ import annotations
 import argparse
 import csv
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -61,7 +65,7 @@ RUNS = {  # name: (folder, steps its log must end at, the processor it trained o
     "shared baseline (8 tours)": (CHECKPOINTS / "experiments" / "shared-baseline", 1000, "2-core AMD EPYC"),
 }
 SAME_TOURS = 256_000
-"""Sampled training tours (step x batch, so equal compute) at which the runs are compared: step 1000
+"""Sampled training tours (step x batch) at which the runs are compared: step 1000
 at batch 256, 500 at batch 512; the shared baseline's 256 a step are 32 instances x 8 tours."""
 
 DECODINGS = {"greedy": {"decode": "greedy"}, "multistart x1": {"decode": "multistart", "symmetries": 1}}
@@ -108,7 +112,7 @@ def read_run(folder: Path, budget: int) -> tuple[dict, dict[int, float], list[fl
 
 def plot(curves: dict[str, tuple[dict[int, float], int]], png: Path) -> None:
     """Each run's validation gap against the tours it had sampled (step x batch), so batch 512 is
-    compared with the others at equal compute."""
+    compared with the others at as many tours."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -196,6 +200,7 @@ def main() -> int:
         "same_training_tours": SAME_TOURS,
         "rows": rows,
         "full_step_s_here": step_s,
+        "full_step_threads": os.cpu_count() or 1,  # _step_time runs on every core
     }
     out.write_text(json.dumps(payload, indent=2) + "\n")
     plot(curves, out.with_suffix(".png"))

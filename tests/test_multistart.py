@@ -90,5 +90,50 @@ def test_polishing_the_best_few_samples_is_polishing_each_and_keeping_the_best(n
         )
         assert result.cost == pytest.approx(min(polished[:top]), rel=1e-12)
         assert result.evaluations == 32
-    with pytest.raises(ValueError, match="polish_top must be >= 1, got 0"):
-        planner.get(name, polish=True, polish_top=0)
+    # More than the proposals hold: every distinct one is polished.
+    every = planner.get(name, decode="sample", samples=32, polish=True, polish_top=1000).solve(
+        instance, seed=0
+    )
+    assert every.cost == pytest.approx(min(polished), rel=1e-12) and every.extra["polished_tours"] == len(
+        ranked
+    )
+
+
+@pytest.mark.parametrize(
+    ("params", "message"),
+    [
+        ({"polish": True, "polish_top": 0}, "polish_top must be >= 1, got 0"),
+        ({"decode": "sample", "polish_top": 8}, "polish_top = 8 polishes nothing without polish = true"),
+        (
+            {"polish": True, "polish_top": 2},
+            "polish_top = 2 needs several proposed tours; greedy proposes one",
+        ),
+    ],
+)
+def test_polish_top_that_would_do_nothing_is_refused(params, message):
+    with pytest.raises(ValueError, match=message):
+        planner.get("ac-rl-ptrnet", **params)
+
+
+def test_multistart_proposes_repeated_tours_and_each_is_polished_once():
+    from safpick.planner.learned.planner import cheapest_distinct
+
+    instance = PickInstance(np.random.default_rng(5).random((12, 3)), home=np.zeros(3))
+    solver = planner.get("ptrnet", decode="multistart", symmetries=8)
+    coords = torch.from_numpy(unit_cube(np.vstack([instance.home, instance.points]))).float()
+    matrix = instance.cycle_matrix
+    batches = [
+        solver._to_cycles(t.numpy(), instance, matrix, instance.point_offset)
+        for t in solver._candidate_batches(coords, np.random.default_rng(0))
+    ]
+    proposed = np.vstack(batches)
+    distinct = {tuple(c.tolist()) for c in proposed}
+    assert len(distinct) < len(proposed)  # greedy tours from different starts and copies coincide
+    ranked, count = cheapest_distinct(batches, matrix, keep=len(proposed))
+    assert count == len(proposed) and {tuple(c.tolist()) for c in ranked} == distinct
+    costs = [cycle_cost(matrix, c) for c in ranked]
+    assert costs == sorted(costs)
+    result = planner.get("ptrnet", decode="multistart", symmetries=8, polish=True, polish_top=500).solve(
+        instance, seed=0
+    )
+    assert result.extra["polished_tours"] == len(distinct)

@@ -45,5 +45,11 @@ class LearnedPlannerParams:
             raise ValueError(f"{who}: starts must be >= 1 (or None for every node), got {self.starts!r}")
         if self.polish_top < 1:
             raise ValueError(f"{who}: polish_top must be >= 1, got {self.polish_top!r}")
+        if self.polish_top > 1 and not self.polish:
+            raise ValueError(f"{who}: polish_top = {self.polish_top} polishes nothing without polish = true")
+        if self.polish_top > 1 and self.decode == "greedy":
+            raise ValueError(
+                f"{who}: polish_top = {self.polish_top} needs several proposed tours; greedy proposes one"
+            )
         if not 1 <= self.symmetries <= 48:
             raise ValueError(f"{who}: symmetries must lie in 1..48, got {self.symmetries!r}")
