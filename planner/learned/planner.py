@@ -96,8 +96,8 @@ class NeuralTourPlanner(CyclePlanner):
             self._to_cycles(tours.numpy(), instance, matrix, instance.point_offset)
             for tours in self._candidate_batches(torch.from_numpy(unit_cube(coords)).float(), rng)
         )
-        keep = self.params.polish_top if self.params.polish else 1
-        ranked, k = cheapest_distinct(proposals, matrix, keep)
+        # polish_top > 1 is refused without polish (LearnedPlannerParams), so it is 1 there.
+        ranked, k = cheapest_distinct(proposals, matrix, self.params.polish_top)
         if not self.params.polish:
             return CycleAnswer(cycle=ranked[0], evaluations=k, iterations=len(coords))
         polished = [local_search(matrix, cycle)[0] for cycle in ranked]
