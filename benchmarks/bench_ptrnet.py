@@ -65,6 +65,11 @@ MODES = {
 }
 
 
+def _with_samples(params: dict, samples: int) -> dict:
+    """A mode's parameters with the sample count where it samples (greedy refuses one)."""
+    return {**params, "samples": samples} if params["decode"] == "sample" else params
+
+
 def _instances(count: int, n: int = 40) -> list[np.ndarray]:
     return [np.random.default_rng(SEED_BASE + k).random((n, 3)) for k in range(count)]
 
@@ -177,7 +182,7 @@ def _evaluate(model: Path, instances: list[np.ndarray], optima: list[float], sam
     costs = _cached_quality(model, instances, samples)
     out = {}
     for mode, params in MODES.items():
-        solver = PtrNetPlanner(checkpoint=str(model), samples=samples, **params)
+        solver = PtrNetPlanner(checkpoint=str(model), **_with_samples(params, samples))
         solver.solve(planner.PickInstance(instances[0]), seed=0)  # warm-up
         times = []
         for points in instances[:TIMED]:
@@ -200,7 +205,7 @@ def _paper(model: Path, samples: int) -> dict:
         points = np.array(PAPER["instances"][n])
         row = {}
         for mode, params in MODES.items():
-            solver = PtrNetPlanner(checkpoint=str(model), samples=samples, **params)
+            solver = PtrNetPlanner(checkpoint=str(model), **_with_samples(params, samples))
             row[mode] = solver.solve(planner.PickInstance(points), seed=0).cost
         out[n] = row
     return out

@@ -228,3 +228,35 @@ def test_a_run_from_before_pools_were_recorded_is_held_to_its_cached_pool(pool, 
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and "trained on the stop pool drawn-before" in err[0]
     assert StopPool.load(tmp_path / "pool.npz").key == "drawn-before"  # not drawn over
+
+
+def test_the_train_command_trains_a_field_model_on_time_and_records_its_pool(tmp_path, capsys):
+    # The path that trained the shipped pomo-field-time, end to end through the command line.
+    from safpick.planner.pomo.checkpoint import load_checkpoint
+    from safpick.sim.stop_pool import pool_key
+
+    settings = {
+        "variant": '"pomo"',
+        "distribution": '"field"',
+        "objective": '"time"',
+        "pool_fields": 1,
+        "validation_size": 2,
+        "steps": 2,
+        "validate_every": 1,
+        "embed_dim": 32,
+        "encoder_layers": 2,
+        "heads": 4,
+        "feedforward": 64,
+        "batch": 4,
+    }
+    config = tmp_path / "field-time.toml"
+    config.write_text("\n".join(f"{k} = {v}" for k, v in settings.items()) + "\n")
+    out = tmp_path / "run"
+    assert main(["train", "--config", str(config), "--threads", "1", "--out", str(out)]) == 0
+    capsys.readouterr()
+    payload = load_checkpoint(out / "latest.pt")
+    assert payload["step"] == 2 and payload["train_config"]["objective"] == "time"
+    assert payload["pool"] == pool_key(1, TRAINING_SEED_BASE) == StopPool.load(out / "pool.npz").key
+    rows = (out / "log.csv").read_text().splitlines()
+    gaps = [float(row.split(",")[4]) for row in rows[1:]]
+    assert len(gaps) == 2 and all(np.isfinite(gaps))  # each step validated on the held-out stops

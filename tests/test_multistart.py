@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 import torch
@@ -26,9 +28,29 @@ def test_the_48_copies_are_distinct_isometries_inside_the_cube():
     assert torch.allclose(lengths, lengths[0].expand(48), rtol=0, atol=1e-5)
 
 
-def test_symmetries_outside_one_to_48_are_refused():
-    with pytest.raises(ValueError, match=r"symmetries must lie in 1\.\.48"):
-        planner.get("ac-rl-ptrnet", decode="multistart", symmetries=49)
+@pytest.mark.parametrize("name", ["ptrnet", "ac-rl-ptrnet", "pomo-cube40", "pomo-field", "pomo-field-time"])
+def test_symmetries_outside_one_to_48_are_refused_naming_the_planner(name):
+    with pytest.raises(ValueError, match=rf"^{re.escape(name)}: symmetries must lie in 1\.\.48"):
+        planner.get(name, decode="multistart", symmetries=49)
+
+
+@pytest.mark.parametrize(
+    "decode, setting, reader",
+    [
+        ("greedy", {"symmetries": 48}, "multistart"),
+        ("sample", {"starts": 4}, "multistart"),
+        ("multistart", {"samples": 16}, "sample"),
+    ],
+)
+@pytest.mark.parametrize("name", ["ptrnet", "pomo-cube40"])
+def test_a_setting_the_decode_does_not_read_is_refused(name, decode, setting, reader):
+    ((key, value),) = setting.items()
+    reason = (
+        f"{name}: {key} = {value} does nothing with decode = '{decode}'; it is read by decode = '{reader}'"
+    )
+    with pytest.raises(ValueError, match=f"^{re.escape(reason)}$"):
+        planner.get(name, decode=decode, **setting)
+    assert getattr(planner.get(name, decode=reader, **setting).params, key) == value  # read there
 
 
 @pytest.mark.parametrize("name", ["ptrnet", "ac-rl-ptrnet"])

@@ -31,6 +31,7 @@ from safpick.planner.pomo.params import SHIPPED_CUBE40, UPRIGHT_COUNT
 from safpick.planner.pomo.state import multistart_length, new_state, train_step
 from safpick.planner.pomo.train import train
 from safpick.planner.pomo.warm_start import warm_start
+from safpick.planner.ptrnet.params import SHIPPED_FULL
 from safpick.planner.ptrnet.train import TrainConfig
 from safpick.planner.ptrnet.train import load_checkpoint as load_ptrnet_checkpoint
 from safpick.planner.ptrnet.train import new_state as new_ptrnet_state
@@ -196,6 +197,31 @@ def test_a_pointer_network_checkpoint_and_this_one_refuse_each_other(tmp_path):
         planner.get("ac-rl-ptrnet", checkpoint=str(tmp_path / "pomo.pt"))
 
 
+@pytest.mark.parametrize(
+    "planner, damage, reason",
+    [
+        ("pomo-cube40", lambda p: p.pop("step"), "a damaged checkpoint, it has no step"),
+        ("pomo-cube40", lambda p: p.update(step="ten"), "its step 'ten' is not a count"),
+        ("pomo-cube40", lambda p: p.update(step=-1), "its step -1 is not a count"),
+        ("pomo-cube40", lambda p: p.pop("policy"), "a damaged checkpoint, it has no policy"),
+        ("pomo-cube40", lambda p: p.update(train_config=[1, 2]), "its train_config is not a table"),
+        ("ac-rl-ptrnet", lambda p: p.pop("step"), "a damaged checkpoint, it has no step"),
+        ("ac-rl-ptrnet", lambda p: p.update(step=1.5), "its step 1.5 is not a count"),
+        ("ac-rl-ptrnet", lambda p: p.pop("masks"), "a damaged checkpoint, it has no masks"),
+        ("ac-rl-ptrnet", lambda p: p.update(actor="weights"), "match the model"),
+    ],
+)
+def test_a_damaged_checkpoint_is_one_line_from_the_plan_command(planner, damage, reason, tmp_path, capsys):
+    shipped = {"pomo-cube40": SHIPPED_CUBE40, "ac-rl-ptrnet": SHIPPED_FULL}[planner]
+    payload = torch.load(shipped, weights_only=True)
+    damage(payload)
+    torch.save(payload, tmp_path / "damaged.pt")
+    args = ["plan", "--stop", "1", "--planner", planner, "--param", f"checkpoint={tmp_path / 'damaged.pt'}"]
+    code = main(args)
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "damaged.pt: " in err[0] and reason in err[0]
+
+
 def test_the_train_command_refuses_to_resume_another_models_run(tmp_path, capsys):
     save_ptrnet(
         new_ptrnet_state(TrainConfig(variant="full", hidden=32, heads=4, n=10)), tmp_path / "latest.pt"
@@ -236,7 +262,8 @@ def test_every_decoding_gives_a_tour_for_every_size_and_the_same_one_per_seed(tm
     path = _tiny_model(tmp_path)
     for n in (1, 2, 3, 7, 25):
         instance = PickInstance(np.random.default_rng(n).random((n, 3)), home=np.zeros(3))
-        solver = planner.get("pomo-cube40", checkpoint=path, decode=decode, samples=20, symmetries=2)
+        settings = {"greedy": {}, "sample": {"samples": 20}, "multistart": {"symmetries": 2}}[decode]
+        solver = planner.get("pomo-cube40", checkpoint=path, decode=decode, **settings)
         first, again = solver.solve(instance, seed=4), solver.solve(instance, seed=4)
         assert sorted(first.tour.tolist()) == list(range(n))
         assert first.tour.tolist() == again.tour.tolist()
@@ -282,6 +309,7 @@ def test_resume_refuses_another_device_and_field_refusals_are_one_line(tmp_path,
     )
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and "--n: a field run's instances are the stops' own sizes" in err[0]
+    assert not (tmp_path / "f").exists()  # refused before the output folder is made
 
 
 def test_greedy_starts_at_the_home_and_sampling_from_every_node_in_turn(tmp_path):

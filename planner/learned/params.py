@@ -5,10 +5,12 @@ Without torch, so that listing planners and checking a ``name[key=value]`` spec 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import ClassVar
 
 DECODES = ("greedy", "sample", "multistart")
+READ_BY = {"samples": "sample", "starts": "multistart", "symmetries": "multistart"}
+"""The decoding that reads each decoding setting (greedy reads none)."""
 
 
 @dataclass(frozen=True)
@@ -53,3 +55,15 @@ class LearnedPlannerParams:
             )
         if not 1 <= self.symmetries <= 48:
             raise ValueError(f"{who}: symmetries must lie in 1..48, got {self.symmetries!r}")
+        self._refuse_unused()
+
+    def _refuse_unused(self) -> None:
+        """A decoding setting changed from its default where the decode does not read it (samples
+        with multistart, symmetries with greedy) would silently do nothing: refuse it."""
+        for name, reader in READ_BY.items():
+            default = next(f.default for f in fields(self) if f.name == name)
+            if self.decode != reader and getattr(self, name) != default:
+                raise ValueError(
+                    f"{self.label}: {name} = {getattr(self, name)!r} does nothing with decode = "
+                    f"{self.decode!r}; it is read by decode = {reader!r}"
+                )

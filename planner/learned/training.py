@@ -66,6 +66,19 @@ def read_payload(path: Path) -> object:
         raise ValueError(f"{path}: not a readable checkpoint ({type(exc).__name__})") from None
 
 
+def check_entries(payload: dict, path: Path, keys: tuple[str, ...]) -> None:
+    """Refuse, in one line naming ``path``, a checkpoint of the right format that lacks one of
+    ``keys`` or whose ``step`` is not a count: what inference reads from it, checked before use."""
+    missing = [key for key in keys if key not in payload]
+    if missing:
+        raise ValueError(f"{path}: a damaged checkpoint, it has no {', '.join(missing)}")
+    step = payload.get("step")
+    if "step" in keys and (not isinstance(step, int) or isinstance(step, bool) or step < 0):
+        raise ValueError(f"{path}: a damaged checkpoint, its step {step!r} is not a count of steps")
+    if "train_config" in keys and not isinstance(payload["train_config"], dict):
+        raise ValueError(f"{path}: a damaged checkpoint, its train_config is not a table of settings")
+
+
 def write_rows(path: Path, rows: list[list[str]]) -> None:
     """CSV ``rows`` to ``path``, whole or not at all."""
 

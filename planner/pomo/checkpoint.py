@@ -13,7 +13,14 @@ from pathlib import Path
 
 import torch
 
-from safpick.planner.learned.training import plot_log, read_payload, resolve_device, save_payload, write_rows
+from safpick.planner.learned.training import (
+    check_entries,
+    plot_log,
+    read_payload,
+    resolve_device,
+    save_payload,
+    write_rows,
+)
 from safpick.planner.pomo.config import PomoTrainConfig, cost_label
 from safpick.planner.pomo.model import make_policy
 from safpick.planner.pomo.state import PomoState, new_state
@@ -23,6 +30,10 @@ FORMAT = "safpick-pomo/1"
 
 LOG_COLUMNS = ["step", "reward", "best_of_starts", "validation_length", "validation_gap", "seconds_per_step"]
 """The columns of a run's ``log.csv``."""
+
+
+INFERENCE_KEYS = ("train_config", "policy", "step")
+"""What every checkpoint, full or exported, holds: the entries inference reads."""
 
 
 def checkpoint_payload(state: PomoState, weights_only: bool = False) -> dict:
@@ -68,6 +79,7 @@ def load_checkpoint(path: Path | str) -> dict:
             else "not one"
         )
         raise ValueError(f"{path}: not an attention-model (POMO) checkpoint ({FORMAT}): {what}")
+    check_entries(payload, path, INFERENCE_KEYS)
     return payload
 
 
@@ -94,7 +106,7 @@ def load_policy(path: Path | str) -> tuple[PomoTrainConfig, torch.nn.Module, int
     policy = make_policy(config.policy_config())
     load_weights(policy, payload, path)
     policy.eval()
-    return config, policy, int(payload["step"])
+    return config, policy, payload["step"]
 
 
 def export_weights(source: Path | str, target: Path | str) -> None:

@@ -17,6 +17,8 @@ CHECKPOINTS = Path(str(files("safpick.planner.pomo") / "checkpoints"))
 SHIPPED_CUBE40 = CHECKPOINTS / "cube40" / "model.pt"
 SHIPPED_FIELD = CHECKPOINTS / "field" / "model.pt"
 SHIPPED_FIELD_TIME = CHECKPOINTS / "field-time" / "model.pt"
+"""The shipped weights: each run's best validation checkpoint when its training stopped, short of its
+20 000-step schedule (the steps: docs/learned-planner.md)."""
 
 POMO_CUBE40_ABOUT = "Attention model trained POMO-style (rl4co) on uniform unit-cube n = 40; multi-start x8."
 POMO_FIELD_ABOUT = (
@@ -25,13 +27,11 @@ POMO_FIELD_ABOUT = (
 POMO_FIELD_TIME_ABOUT = (
     "Attention model trained POMO-style (rl4co) on the bench's field stops, reward the time."
 )
-"""The shipped weights: each run's best validation checkpoint when its training stopped, short of its
-20 000-step schedule (the steps: docs/learned-planner.md)."""
 
 
 @dataclass(frozen=True)
 class PomoParams(LearnedPlannerParams):
-    label: ClassVar[str] = "pomo"
+    label: ClassVar[str] = "pomo-cube40"
     checkpoint: str = str(SHIPPED_CUBE40)
     decode: str = "multistart"
     """'multistart' (POMO's inference, the default), 'greedy' (one tour, from node 0: the home) or

@@ -32,4 +32,5 @@ class PtrNetParams(LearnedPlannerParams):
 
 @dataclass(frozen=True)
 class ACRLPtrNetParams(PtrNetParams):
+    label: ClassVar[str] = "ac-rl-ptrnet"
     checkpoint: str = str(SHIPPED_FULL)

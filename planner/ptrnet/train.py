@@ -39,6 +39,7 @@ import torch
 
 from safpick.planner.learned.config import check_ranges, check_types
 from safpick.planner.learned.training import (
+    check_entries,
     plot_log,
     read_payload,
     resolve_device,
@@ -289,6 +290,7 @@ def load_checkpoint(path: Path | str) -> dict:
         )
     if not isinstance(payload, dict) or payload.get("format") != FORMAT_VERSION:
         raise ValueError(f"{path}: not a safpick pointer-network checkpoint (format {FORMAT_VERSION})")
+    check_entries(payload, path, WEIGHT_KEYS)
     return payload
 
 
@@ -332,13 +334,12 @@ def load_model(path: Path | str) -> TrainedModel:
     try:
         actor.load_state_dict(payload["actor"])
         critic.load_state_dict(payload["critic"])
-    except RuntimeError as exc:
-        raise ValueError(
-            f"{path}: weights do not match the model configuration ({str(exc).splitlines()[0]})"
-        ) from None
-    if pruner is not None:
-        pruner.masks = {k: v.to(torch.bool) for k, v in payload["masks"].items()}
-    return TrainedModel(config, actor, critic, pruner, int(payload["step"]))
+        if pruner is not None:
+            pruner.masks = {k: v.to(torch.bool) for k, v in payload["masks"].items()}
+    except (RuntimeError, TypeError, AttributeError) as exc:
+        first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise ValueError(f"{path}: weights do not match the model configuration ({first})") from None
+    return TrainedModel(config, actor, critic, pruner, payload["step"])
 
 
 def _config_of(payload: dict, path: Path | str) -> TrainConfig:
