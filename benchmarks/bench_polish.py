@@ -2,7 +2,7 @@
 
     python benchmarks/bench_polish.py [--instances 100] [--threads 1]
 
-A decoding proposes many tours (128 samples, or x8 multistart's 8 x 41 greedy tours) and keeps
+A decoding proposes many tours (128 samples, or x8 multistart's 8 x 40 greedy tours) and keeps
 the cheapest; ``polish=true`` then runs 2-opt and Or-opt (planner.local_search) on it. A tour a
 little longer than the best can lie in a deeper 2-opt basin, so ``polish_top = k`` polishes the
 k cheapest distinct proposals and keeps the best result. For each shipped model (ac-rl-ptrnet,

@@ -90,6 +90,7 @@ def test_ac_rl_ptrnet_refuses_another_variants_checkpoint_and_ptrnet_loads_it(tm
 
 def _actor_and_keys(attention: str, batch: int, nodes: int, seed: int) -> tuple[PointerActor, dict]:
     """A fresh actor of ``attention`` and what it computes once for a seeded random instance."""
+    torch.manual_seed(seed)  # the actor's initial weights, so a failure reproduces
     actor = PointerActor(ActorConfig(hidden=32, heads=4, attention=attention)).eval()
     points = torch.rand(batch, nodes, 3, generator=torch.Generator().manual_seed(seed))
     enc, _, _ = actor.encode(points)
