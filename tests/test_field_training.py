@@ -185,7 +185,7 @@ def test_a_shipped_field_model_plans_a_real_stop_under_the_upright_symmetries_on
     result = planner.get("pomo-field").solve(instance, seed=0)
     optimum = planner.get("exact").solve(instance, seed=0)
     assert sorted(result.tour.order.tolist()) == list(range(len(instance.points)))
-    assert optimum.cost <= result.cost <= 1.15 * optimum.cost  # 1.009 with the shipped weights; a z-flip is far worse
+    assert optimum.cost <= result.cost <= 1.15 * optimum.cost  # shipped: 1.009; a z-flip is far worse
 
 
 def test_a_field_run_is_not_resumed_on_other_stops(pool, tmp_path, capsys):
