@@ -203,6 +203,8 @@ def test_a_pointer_network_checkpoint_and_this_one_refuse_each_other(tmp_path):
         ("pomo-cube40", lambda p: p.pop("step"), "a damaged checkpoint, it has no step"),
         ("pomo-cube40", lambda p: p.update(step="ten"), "its step 'ten' is not a count"),
         ("pomo-cube40", lambda p: p.update(step=-1), "its step -1 is not a count"),
+        ("pomo-cube40", lambda p: p.update(step=True), "its step True is not a count"),
+        ("pomo-cube40", lambda p: p.update(step=torch.arange(100)), "its step tensor([ 0,  ..., 97"),
         ("pomo-cube40", lambda p: p.pop("policy"), "a damaged checkpoint, it has no policy"),
         ("pomo-cube40", lambda p: p.update(train_config=[1, 2]), "its train_config is not a table"),
         ("ac-rl-ptrnet", lambda p: p.pop("step"), "a damaged checkpoint, it has no step"),

@@ -4,6 +4,7 @@ its plot, and the seeded validation set with LKH's reference on it."""
 from __future__ import annotations
 
 import csv
+import reprlib
 from collections.abc import Callable
 from pathlib import Path
 
@@ -74,7 +75,9 @@ def check_entries(payload: dict, path: Path, keys: tuple[str, ...]) -> None:
         raise ValueError(f"{path}: a damaged checkpoint, it has no {', '.join(missing)}")
     step = payload.get("step")
     if "step" in keys and (not isinstance(step, int) or isinstance(step, bool) or step < 0):
-        raise ValueError(f"{path}: a damaged checkpoint, its step {step!r} is not a count of steps")
+        # reprlib: a damaged step can be a whole tensor, and the message stays one short line.
+        shown = reprlib.repr(step).replace("\n", " ")
+        raise ValueError(f"{path}: a damaged checkpoint, its step {shown} is not a count of steps")
     if "train_config" in keys and not isinstance(payload["train_config"], dict):
         raise ValueError(f"{path}: a damaged checkpoint, its train_config is not a table of settings")
 

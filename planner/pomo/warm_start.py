@@ -30,9 +30,7 @@ def check_warm_start(weights: Path | str, config: PomoTrainConfig) -> tuple[dict
         raise ValueError(
             f"{weights}: its model ({theirs.policy_config()}) is not this run's ({config.policy_config()})"
         )
-    step = payload.get("step")
-    if not isinstance(step, int) or isinstance(step, bool) or step < 0:
-        raise ValueError(f"{weights}: its step {step!r} is not a count of steps")
+    step = payload["step"]  # load_checkpoint has checked it is a count
     if step >= config.steps:
         raise ValueError(
             f"{weights}: already trained {step} steps, and --steps is the total to train to: give more "
