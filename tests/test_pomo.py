@@ -310,8 +310,32 @@ def test_resume_refuses_another_device_and_field_refusals_are_one_line(tmp_path,
         ["train", "--variant", "pomo", "--distribution", "field", "--n", "30", "--out", str(tmp_path / "f")]
     )
     err = capsys.readouterr().err.strip().splitlines()
-    assert code == 2 and len(err) == 1 and "--n: a field run's instances are the stops' own sizes" in err[0]
+    assert code == 2 and len(err) == 1 and "n = 30 is not read with distribution = 'field'" in err[0]
     assert not (tmp_path / "f").exists()  # refused before the output folder is made
+    code = main(
+        ["train", "--variant", "pomo", "--distribution", "field", "--n", "40", "--out", str(tmp_path / "f")]
+    )
+    err = capsys.readouterr().err.strip().splitlines()  # the default's own value, given, is refused too
+    assert code == 2 and len(err) == 1 and "--n: a field run's instances are the stops' own sizes" in err[0]
+    assert not (tmp_path / "f").exists()
+
+
+@pytest.mark.parametrize(
+    ("settings", "message"),
+    [
+        ('distribution = "field"\nn = 30\n', "n = 30 is not read with distribution = 'field'"),
+        ("pool_fields = 50\n", "pool_fields = 50 is read only with distribution = 'field'"),
+    ],
+)
+def test_a_config_file_setting_its_distribution_does_not_read_is_one_line(
+    settings, message, tmp_path, capsys
+):
+    config = tmp_path / "run.toml"
+    config.write_text('variant = "pomo"\n' + settings)
+    code = main(["train", "--config", str(config), "--out", str(tmp_path / "run")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and message in err[0], err
+    assert not (tmp_path / "run").exists()
 
 
 def test_greedy_starts_at_the_home_and_sampling_from_every_node_in_turn(tmp_path):

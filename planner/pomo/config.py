@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import typing
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import ClassVar
 
 from safpick.planner.learned.config import check_ranges, check_types
@@ -61,6 +61,16 @@ class PomoTrainConfig:
             raise ValueError(f"objective must be 'length' or 'time', got {self.objective!r}")
         if self.objective == "time" and self.distribution != "field":
             raise ValueError("objective 'time' needs distribution = 'field' (a time matrix for each stop)")
+        # A setting the distribution does not read is refused, not silently dropped.
+        if self.distribution == "field" and self.n != _DEFAULTS["n"]:
+            raise ValueError(
+                f"n = {self.n} is not read with distribution = 'field': a field run's instances are "
+                "the stops' own sizes (13 to 68 nodes); leave n out"
+            )
+        if self.distribution == "uniform" and self.pool_fields != _DEFAULTS["pool_fields"]:
+            raise ValueError(
+                f"pool_fields = {self.pool_fields} is read only with distribution = 'field'; leave it out"
+            )
         self.policy_config()  # its own checks, named
 
     def policy_config(self) -> PolicyConfig:
@@ -68,6 +78,7 @@ class PomoTrainConfig:
 
 
 _FIELD_TYPES: dict[str, type] = typing.get_type_hints(PomoTrainConfig)
+_DEFAULTS: dict[str, object] = {f.name: f.default for f in fields(PomoTrainConfig)}
 
 
 def cost_label(config: PomoTrainConfig) -> str:
