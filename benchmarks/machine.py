@@ -31,19 +31,17 @@ def describe(**extra: object) -> dict[str, object]:
 def weights_of(planner_name: str) -> dict[str, object] | None:
     """Which trained weights a learned planner runs with: file, SHA-256 and training step, so a
     result names the weights it measured; None for a planner without a checkpoint."""
-    import hashlib
-
     import torch
 
-    from safpick import planner
+    from safpick.planner.learned.weights import planner_weights
 
-    checkpoint = getattr(planner.get(planner_name).params, "checkpoint", None)
-    if checkpoint is None:
+    weights = planner_weights(planner_name, {})
+    if weights is None:
         return None
-    path = Path(checkpoint)
+    path = Path(weights.file)
     payload = torch.load(path, map_location="cpu", weights_only=True)
     return {
         "file": "/".join(path.parts[-5:]),  # planner/<model>/checkpoints/<name>/model.pt
-        "sha256": hashlib.sha256(path.read_bytes()).hexdigest(),
+        "sha256": weights.sha256,
         "step": int(payload["step"]),
     }

@@ -169,6 +169,10 @@ def markdown(summary: TrialSummary, meta: ReportMeta) -> str:
         lines.append("")
     if summary.time_aware:
         lines += _time_aware_table(summary.time_aware)
+    if summary.weights:
+        lines += ["## Trained weights", "", "| planner | model file | SHA-256 |", "|---|---|---|"]
+        lines += [f"| {p} | `{w.file}` | `{w.sha256}` |" for p, w in sorted(summary.weights.items())]
+        lines.append("")
     return "\n".join(lines)
 
 

@@ -26,6 +26,7 @@ from typing import TYPE_CHECKING, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
+from safpick.planner.learned.weights import WeightsIdentity
 from safpick.sim.field import Field, Stop, UnreachableHead
 from safpick.sim.picking import PickingConfig
 
@@ -755,6 +756,9 @@ class RunRecord:
     planning_time_s: float
     replay: str | None = None
     """Path of the run's Rerun replay, once stored."""
+    planner_weights: WeightsIdentity | None = None
+    """The trained weights a learned planner ran with (None for the others, and in run files
+    written before they were recorded)."""
 
     @functools.cached_property
     def accounts(self) -> dict[HeadKey, HeadAccount]:
@@ -793,6 +797,9 @@ class RunRecord:
                 "stops": [s.clock() for s in self.stops],
             },
             "replay": self.replay,
+            "planner_weights": None
+            if self.planner_weights is None
+            else dataclasses.asdict(self.planner_weights),
         }
 
     @classmethod
@@ -813,6 +820,7 @@ class RunRecord:
                 "wall_time_s": clock["wall_time_s"],
                 "planning_time_s": clock["planning_time_s"],
                 "replay": data.get("replay"),
+                "planner_weights": data.get("planner_weights"),
             }
             # Validated as JSON text: strict there still reads objects as dataclasses and strings as enums.
             record = _run_record_adapter().validate_json(json.dumps(flat), strict=True)

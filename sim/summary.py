@@ -30,6 +30,7 @@ from typing import TypeVar
 
 import numpy as np
 
+from safpick.planner.learned.weights import WeightsIdentity
 from safpick.sim.results import RunRecord
 
 K = TypeVar("K", bound=Hashable)
@@ -112,6 +113,9 @@ class TrialSummary:
     time_aware: tuple[TimeAwareChange, ...]
     problems: tuple[str, ...]
     """One line per run whose physics did not complete; its field is left out of every group."""
+    weights: dict[str, WeightsIdentity] = dataclasses.field(default_factory=dict)
+    """The trained weights each learned planner ran with, by planner label (one per label:
+    :func:`check_one_setting`)."""
 
     def group(self, scenario: str, objective: str) -> GroupSummary:
         for g in self.groups:
@@ -281,9 +285,11 @@ class MixedRunsError(ValueError):
 
 def check_one_setting(records: list[RunRecord]) -> None:
     """Refuse runs a report would mix up: two of one key (scenario, planner, objective, seed), as
-    two scenario files of one name give, or one scenario worked over different rows."""
+    two scenario files of one name give, one scenario worked over different rows, or one learned
+    planner's runs with different weights."""
     seen: dict[tuple, str] = {}
     settings: dict[str, set[tuple[float, int]]] = defaultdict(set)
+    weights: dict[str, dict[str, str]] = defaultdict(dict)  # planner -> SHA-256 -> a run with them
     for r in records:
         key = (r.key.scenario, r.key.planner, r.key.objective, r.key.seed)
         if key in seen:
@@ -293,6 +299,15 @@ def check_one_setting(records: list[RunRecord]) -> None:
             )
         seen[key] = r.run_id
         settings[r.key.scenario].add((r.row_length, r.rows))
+        if r.planner_weights is not None:
+            weights[r.key.planner].setdefault(r.planner_weights.sha256, r.run_id)
+    for planner, by_sha in weights.items():
+        if len(by_sha) > 1:
+            (sha_a, run_a), (sha_b, run_b) = list(by_sha.items())[:2]
+            raise MixedRunsError(
+                f"runs {run_a} and {run_b} of {planner} ran different weights (SHA-256 {sha_a[:12]} and "
+                f"{sha_b[:12]}): report them from separate folders"
+            )
     for scenario, worked in settings.items():
         if len(worked) > 1:
             shown = "; ".join(f"{length:g} m x {rows} row(s)" for length, rows in sorted(worked))
@@ -334,4 +349,5 @@ def summarise(records: list[RunRecord]) -> TrialSummary:
         ),
         time_aware=tuple(time_aware),
         problems=tuple(problems(records)),
+        weights={r.key.planner: r.planner_weights for r in records if r.planner_weights is not None},
     )

@@ -40,6 +40,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from safpick.planner.learned.weights import WeightsIdentity, planner_weights
 from safpick.sim.atomic import MACHINE_ERRNOS, write_atomically, write_json_atomically
 
 # A sweep names its planners as PlannerSpecs: sweep.PlannerSpec and sweep.parse_planner are its API too.
@@ -305,6 +306,7 @@ def run_one(spec: RunSpec, replay: bool = False, camera_images: bool = False) ->
         heads=tuple(result.heads.values()),
         wall_time_s=result.wall_time_s,
         planning_time_s=result.planning_time_s,
+        planner_weights=planner_weights(spec.planner.name, spec.planner.params),
     )
     return RunOutput(record, replay_bytes)
 
@@ -395,6 +397,26 @@ def _matches(spec: RunSpec, record: RunRecord) -> bool:
     )
 
 
+def _check_same_weights(
+    spec: RunSpec, record: RunRecord, path: Path, known: dict[str, WeightsIdentity | None]
+) -> None:
+    """Refuse to resume a learned planner's run whose weights are not the ones the planner runs now
+    (a model retrained into the same file); ``known`` caches each planner label's weights. A run
+    file written before weights were recorded is taken as it is."""
+    if record.planner_weights is None:
+        return
+    label = spec.planner.label
+    if label not in known:
+        known[label] = planner_weights(spec.planner.name, spec.planner.params)
+    now, then = known[label], record.planner_weights
+    if now is None or now.sha256 != then.sha256:
+        running = "no weights" if now is None else f"{now.file} (SHA-256 {now.sha256[:12]})"
+        raise SweepError(
+            f"{path} was run with the weights {then.file} (SHA-256 {then.sha256[:12]}), but {label} now "
+            f"runs {running}; use another --out folder"
+        )
+
+
 def run_sweep(
     specs: list[RunSpec],
     out: Path,
@@ -458,6 +480,7 @@ def _resumed(
         if on_redo and path.stem in ids:
             on_redo(path, why)
     records: dict[str, RunRecord] = {}
+    weights: dict[str, WeightsIdentity | None] = {}
     for spec in specs:
         if spec.run_id in legacy:
             raise SweepError(
@@ -472,6 +495,7 @@ def _resumed(
                 f"{out / RUNS_DIR / spec.run_id}.json holds a different run (another sweep's settings, or "
                 "the scenario file changed since, or its CSV of heads did); use another --out folder"
             )
+        _check_same_weights(spec, record, out / RUNS_DIR / f"{spec.run_id}.json", weights)
         if replay and not (record.replay and Path(record.replay).exists()):
             continue  # redo it to write the replay
         # The same scenario may be spelt another way this time (./a.toml, a.toml): group it as now.

@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 from pinned import rigid_file
 
-from safpick.sim import report, sweep, tables
+from safpick.sim import report, summary, sweep, tables
 from safpick.sim.camera import PerceptionConfig
 from safpick.sim.cli import main
 from safpick.sim.crop import CropConfig
@@ -368,6 +368,50 @@ def test_a_resume_refuses_runs_of_another_sweep_and_redoes_damaged_files(tmp_pat
         specs, tmp_path, workers=1, runner=lambda spec, d: calls.append(1) or sweep.run_one(spec, d)
     )
     assert calls == [1] and json.loads(run_file.read_text())["run_id"] == specs[0].run_id
+
+
+def test_a_learned_planners_run_names_its_weights_and_a_resume_refuses_them_retrained(tmp_path):
+    import hashlib
+    import shutil
+
+    from safpick.planner.ptrnet.params import SHIPPED_BASELINE, SHIPPED_FULL
+
+    model = tmp_path / "model.pt"
+    shutil.copyfile(SHIPPED_BASELINE, model)
+    planners = [
+        sweep.PlannerSpec("ptrnet", {"checkpoint": str(model)}),
+        sweep.PlannerSpec("nearest-neighbour"),
+    ]
+    specs = sweep.expand([rigid_file()], planners, ["euclidean"], [0], row_length=SHORT)
+    out = tmp_path / "out"
+    learned, plain = sweep.run_sweep(specs, out, workers=1)
+    assert learned.planner_weights.file == str(model) and plain.planner_weights is None
+    assert learned.planner_weights.sha256 == hashlib.sha256(model.read_bytes()).hexdigest()
+    stored = json.loads((out / "runs" / f"{specs[0].run_id}.json").read_text())
+    assert sweep.RunRecord.from_json(stored).planner_weights == learned.planner_weights
+
+    def no_run(spec, replay):
+        raise AssertionError(f"{spec.run_id} was run again")
+
+    assert sweep.run_sweep(specs, out, runner=no_run)[0].planner_weights == learned.planner_weights
+    meta = report.ReportMeta(1, ("f",), ("a",), ("euclidean",), "0..0", "0.3 m", "1", "safpick trial")
+    text = report.markdown(summary.summarise([learned, plain]), meta)
+    assert f"| {learned.key.planner} | `{model}` | `{learned.planner_weights.sha256}` |" in text
+    other = dataclasses.replace(
+        learned,
+        run_id="other",
+        key=dataclasses.replace(learned.key, seed=1),
+        planner_weights=dataclasses.replace(learned.planner_weights, sha256="0" * 64),
+    )
+    with pytest.raises(
+        summary.MixedRunsError, match=r"ran different weights \(SHA-256 [0-9a-f]{12} and 000000000000\)"
+    ):
+        summary.check_one_setting([learned, other])
+    shutil.copyfile(SHIPPED_FULL, model)  # retrained into the same file: same parameters, other weights
+    with pytest.raises(
+        sweep.SweepError, match=r"was run with the weights .*model\.pt \(SHA-256 [0-9a-f]{12}\), but"
+    ):
+        sweep.run_sweep(specs, out, runner=no_run)
 
 
 def test_a_resume_refuses_runs_of_an_edited_scenario_file_but_not_another_spelling_of_its_path(

@@ -4,5 +4,6 @@
 ``symmetry``: the cube's 48 symmetries; ``planner``: a planner that keeps the best of the tours
 a network proposes; ``config``: training configurations from TOML and the command line;
 ``training``: a training run's device, whole-file writes, CSV log and its plot, and the seeded
-validation set with its LKH reference.
+validation set with its LKH reference; ``weights``: which model file a planner runs, by SHA-256
+(no torch), so a run record names it.
 """
