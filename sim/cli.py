@@ -542,8 +542,6 @@ def cmd_train(args: argparse.Namespace) -> int:
         _check_init(args.init, config)
     if not args.out.strip():
         raise UserError("--out: the folder name is empty (training would write into the current folder)")
-    if pomo and config.distribution == "field" and args.n is not None:
-        raise UserError("--n: a field run's instances are the stops' own sizes (13 to 68 nodes), not n")
     _check_output(str(out / "latest.pt"))
     try:  # made now, so a folder that cannot be (under /proc, say) fails before the LKH reference
         out.mkdir(parents=True, exist_ok=True)

@@ -173,6 +173,11 @@ def markdown(summary: TrialSummary, meta: ReportMeta) -> str:
         lines += ["## Trained weights", "", "| planner | model file | SHA-256 |", "|---|---|---|"]
         lines += [f"| {p} | `{w.file}` | `{w.sha256}` |" for p, w in sorted(summary.weights.items())]
         lines.append("")
+        lines += [
+            f"{n} run(s) of {p} record no weights (run files written before weights were recorded)."
+            for p, n in sorted(summary.weights_unrecorded.items())
+        ]
+        lines += [""] if summary.weights_unrecorded else []
     return "\n".join(lines)
 
 

@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections import defaultdict
+from collections import Counter, defaultdict
 from collections.abc import Hashable, Mapping
 from dataclasses import dataclass
 from typing import TypeVar
@@ -114,8 +114,11 @@ class TrialSummary:
     problems: tuple[str, ...]
     """One line per run whose physics did not complete; its field is left out of every group."""
     weights: dict[str, WeightsIdentity] = dataclasses.field(default_factory=dict)
-    """The trained weights each learned planner ran with, by planner label (one per label:
-    :func:`check_one_setting`)."""
+    """The trained weights each learned planner ran with, by planner label (one SHA-256 per label:
+    :func:`check_one_setting`; the file as one of its runs names it)."""
+    weights_unrecorded: dict[str, int] = dataclasses.field(default_factory=dict)
+    """Of a planner in :attr:`weights`, how many runs record no weights (run files written before
+    weights were recorded); planners with none such are left out."""
 
     def group(self, scenario: str, objective: str) -> GroupSummary:
         for g in self.groups:
@@ -343,11 +346,14 @@ def summarise(records: list[RunRecord]) -> TrialSummary:
             mean_length = float(np.mean([by_seed[s].totals.executed_time_s for s in seeds]))
             reduction = -100 * change.mean / mean_length if mean_length else math.nan
             time_aware.append(TimeAwareChange(scenario, planner, objective, change, reduction))
+    weights = {r.key.planner: r.planner_weights for r in records if r.planner_weights is not None}
+    unrecorded = Counter(r.key.planner for r in records if r.planner_weights is None)
     return TrialSummary(
         groups=tuple(
             _group(scenario, objective, by_planner) for (scenario, objective), by_planner in groups.items()
         ),
         time_aware=tuple(time_aware),
         problems=tuple(problems(records)),
-        weights={r.key.planner: r.planner_weights for r in records if r.planner_weights is not None},
+        weights=weights,
+        weights_unrecorded={p: n for p in weights if (n := unrecorded[p])},
     )

@@ -278,6 +278,7 @@ def run_one(spec: RunSpec, replay: bool = False, camera_images: bool = False) ->
     from safpick.sim.trial import run_trial
 
     sc = load_scenario_for(spec)
+    weights = planner_weights(spec.planner.name, spec.planner.params)  # before: the file that plans
     result = run_trial(
         sc,
         spec.planner.name,
@@ -306,7 +307,7 @@ def run_one(spec: RunSpec, replay: bool = False, camera_images: bool = False) ->
         heads=tuple(result.heads.values()),
         wall_time_s=result.wall_time_s,
         planning_time_s=result.planning_time_s,
-        planner_weights=planner_weights(spec.planner.name, spec.planner.params),
+        planner_weights=weights,
     )
     return RunOutput(record, replay_bytes)
 
@@ -407,7 +408,10 @@ def _check_same_weights(
         return
     label = spec.planner.label
     if label not in known:
-        known[label] = planner_weights(spec.planner.name, spec.planner.params)
+        try:
+            known[label] = planner_weights(spec.planner.name, spec.planner.params)
+        except ValueError as exc:  # its model file unreadable since the sweep's check
+            raise SweepError(f"planner {label}: {exc}") from None
     now, then = known[label], record.planner_weights
     if now is None or now.sha256 != then.sha256:
         running = "no weights" if now is None else f"{now.file} (SHA-256 {now.sha256[:12]})"

@@ -27,7 +27,7 @@ from safpick.planner.pomo.checkpoint import (
 )
 from safpick.planner.pomo.config import PomoTrainConfig
 from safpick.planner.pomo.decode import greedy_tours
-from safpick.planner.pomo.params import SHIPPED_CUBE40, UPRIGHT_COUNT
+from safpick.planner.pomo.params import SHIPPED_CUBE40, SHIPPED_FIELD, UPRIGHT_COUNT
 from safpick.planner.pomo.state import multistart_length, new_state, train_step
 from safpick.planner.pomo.train import train
 from safpick.planner.pomo.warm_start import warm_start
@@ -310,13 +310,13 @@ def test_resume_refuses_another_device_and_field_refusals_are_one_line(tmp_path,
         ["train", "--variant", "pomo", "--distribution", "field", "--n", "30", "--out", str(tmp_path / "f")]
     )
     err = capsys.readouterr().err.strip().splitlines()
-    assert code == 2 and len(err) == 1 and "n = 30 is not read with distribution = 'field'" in err[0]
+    assert code == 2 and len(err) == 1 and "--n 30: n = 30 is not read with distribution = 'field'" in err[0]
     assert not (tmp_path / "f").exists()  # refused before the output folder is made
     code = main(
         ["train", "--variant", "pomo", "--distribution", "field", "--n", "40", "--out", str(tmp_path / "f")]
     )
     err = capsys.readouterr().err.strip().splitlines()  # the default's own value, given, is refused too
-    assert code == 2 and len(err) == 1 and "--n: a field run's instances are the stops' own sizes" in err[0]
+    assert code == 2 and len(err) == 1 and "--n 40: n = 40 is not read" in err[0]
     assert not (tmp_path / "f").exists()
 
 
@@ -324,6 +324,7 @@ def test_resume_refuses_another_device_and_field_refusals_are_one_line(tmp_path,
     ("settings", "message"),
     [
         ('distribution = "field"\nn = 30\n', "n = 30 is not read with distribution = 'field'"),
+        ('distribution = "field"\nn = 40\n', "n = 40 is not read with distribution = 'field'"),
         ("pool_fields = 50\n", "pool_fields = 50 is read only with distribution = 'field'"),
     ],
 )
@@ -334,8 +335,17 @@ def test_a_config_file_setting_its_distribution_does_not_read_is_one_line(
     config.write_text('variant = "pomo"\n' + settings)
     code = main(["train", "--config", str(config), "--out", str(tmp_path / "run")])
     err = capsys.readouterr().err.strip().splitlines()
-    assert code == 2 and len(err) == 1 and message in err[0], err
+    assert code == 2 and len(err) == 1 and f"{config}: {message}" in err[0], err
     assert not (tmp_path / "run").exists()
+
+
+def test_a_checkpoint_saved_with_a_setting_its_distribution_does_not_read_still_loads(tmp_path):
+    # Runs trained before the input check could carry such a setting: refused on input, not on load.
+    payload = torch.load(SHIPPED_FIELD, weights_only=True)
+    payload["train_config"]["n"] = 30
+    torch.save(payload, tmp_path / "older.pt")
+    config, _, step = load_policy(tmp_path / "older.pt")
+    assert (config.distribution, config.n, step) == ("field", 30, payload["step"])
 
 
 def test_greedy_starts_at_the_home_and_sampling_from_every_node_in_turn(tmp_path):

@@ -370,10 +370,11 @@ def test_a_resume_refuses_runs_of_another_sweep_and_redoes_damaged_files(tmp_pat
     assert calls == [1] and json.loads(run_file.read_text())["run_id"] == specs[0].run_id
 
 
-def test_a_learned_planners_run_names_its_weights_and_a_resume_refuses_them_retrained(tmp_path):
+def test_a_learned_planners_run_names_its_weights_and_a_resume_refuses_them_retrained(tmp_path, capsys):
     import hashlib
     import shutil
 
+    from safpick.planner.learned import weights
     from safpick.planner.ptrnet.params import SHIPPED_BASELINE, SHIPPED_FULL
 
     model = tmp_path / "model.pt"
@@ -385,7 +386,7 @@ def test_a_learned_planners_run_names_its_weights_and_a_resume_refuses_them_retr
     specs = sweep.expand([rigid_file()], planners, ["euclidean"], [0], row_length=SHORT)
     out = tmp_path / "out"
     learned, plain = sweep.run_sweep(specs, out, workers=1)
-    assert learned.planner_weights.file == str(model) and plain.planner_weights is None
+    assert learned.planner_weights.file == str(model.resolve()) and plain.planner_weights is None
     assert learned.planner_weights.sha256 == hashlib.sha256(model.read_bytes()).hexdigest()
     stored = json.loads((out / "runs" / f"{specs[0].run_id}.json").read_text())
     assert sweep.RunRecord.from_json(stored).planner_weights == learned.planner_weights
@@ -395,8 +396,15 @@ def test_a_learned_planners_run_names_its_weights_and_a_resume_refuses_them_retr
 
     assert sweep.run_sweep(specs, out, runner=no_run)[0].planner_weights == learned.planner_weights
     meta = report.ReportMeta(1, ("f",), ("a",), ("euclidean",), "0..0", "0.3 m", "1", "safpick trial")
-    text = report.markdown(summary.summarise([learned, plain]), meta)
-    assert f"| {learned.key.planner} | `{model}` | `{learned.planner_weights.sha256}` |" in text
+    older = dataclasses.replace(  # a run file written before weights were recorded
+        learned, run_id="older", key=dataclasses.replace(learned.key, seed=2), planner_weights=None
+    )
+    text = report.markdown(summary.summarise([learned, older, plain]), meta)
+    assert f"| {learned.key.planner} | `{model.resolve()}` | `{learned.planner_weights.sha256}` |" in text
+    assert f"1 run(s) of {learned.key.planner} record no weights" in text
+    assert "of nearest-neighbour record" not in text  # a planner without weights is not listed
+    shipped = weights.planner_weights("ptrnet", {})  # named by its place in the package, not this install's
+    assert shipped.file == "safpick/planner/ptrnet/checkpoints/baseline/model.pt"
     other = dataclasses.replace(
         learned,
         run_id="other",
@@ -412,6 +420,11 @@ def test_a_learned_planners_run_names_its_weights_and_a_resume_refuses_them_retr
         sweep.SweepError, match=r"was run with the weights .*model\.pt \(SHA-256 [0-9a-f]{12}\), but"
     ):
         sweep.run_sweep(specs, out, runner=no_run)
+    args = [rigid_file(), "--planners", f"ptrnet[checkpoint={model}],nearest-neighbour", "--n-seeds", "1"]
+    args += ["--objectives", "euclidean", "--row-length", str(SHORT), "--replays", "none", "--out", str(out)]
+    assert main(["trial", *args]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "was run with the weights" in err[0] and "use another --out folder" in err[0]
 
 
 def test_a_resume_refuses_runs_of_an_edited_scenario_file_but_not_another_spelling_of_its_path(

@@ -89,6 +89,8 @@ def resolve_config(
         values = _resumed_values(Path(out) / "latest.pt", values, config_class, load)
     try:
         config = config_class(**values)
+        if not resume and hasattr(config, "check_unread"):  # a setting this run would not read
+            config.check_unread(values.keys())
     except ValueError as exc:
         key = str(exc).split(" ", 1)[0]
         where = f"--{key} {given[key]}" if key in given else (str(config_file) if key in from_file else "")

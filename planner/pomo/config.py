@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import typing
-from dataclasses import dataclass, fields
+from collections.abc import Collection
+from dataclasses import dataclass
 from typing import ClassVar
 
 from safpick.planner.learned.config import check_ranges, check_types
@@ -61,24 +62,27 @@ class PomoTrainConfig:
             raise ValueError(f"objective must be 'length' or 'time', got {self.objective!r}")
         if self.objective == "time" and self.distribution != "field":
             raise ValueError("objective 'time' needs distribution = 'field' (a time matrix for each stop)")
-        # A setting the distribution does not read is refused, not silently dropped.
-        if self.distribution == "field" and self.n != _DEFAULTS["n"]:
+        self.policy_config()  # its own checks, named
+
+    def check_unread(self, given: Collection[str]) -> None:
+        """Refuse a setting ``given`` (in a configuration file or an option) that this run's
+        distribution does not read. Checked on input only: a checkpoint's saved settings are not
+        refused, so a run trained before this check still loads, resumes and warm-starts."""
+        if self.distribution == "field" and "n" in given:
             raise ValueError(
                 f"n = {self.n} is not read with distribution = 'field': a field run's instances are "
                 "the stops' own sizes (13 to 68 nodes); leave n out"
             )
-        if self.distribution == "uniform" and self.pool_fields != _DEFAULTS["pool_fields"]:
+        if self.distribution == "uniform" and "pool_fields" in given:
             raise ValueError(
                 f"pool_fields = {self.pool_fields} is read only with distribution = 'field'; leave it out"
             )
-        self.policy_config()  # its own checks, named
 
     def policy_config(self) -> PolicyConfig:
         return PolicyConfig(self.embed_dim, self.encoder_layers, self.heads, self.feedforward)
 
 
 _FIELD_TYPES: dict[str, type] = typing.get_type_hints(PomoTrainConfig)
-_DEFAULTS: dict[str, object] = {f.name: f.default for f in fields(PomoTrainConfig)}
 
 
 def cost_label(config: PomoTrainConfig) -> str:
