@@ -5,5 +5,6 @@
 a network proposes; ``config``: training configurations from TOML and the command line;
 ``training``: a training run's device, whole-file writes, CSV log and its plot, and the seeded
 validation set with its LKH reference; ``weights``: which model file a planner runs, by SHA-256
-(the file hashed, not loaded), so a run record names it.
+(the file hashed, not loaded), so a run record names it; ``file_cache``: a model file read once
+per path and modification time.
 """

@@ -10,6 +10,7 @@ from __future__ import annotations
 import csv
 from dataclasses import asdict
 from pathlib import Path
+from typing import NamedTuple
 
 import torch
 
@@ -99,14 +100,23 @@ def load_weights(policy: torch.nn.Module, payload: dict, path: Path | str) -> No
         raise ValueError(f"{path}: weights do not match the model configuration ({first})") from None
 
 
-def load_policy(path: Path | str) -> tuple[PomoTrainConfig, torch.nn.Module, int]:
-    """The trained policy of a full or exported checkpoint, in eval mode, with its config and step."""
+class LoadedPolicy(NamedTuple):
+    config: PomoTrainConfig
+    """The settings it was trained with."""
+    policy: torch.nn.Module
+    """The trained policy, in eval mode."""
+    step: int
+    """The training step of its weights."""
+
+
+def load_policy(path: Path | str) -> LoadedPolicy:
+    """The trained policy of a full or exported checkpoint, with its config and step."""
     payload = load_checkpoint(path)
     config = config_of(payload, path)
     policy = make_policy(config.policy_config())
     load_weights(policy, payload, path)
     policy.eval()
-    return config, policy, payload["step"]
+    return LoadedPolicy(config, policy, payload["step"])
 
 
 def export_weights(source: Path | str, target: Path | str) -> None:

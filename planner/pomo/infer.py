@@ -14,13 +14,13 @@ Or-opt over the instance's cost matrix.
 from __future__ import annotations
 
 from collections.abc import Iterator
-from functools import lru_cache
-from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 import torch
 
 from safpick.planner.learned import planner as learned
+from safpick.planner.learned.file_cache import cached_by_file
 from safpick.planner.learned.planner import NeuralTourPlanner, start_nodes
 from safpick.planner.learned.symmetry import UPRIGHT_SYMMETRIES, symmetric_copies
 from safpick.planner.pomo.checkpoint import load_policy
@@ -36,20 +36,19 @@ from safpick.planner.pomo.params import (
 )
 
 
-def cached_policy(path: str) -> tuple[torch.nn.Module, tuple[int, ...] | None]:
-    """The policy of a checkpoint, in eval mode, and its symmetry group; cached per file and
-    modification time."""
-    resolved = Path(path).resolve()
-    stamp = resolved.stat().st_mtime_ns if resolved.exists() else 0
-    return _cached_policy(str(resolved), stamp)
+class CachedPolicy(NamedTuple):
+    policy: torch.nn.Module
+    """The checkpoint's policy, in eval mode."""
+    symmetry_group: tuple[int, ...] | None
+    """The symmetries it was trained under: all 48 for unit-cube points (None), the 8 upright ones
+    for field stops (their vertical is not a symmetry)."""
 
 
-@lru_cache(maxsize=8)
-def _cached_policy(path: str, stamp: int) -> tuple[torch.nn.Module, tuple[int, ...] | None]:
-    """The policy and the symmetries it was trained under: all 48 for unit-cube points (None), the
-    8 upright ones for field stops (their vertical is not a symmetry)."""
-    config, policy, _ = load_policy(path)
-    return policy, (UPRIGHT_SYMMETRIES if config.distribution == "field" else None)
+@cached_by_file
+def cached_policy(path: str) -> CachedPolicy:
+    """The policy of a checkpoint and its symmetry group; cached per file and modification time."""
+    loaded = load_policy(path)
+    return CachedPolicy(loaded.policy, UPRIGHT_SYMMETRIES if loaded.config.distribution == "field" else None)
 
 
 class PomoPlanner(NeuralTourPlanner):

@@ -18,13 +18,12 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 from dataclasses import dataclass
-from functools import lru_cache
-from pathlib import Path
 
 import numpy as np
 import torch
 
 from safpick.planner.learned import planner as learned
+from safpick.planner.learned.file_cache import cached_by_file
 from safpick.planner.learned.planner import NeuralTourPlanner, start_nodes
 from safpick.planner.learned.symmetry import symmetric_copies
 from safpick.planner.ptrnet.model import ActorConfig, PointerActor
@@ -48,20 +47,9 @@ class TrainedActor:
     """The model variant it was trained as (planner.ptrnet.train.VARIANTS: "full", "gat", ...)."""
 
 
+@cached_by_file
 def load_trained(path: str) -> TrainedActor:
     """A checkpoint's actor and variant; cached per file and modification time."""
-    resolved = Path(path).resolve()
-    stamp = resolved.stat().st_mtime_ns if resolved.exists() else 0
-    return _load_trained(str(resolved), stamp)
-
-
-def load_actor(path: str) -> PointerActor:
-    """The actor of a checkpoint, in eval mode."""
-    return load_trained(path).actor
-
-
-@lru_cache(maxsize=8)
-def _load_trained(path: str, stamp: int) -> TrainedActor:
     payload = load_checkpoint(path)
     try:
         actor = PointerActor(ActorConfig(**payload["actor_config"]))
@@ -71,6 +59,11 @@ def _load_trained(path: str, stamp: int) -> TrainedActor:
         raise ValueError(f"{path}: checkpoint does not match the model ({type(exc).__name__})") from None
     actor.eval()
     return TrainedActor(actor, variant)
+
+
+def load_actor(path: str) -> PointerActor:
+    """The actor of a checkpoint, in eval mode."""
+    return load_trained(path).actor
 
 
 class PtrNetPlanner(NeuralTourPlanner):
