@@ -92,11 +92,18 @@ def write_rows(path: Path, rows: list[list[str]]) -> None:
     write_whole(path, write)
 
 
+def rows_up_to(rows: list[list[str]], step: int) -> list[list[str]]:
+    """A CSV training log's data rows (after its header) logged at or before ``step``: the rows
+    that describe weights of that step or earlier. ``ValueError`` for a row whose step is not a
+    number."""
+    return [row for row in rows[1:] if row and int(row[0]) <= step]
+
+
 def truncate_log(log_path: Path, step: int) -> None:
     """Drop rows logged after the checkpoint (a run stopped between checkpoints) before appending."""
     with open(log_path, newline="") as handle:
         rows = list(csv.reader(handle))
-    kept = rows[:1] + [row for row in rows[1:] if row and int(row[0]) <= step]
+    kept = rows[:1] + rows_up_to(rows, step)
     if len(kept) != len(rows):
         write_rows(log_path, kept)
 

@@ -19,6 +19,7 @@ from safpick.planner.learned.training import (
     plot_log,
     read_payload,
     resolve_device,
+    rows_up_to,
     save_payload,
     write_rows,
 )
@@ -146,7 +147,7 @@ def export_run(checkpoint: Path | str, folder: Path | str) -> int:
             rows = list(csv.reader(handle))
         if not rows or rows[0] != LOG_COLUMNS:
             raise ValueError("not a training log")
-        kept = rows[:1] + [row for row in rows[1:] if row and int(row[0]) <= step]
+        kept = rows[:1] + rows_up_to(rows, step)
     except (OSError, UnicodeDecodeError, csv.Error, ValueError) as exc:
         raise ValueError(f"{log}: cannot ship the run's log ({exc})") from None
     folder.mkdir(parents=True, exist_ok=True)

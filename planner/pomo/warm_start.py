@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from safpick.planner.learned.training import rows_up_to
 from safpick.planner.pomo.checkpoint import LOG_COLUMNS, config_of, load_checkpoint, load_weights
 from safpick.planner.pomo.config import PomoTrainConfig
 from safpick.planner.pomo.state import PomoState, ValidationStops
@@ -87,7 +88,10 @@ def _log_rows(weights: Path, step: int) -> list[list[str]]:
         return []
     if not rows or rows[0] != LOG_COLUMNS:
         return []
-    return [row for row in rows[1:] if row and row[0].isdigit() and int(row[0]) <= step]
+    try:
+        return rows_up_to(rows, step)
+    except ValueError:  # a damaged log: the new run's curves start at the warm start
+        return []
 
 
 def start_row(state: PomoState, validation: ValidationStops, reference: float | None, earlier: list) -> list:
