@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import re
 
 import pytest
 
@@ -31,10 +32,18 @@ def test_a_file_is_read_once_until_it_is_rewritten_and_any_spelling_of_its_path_
     assert load(str(model)) == "second" and len(reads) == 2
 
 
-def test_a_missing_file_is_left_to_the_loader_to_refuse(tmp_path):
+def test_a_missing_file_is_left_to_the_loader_to_refuse_and_read_once_it_exists(tmp_path, monkeypatch):
     @cached_by_file
     def load(path: str) -> str:
-        raise ValueError(f"{path}: checkpoint not found")
+        try:
+            with open(path) as f:
+                return f.read()
+        except FileNotFoundError:
+            raise ValueError(f"{path}: checkpoint not found") from None
 
-    with pytest.raises(ValueError, match=r"nope\.pt: checkpoint not found"):
-        load(str(tmp_path / "nope.pt"))
+    monkeypatch.chdir(tmp_path)
+    expected = f"{tmp_path.resolve() / 'nope.pt'}: checkpoint not found"
+    with pytest.raises(ValueError, match=f"^{re.escape(expected)}$"):
+        load("nope.pt")  # the loader is given the resolved path
+    (tmp_path / "nope.pt").write_text("made since")
+    assert load("nope.pt") == "made since"  # a refusal is not cached

@@ -137,6 +137,22 @@ def test_a_warm_start_on_another_task_carries_no_earlier_log(first_run, tmp_path
     )
 
 
+def test_a_warm_start_carries_its_runs_log_up_to_its_step_but_nothing_of_a_damaged_one(first_run):
+    from safpick.planner.pomo.warm_start import earlier_log
+
+    first, weights = first_run
+    config = PomoTrainConfig(steps=8, **WARM)
+    log = weights.parent / "log.csv"
+    rows = log.read_text().splitlines()
+    carried = earlier_log(weights, first.config, config, 3)
+    assert [int(r[0]) for r in carried] == [
+        int(r.split(",")[0]) for r in rows[1:] if int(r.split(",")[0]) <= 3
+    ]
+    assert carried and len(carried) < len(rows) - 1  # the rows after step 3 describe other weights
+    log.write_text("\n".join([*rows[:2], "x" + rows[2], *rows[3:]]) + "\n")  # one row's step damaged
+    assert earlier_log(weights, first.config, config, 3) == []  # the new run's curves start afresh
+
+
 def test_a_warm_start_refuses_another_architecture_or_no_steps_left(tmp_path):
     save(new_state(PomoTrainConfig(**TINY)), tmp_path / "tiny.pt")
     wider = new_state(PomoTrainConfig(**{**TINY, "embed_dim": 64}))
