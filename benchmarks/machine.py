@@ -33,15 +33,14 @@ def weights_of(planner_name: str) -> dict[str, object] | None:
     result names the weights it measured; None for a planner without a checkpoint."""
     import torch
 
-    from safpick.planner.learned.weights import planner_weights
+    from safpick.planner.learned.weights import WeightsIdentity, planner_checkpoint
 
-    weights = planner_weights(planner_name, {})
-    if weights is None:
+    path = planner_checkpoint(planner_name, {})
+    if path is None:
         return None
-    path = Path(weights.file)
     payload = torch.load(path, map_location="cpu", weights_only=True)
     return {
         "file": "/".join(path.parts[-5:]),  # planner/<model>/checkpoints/<name>/model.pt
-        "sha256": weights.sha256,
+        "sha256": WeightsIdentity.of_file(path).sha256,
         "step": int(payload["step"]),
     }

@@ -57,13 +57,18 @@ def _shown(path: Path) -> str:
     return str(resolved)
 
 
-def planner_weights(name: str, params: dict[str, Any]) -> WeightsIdentity | None:
-    """The weights planner ``name`` with ``params`` runs with; None for a planner without trained
+def planner_checkpoint(name: str, params: dict[str, Any]) -> Path | None:
+    """The model file planner ``name`` with ``params`` reads; None for a planner without trained
     weights. The planner is built (as a sweep's check already does), not run."""
     from safpick import planner
     from safpick.planner.learned.params import LearnedPlannerParams
 
     resolved = planner.get(name, **params).params
-    if not isinstance(resolved, LearnedPlannerParams):
-        return None
-    return WeightsIdentity.of_file(resolved.checkpoint)
+    return Path(resolved.checkpoint) if isinstance(resolved, LearnedPlannerParams) else None
+
+
+def planner_weights(name: str, params: dict[str, Any]) -> WeightsIdentity | None:
+    """The weights planner ``name`` with ``params`` runs with; None for a planner without trained
+    weights."""
+    checkpoint = planner_checkpoint(name, params)
+    return None if checkpoint is None else WeightsIdentity.of_file(checkpoint)

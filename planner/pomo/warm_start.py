@@ -4,7 +4,6 @@ the weights and their step, the earlier log and the first validation row."""
 from __future__ import annotations
 
 import csv
-import hashlib
 import math
 from pathlib import Path
 
@@ -12,6 +11,7 @@ import numpy as np
 import torch
 
 from safpick.planner.learned.training import rows_up_to
+from safpick.planner.learned.weights import WeightsIdentity
 from safpick.planner.pomo.checkpoint import LOG_COLUMNS, config_of, load_checkpoint, load_weights
 from safpick.planner.pomo.config import PomoTrainConfig
 from safpick.planner.pomo.state import PomoState, ValidationStops
@@ -61,7 +61,7 @@ def warm_start(state: PomoState, weights: Path | str) -> PomoTrainConfig:
     state.init = {
         "weights": weights.name,
         "folder": weights.parent.name,
-        "sha256": hashlib.sha256(weights.read_bytes()).hexdigest(),
+        "sha256": WeightsIdentity.of_file(weights).sha256,
         "step": step,
         "init": payload.get("init"),  # where those weights started, if they were warm-started too
     }
